@@ -1,0 +1,1 @@
+//! navchain-ledger: see DESIGN.md section 4.

@@ -1,0 +1,1 @@
+//! navchain-net: see DESIGN.md section 4.

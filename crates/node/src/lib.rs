@@ -1,0 +1,1 @@
+//! navchain-node: see DESIGN.md section 4.

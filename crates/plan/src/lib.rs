@@ -1,0 +1,1 @@
+//! navchain-plan: see DESIGN.md section 4.

@@ -1,0 +1,1 @@
+//! navchain-sim: see DESIGN.md section 4.

@@ -1,0 +1,1 @@
+//! navchain-store: see DESIGN.md section 4.
