@@ -1,1 +1,67 @@
-fn main() {}
+//! `navchain`: the command-line front end of the simulator, the node and the tools.
+//!
+//! Each subcommand lives in its own module under `commands/`, owns its `clap::Args`, and returns
+//! `Result<(), CliError>`. `main` turns an error into one line on stderr and an exit code:
+//! 2 for bad input (config, world file, arguments), 1 for a failure while running.
+
+mod commands;
+mod error;
+
+use clap::{Parser, Subcommand};
+
+pub use error::CliError;
+
+/// Proof-of-Stake ledger and navigation for teams of mobile robots (WAVN).
+#[derive(Parser)]
+#[command(name = "navchain", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Compute stake weight, consensus score and navigability for a world file.
+    Score(commands::score::ScoreArgs),
+    /// Plan a route to a landmark through a chain of teammates.
+    Plan(commands::plan::PlanArgs),
+    /// Run a simulated robot team on the ledger (default: the paper's scenario).
+    Sim(commands::sim::SimArgs),
+    /// Run a navigation experiment sweep (for example `liars`).
+    Experiment(commands::experiment::ExperimentArgs),
+    /// Run seeded consensus fault simulations over many seeds.
+    Check(commands::check::CheckArgs),
+    /// Generate an ed25519 key pair for a robot.
+    Keygen(commands::keygen::KeygenArgs),
+    /// Write a genesis file for a team.
+    Genesis(commands::genesis::GenesisArgs),
+    /// Run the ledger node of one robot.
+    Node(commands::node::NodeArgs),
+    /// Spawn a local multi-process testnet on loopback.
+    Testnet(commands::testnet::TestnetArgs),
+    /// Inspect a node store or an exported chain.
+    Inspect(commands::inspect::InspectArgs),
+    /// Run a benchmark and print its figures.
+    Bench(commands::bench::BenchArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Score(args) => commands::score::run(args),
+        Command::Plan(args) => commands::plan::run(args),
+        Command::Sim(args) => commands::sim::run(args),
+        Command::Experiment(args) => commands::experiment::run(args),
+        Command::Check(args) => commands::check::run(args),
+        Command::Keygen(args) => commands::keygen::run(args),
+        Command::Genesis(args) => commands::genesis::run(args),
+        Command::Node(args) => commands::node::run(args),
+        Command::Testnet(args) => commands::testnet::run(args),
+        Command::Inspect(args) => commands::inspect::run(args),
+        Command::Bench(args) => commands::bench::run(args),
+    };
+    if let Err(error) = result {
+        eprintln!("navchain: {error}");
+        std::process::exit(error.exit_code());
+    }
+}

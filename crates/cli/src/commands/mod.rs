@@ -1,0 +1,11 @@
+pub mod score;
+pub mod plan;
+pub mod sim;
+pub mod experiment;
+pub mod check;
+pub mod keygen;
+pub mod genesis;
+pub mod node;
+pub mod testnet;
+pub mod inspect;
+pub mod bench;

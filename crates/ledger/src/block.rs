@@ -1,0 +1,1 @@
+//! block: data layer of the ledger (to be written).

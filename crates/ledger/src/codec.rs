@@ -1,0 +1,1 @@
+//! codec: data layer of the ledger (to be written).

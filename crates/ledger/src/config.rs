@@ -1,0 +1,1 @@
+//! config: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! Proof-of-Navigation consensus engine (to be written).

@@ -1,0 +1,1 @@
+//! crypto: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! error: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! export: data layer of the ledger (to be written).

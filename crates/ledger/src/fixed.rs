@@ -1,0 +1,1 @@
+//! fixed: data layer of the ledger (to be written).

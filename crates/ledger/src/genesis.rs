@@ -1,0 +1,1 @@
+//! genesis: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! mempool: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! merkle: data layer of the ledger (to be written).

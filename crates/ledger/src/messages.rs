@@ -1,0 +1,1 @@
+//! messages: data layer of the ledger (to be written).

@@ -1,0 +1,1 @@
+//! Byzantine behaviours that attack the consensus protocol (to be written).

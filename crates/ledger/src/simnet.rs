@@ -1,0 +1,1 @@
+//! simnet: a deterministic simulated network hosting many consensus engines (to be written).

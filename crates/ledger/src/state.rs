@@ -1,0 +1,1 @@
+//! state: data layer of the ledger (to be written).

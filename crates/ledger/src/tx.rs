@@ -1,0 +1,1 @@
+//! tx: data layer of the ledger (to be written).
