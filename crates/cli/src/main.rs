@@ -41,8 +41,6 @@ enum Command {
     Testnet(commands::testnet::TestnetArgs),
     /// Inspect a node store or an exported chain.
     Inspect(commands::inspect::InspectArgs),
-    /// Run a benchmark and print its figures.
-    Bench(commands::bench::BenchArgs),
 }
 
 fn main() {
@@ -58,7 +56,6 @@ fn main() {
         Command::Node(args) => commands::node::run(args),
         Command::Testnet(args) => commands::testnet::run(args),
         Command::Inspect(args) => commands::inspect::run(args),
-        Command::Bench(args) => commands::bench::run(args),
     };
     if let Err(error) = result {
         eprintln!("navchain: {error}");

@@ -1,1 +1,4 @@
-//! navchain-sim: see DESIGN.md section 4.
+//! navchain-sim: world, robots, motion, recognition, Byzantine behaviours, the team running the
+//! ledger on the deterministic simulated network, metrics, plots and reports.
+
+pub mod nav;

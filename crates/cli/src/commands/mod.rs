@@ -8,4 +8,3 @@ pub mod genesis;
 pub mod node;
 pub mod testnet;
 pub mod inspect;
-pub mod bench;

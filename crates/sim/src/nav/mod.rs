@@ -1,0 +1,1 @@
+//! Navigation tasks executed in the simulator: planning, visual homing, outcomes (to be written).
