@@ -1,1 +1,117 @@
-//! block: data layer of the ledger (to be written).
+//! Block headers and blocks.
+//!
+//! `Header { version, height, parent, round, proposer, tx_root, state_root, timestamp }`; its
+//! hash is blake3 of exactly its canonical bytes ([`Header::hash`], which is what `chain.jsonl`
+//! calls `header_bytes`). A [`Block`] is a header and its transactions. Certificates, votes and
+//! proposals are the consensus layer's (`messages`).
+//!
+//! - `height` counts from 1 (height 0 is the genesis, whose "hash" is `genesis::genesis_hash`);
+//! - `parent` is the previous header's hash (the genesis hash for height 1);
+//! - `tx_root` is the merkle root of the transaction ids ([`crate::merkle`]);
+//! - `state_root` commits to the state after applying this block ([`crate::state`]);
+//! - `timestamp` is a logical time given by the host (ticks), never before the parent's.
+
+use crate::codec::{Decode, Encode, Reader, put_list, put_u8, put_u32, put_u64, put_version};
+use crate::crypto::Hash;
+use crate::error::DecodeError;
+use crate::merkle::merkle_root;
+use crate::tx::{RobotId, SignedTx};
+
+/// A block height (the genesis is 0, the first block 1).
+pub type Height = u64;
+/// A consensus round within a height (from 0).
+pub type Round = u32;
+
+/// Most transactions a block encoding may hold (the config's `block_max_txs` is at most this).
+pub const MAX_BLOCK_TXS: u32 = 65_536;
+
+/// A block header.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Header {
+    pub version: u8,
+    pub height: Height,
+    pub parent: Hash,
+    pub round: Round,
+    pub proposer: RobotId,
+    pub tx_root: Hash,
+    pub state_root: Hash,
+    pub timestamp: u64,
+}
+
+impl Header {
+    /// blake3 of the canonical header bytes.
+    pub fn hash(&self) -> Hash {
+        Hash::of(&self.to_bytes())
+    }
+}
+
+/// A header and its transactions.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Block {
+    pub header: Header,
+    pub txs: Vec<SignedTx>,
+}
+
+impl Block {
+    /// The block's hash: its header's hash.
+    pub fn hash(&self) -> Hash {
+        self.header.hash()
+    }
+
+    pub fn height(&self) -> Height {
+        self.header.height
+    }
+
+    /// The merkle root of this block's transaction ids (what `tx_root` must equal).
+    pub fn compute_tx_root(&self) -> Hash {
+        let ids: Vec<Hash> = self.txs.iter().map(SignedTx::id).collect();
+        merkle_root(&ids)
+    }
+}
+
+impl Encode for Header {
+    fn encode(&self, out: &mut Vec<u8>) {
+        // The version field is the structure's version byte.
+        put_u8(out, self.version);
+        put_u64(out, self.height);
+        self.parent.encode(out);
+        put_u32(out, self.round);
+        put_u32(out, self.proposer);
+        self.tx_root.encode(out);
+        self.state_root.encode(out);
+        put_u64(out, self.timestamp);
+    }
+}
+
+impl Decode for Header {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Header {
+            version: r.version("header")?,
+            height: r.u64("header height")?,
+            parent: Hash::decode(r)?,
+            round: r.u32("header round")?,
+            proposer: r.u32("header proposer")?,
+            tx_root: Hash::decode(r)?,
+            state_root: Hash::decode(r)?,
+            timestamp: r.u64("header timestamp")?,
+        })
+    }
+}
+
+impl Encode for Block {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        self.header.encode(out);
+        put_list(out, &self.txs);
+    }
+}
+
+impl Decode for Block {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("block")?;
+        Ok(Block {
+            header: Header::decode(r)?,
+            txs: r.list(MAX_BLOCK_TXS, "block transactions")?,
+        })
+    }
+}

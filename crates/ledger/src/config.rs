@@ -1,1 +1,163 @@
-//! config: data layer of the ledger (to be written).
+//! Ledger rules every node must share: committee size, the Proof-of-Navigation mix `beta`,
+//! bounds (mempool, block size), the alpha window, and the stake rules.
+//!
+//! Every field is an integer (fixed-point where it is a fraction), because the config is hashed
+//! into the genesis hash (`genesis::genesis_hash`): two nodes with different rules are on
+//! different chains. The stake rules are explained in docs/STAKE_RULES.md.
+
+use serde::{Deserialize, Serialize};
+
+use crate::block::MAX_BLOCK_TXS;
+use crate::codec::{Decode, Encode, Reader, put_u16, put_u32, put_u64, put_version};
+use crate::error::{DecodeError, LedgerError, Result};
+use crate::fixed::{QUALITY_ONE, Quality, Stake};
+
+/// Largest committee the config may ask for.
+pub const MAX_COMMITTEE_SIZE: u32 = 10_000;
+/// Largest mempool the config may ask for.
+pub const MAX_MEMPOOL_CAPACITY: u32 = 1_000_000;
+/// Longest alpha window the config may ask for, in blocks.
+pub const MAX_ALPHA_WINDOW_BLOCKS: u64 = 100_000;
+/// The cap on the Assist count in alpha: `alpha_ij = min(count, ALPHA_LEVELS) / ALPHA_LEVELS`.
+pub const ALPHA_LEVELS: u32 = 10;
+
+/// The shared ledger rules. Defaults follow DESIGN.md and issue #3.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LedgerConfig {
+    /// K: only the top K robots by stake vote (ties broken by lower robot id).
+    pub committee_size: u32,
+    /// beta in `weight_i = (1-beta) W(r_i) + beta N(r_i)/sum N`, in units of 1/10000.
+    pub beta_bps: u16,
+    /// Most transactions a mempool holds.
+    pub mempool_capacity: u32,
+    /// B: most transactions in one block; a block is proposed when the mempool holds B.
+    pub block_max_txs: u32,
+    /// T: a block is proposed after this many ticks even when fewer than B transactions wait.
+    pub block_interval_ticks: u64,
+    /// Alpha counts confirmed Assist transactions in the last this-many blocks.
+    pub alpha_window_blocks: u64,
+    /// Stake gained by each helper on a chain whose NavOutcome is `Reached`, micro-units.
+    pub reward_helper_micro: u64,
+    /// Stake lost by the robot whose landmark claim a failed NavOutcome contradicts.
+    pub penalty_contradicted_micro: u64,
+    /// Fraction of the offender's stake slashed by one piece of evidence, 1/10000 units.
+    pub slash_bps: u16,
+}
+
+impl Default for LedgerConfig {
+    fn default() -> Self {
+        LedgerConfig {
+            committee_size: 100,
+            beta_bps: 5_000,
+            mempool_capacity: 10_000,
+            block_max_txs: 1_000,
+            block_interval_ticks: 10,
+            alpha_window_blocks: 100,
+            reward_helper_micro: 10_000,
+            penalty_contradicted_micro: 50_000,
+            slash_bps: 5_000,
+        }
+    }
+}
+
+impl LedgerConfig {
+    pub fn beta(&self) -> Quality {
+        Quality(self.beta_bps)
+    }
+
+    pub fn slash_fraction(&self) -> Quality {
+        Quality(self.slash_bps)
+    }
+
+    pub fn reward_helper(&self) -> Stake {
+        Stake(self.reward_helper_micro)
+    }
+
+    pub fn penalty_contradicted(&self) -> Stake {
+        Stake(self.penalty_contradicted_micro)
+    }
+
+    /// Checks every bound; names the first field that is wrong.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field, reason| Err(LedgerError::InvalidConfig { field, reason });
+        if self.committee_size == 0 || self.committee_size > MAX_COMMITTEE_SIZE {
+            return bad("committee_size", "must be within 1..=10000");
+        }
+        if self.beta_bps > QUALITY_ONE {
+            return bad("beta_bps", "must be within 0..=10000");
+        }
+        if self.slash_bps > QUALITY_ONE {
+            return bad("slash_bps", "must be within 0..=10000");
+        }
+        if self.mempool_capacity == 0 || self.mempool_capacity > MAX_MEMPOOL_CAPACITY {
+            return bad("mempool_capacity", "must be within 1..=1000000");
+        }
+        if self.block_max_txs == 0 || self.block_max_txs > MAX_BLOCK_TXS {
+            return bad("block_max_txs", "must be within 1..=65536");
+        }
+        if self.block_interval_ticks == 0 {
+            return bad("block_interval_ticks", "must be at least 1");
+        }
+        if self.alpha_window_blocks == 0 || self.alpha_window_blocks > MAX_ALPHA_WINDOW_BLOCKS {
+            return bad("alpha_window_blocks", "must be within 1..=100000");
+        }
+        Ok(())
+    }
+}
+
+impl Encode for LedgerConfig {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_u32(out, self.committee_size);
+        put_u16(out, self.beta_bps);
+        put_u32(out, self.mempool_capacity);
+        put_u32(out, self.block_max_txs);
+        put_u64(out, self.block_interval_ticks);
+        put_u64(out, self.alpha_window_blocks);
+        put_u64(out, self.reward_helper_micro);
+        put_u64(out, self.penalty_contradicted_micro);
+        put_u16(out, self.slash_bps);
+    }
+}
+
+impl Decode for LedgerConfig {
+    fn decode(r: &mut Reader<'_>) -> std::result::Result<Self, DecodeError> {
+        r.version("ledger config")?;
+        Ok(LedgerConfig {
+            committee_size: r.u32("committee_size")?,
+            beta_bps: r.u16("beta_bps")?,
+            mempool_capacity: r.u32("mempool_capacity")?,
+            block_max_txs: r.u32("block_max_txs")?,
+            block_interval_ticks: r.u64("block_interval_ticks")?,
+            alpha_window_blocks: r.u64("alpha_window_blocks")?,
+            reward_helper_micro: r.u64("reward_helper_micro")?,
+            penalty_contradicted_micro: r.u64("penalty_contradicted_micro")?,
+            slash_bps: r.u16("slash_bps")?,
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use crate::codec::from_bytes;
+
+    // Proves the defaults are valid and a bad field is named.
+    #[test]
+    fn defaults_valid_and_bad_field_named() {
+        let config = LedgerConfig::default();
+        config.validate().unwrap();
+        assert_eq!(
+            from_bytes::<LedgerConfig>(&config.to_bytes()).unwrap(),
+            config
+        );
+        let bad = LedgerConfig {
+            beta_bps: 10_001,
+            ..LedgerConfig::default()
+        };
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains("beta_bps"), "{err}");
+    }
+}

@@ -1,1 +1,220 @@
-//! error: data layer of the ledger (to be written).
+//! The ledger's errors: one `thiserror` enum for the crate ([`LedgerError`]), plus the
+//! structural decode failures ([`DecodeError`]) it wraps.
+//!
+//! Every variant carries the context a reader needs to find the fault: the robot, both sides of
+//! a mismatch, the field. The consensus layer (engine, messages) uses the same enum; engineer L2
+//! may ask for more variants (consensus variants live in their own marked block below).
+
+use crate::crypto::Hash;
+
+/// Why a byte string is not a valid canonical encoding. Decoders return this and never panic.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("input ends early reading {what}: needed {needed} bytes, {remaining} left")]
+    UnexpectedEnd {
+        what: &'static str,
+        needed: usize,
+        remaining: usize,
+    },
+    #[error("{remaining} trailing bytes after a complete {what}")]
+    TrailingBytes {
+        what: &'static str,
+        remaining: usize,
+    },
+    #[error("unsupported {what} version {found} (this build reads version {expected})")]
+    BadVersion {
+        what: &'static str,
+        found: u8,
+        expected: u8,
+    },
+    #[error("unknown {what} tag {tag}")]
+    BadTag { what: &'static str, tag: u8 },
+    #[error("{what} length {len} exceeds its maximum {max}")]
+    TooLong {
+        what: &'static str,
+        len: u64,
+        max: u64,
+    },
+    #[error("{what} length {len} exceeds the {remaining} bytes left in the input")]
+    LengthBeyondInput {
+        what: &'static str,
+        len: u64,
+        remaining: usize,
+    },
+    #[error("{what} is not canonical: {reason}")]
+    NonCanonical {
+        what: &'static str,
+        reason: &'static str,
+    },
+}
+
+/// The one error type of navchain-ledger.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LedgerError {
+    #[error("decode error: {0}")]
+    Decode(#[from] DecodeError),
+
+    // ---- crypto ----
+    #[error("public key {key} is not a valid ed25519 point (or has small order)")]
+    InvalidPublicKey { key: String },
+    #[error("bad signature by {signer} on a {namespace} message")]
+    BadSignature {
+        signer: String,
+        namespace: &'static str,
+    },
+    #[error("batch signature verification failed for {count} signatures")]
+    BatchVerifyFailed { count: usize },
+
+    // ---- transactions ----
+    #[error("unknown robot {robot} (the genesis has {robot_count} robots)")]
+    UnknownRobot { robot: u32, robot_count: u32 },
+    #[error("replayed transaction from robot {robot}: nonce {nonce}, next expected {expected}")]
+    Replay {
+        robot: u32,
+        nonce: u64,
+        expected: u64,
+    },
+    #[error("transaction from robot {robot} skips ahead: nonce {nonce}, next expected {expected}")]
+    FutureNonce {
+        robot: u32,
+        nonce: u64,
+        expected: u64,
+    },
+    #[error("{field} = {value} is out of range (allowed {min}..={max})")]
+    OutOfRange {
+        field: &'static str,
+        value: u64,
+        min: u64,
+        max: u64,
+    },
+    #[error("{field} must be strictly increasing, but {value} follows {previous}")]
+    NotStrictlyIncreasing {
+        field: &'static str,
+        previous: u64,
+        value: u64,
+    },
+    #[error("invalid transaction from robot {robot}: {reason}")]
+    InvalidTx { robot: u32, reason: &'static str },
+    #[error("robot {robot} is both {first} and {second} of one transaction")]
+    SameRobotTwice {
+        robot: u32,
+        first: &'static str,
+        second: &'static str,
+    },
+    #[error("evidence against robot {offender} at height {height} round {round} was already used")]
+    DuplicateEvidence {
+        offender: u32,
+        height: u64,
+        round: u32,
+    },
+    #[error("invalid evidence against robot {offender}: {reason}")]
+    InvalidEvidence { offender: u32, reason: &'static str },
+
+    // ---- blocks ----
+    #[error("block height {block_height} does not follow state height {state_height}")]
+    InvalidBlockHeight {
+        block_height: u64,
+        state_height: u64,
+    },
+    #[error("block parent {block_parent} is not the last block hash {state_last_hash}")]
+    InvalidParent {
+        block_parent: Hash,
+        state_last_hash: Hash,
+    },
+    #[error("block version {found} is not {expected}")]
+    InvalidBlockVersion { found: u8, expected: u8 },
+    #[error("block proposer {proposer} is not a committee member")]
+    ProposerNotInCommittee { proposer: u32 },
+    #[error("block timestamp {block_timestamp} is before the parent's {parent_timestamp}")]
+    TimestampBeforeParent {
+        block_timestamp: u64,
+        parent_timestamp: u64,
+    },
+    #[error("block holds {count} transactions, more than the maximum {max}")]
+    TooManyTxs { count: usize, max: usize },
+    #[error("header tx_root {header} does not match the transactions' merkle root {computed}")]
+    TxRootMismatch { header: Hash, computed: Hash },
+    #[error("header state_root {header} does not match the computed state root {computed}")]
+    StateRootMismatch { header: Hash, computed: Hash },
+    #[error("transaction {index} of block {height} is invalid: {source}")]
+    InvalidBlockTx {
+        height: u64,
+        index: usize,
+        source: Box<LedgerError>,
+    },
+
+    // ---- genesis and config ----
+    #[error("invalid genesis: {reason}")]
+    InvalidGenesis { reason: String },
+    #[error("invalid ledger config: {field} {reason}")]
+    InvalidConfig {
+        field: &'static str,
+        reason: &'static str,
+    },
+
+    // ---- mempool ----
+    #[error("mempool is full ({capacity} transactions)")]
+    MempoolFull { capacity: usize },
+    #[error("transaction {id} is already in the mempool")]
+    DuplicateTx { id: Hash },
+
+    // ---- export ----
+    #[error("export: {reason}")]
+    Export { reason: String },
+    // ---- consensus (engineer L2 owns the variants from here on) ----
+    #[error(
+        "{what}: vote is for height {vote_height} round {vote_round}, expected height {expected_height} round {expected_round}"
+    )]
+    VoteOutOfPlace {
+        what: &'static str,
+        vote_height: u64,
+        vote_round: u32,
+        expected_height: u64,
+        expected_round: u32,
+    },
+    #[error("{what}: voter {voter} is not a member of the committee")]
+    UnknownVoter { what: &'static str, voter: u32 },
+    #[error("{what}: voter {voter} appears twice")]
+    DuplicateVoter { what: &'static str, voter: u32 },
+    #[error("{what}: vote of {voter} is not a precommit for block {expected}")]
+    VoteNotForBlock {
+        what: &'static str,
+        voter: u32,
+        expected: Hash,
+    },
+    #[error("{what}: votes carry power {power} of {total_power}, not more than 2/3")]
+    InsufficientPower {
+        what: &'static str,
+        power: u64,
+        total_power: u64,
+    },
+    #[error("not an equivocation: {reason}")]
+    NotEquivocation { reason: &'static str },
+    #[error("{kind} message of {len} bytes exceeds its maximum {max}")]
+    MessageTooLarge {
+        kind: &'static str,
+        len: usize,
+        max: usize,
+    },
+    #[error("message for team {found} but this node is in team {expected}")]
+    WrongTeam { found: Hash, expected: Hash },
+    #[error(
+        "proposal for height {proposal_height} round {proposal_round} is signed by {signer}, but the leader is {leader}"
+    )]
+    WrongProposer {
+        proposal_height: u64,
+        proposal_round: u32,
+        signer: u32,
+        leader: u32,
+    },
+    #[error("proposal block hash {block} does not match the signed hash {signed}")]
+    ProposalBlockMismatch { block: Hash, signed: Hash },
+    #[error("sync: block at height {block_height} does not follow height {expected_height}")]
+    SyncOutOfOrder {
+        block_height: u64,
+        expected_height: u64,
+    },
+}
+
+/// Shorthand used across the crate.
+pub type Result<T, E = LedgerError> = std::result::Result<T, E>;

@@ -1,1 +1,374 @@
-//! tx: data layer of the ledger (to be written).
+//! Transactions (DESIGN.md section 2): `Observe`, `Assist`, `NavOutcome`, `Evidence`.
+//!
+//! A [`Transaction`] is a per-author `nonce` and a [`TxBody`]. Its author is a field of the body
+//! (the observing robot, the helper, the navigator, the reporter). The author signs the
+//! canonical bytes of the transaction under [`Namespace::Tx`]; an `Assist` is also signed by the
+//! helped robot under [`Namespace::Assist`], so one robot alone cannot inflate the alpha it is
+//! given. A [`SignedTx`] holds the transaction and exactly as many signatures as it has signers,
+//! in signer order. Its id is the blake3 hash of its canonical bytes (signatures included).
+//!
+//! Validation against the state (nonce, known robots, ranges, signatures) is in `state`; this
+//! module only defines, encodes and signs. Robots are numbered by their position in the genesis
+//! (`RobotId`), landmarks by their index in the world (`LandmarkId`).
+
+use crate::codec::{
+    Decode, Encode, Reader, put_list, put_option, put_u8, put_u32, put_u64, put_version,
+};
+use crate::crypto::{Hash, Keypair, Namespace, Signature, sign, signed_message};
+use crate::error::DecodeError;
+use crate::fixed::Quality;
+
+/// A robot: its index in the genesis robot list.
+pub type RobotId = u32;
+/// A landmark: its index in the world's landmark list.
+pub type LandmarkId = u32;
+
+/// Most recognitions one `Observe` may carry.
+pub const MAX_RECOGNITIONS: u32 = 4096;
+/// Most shared landmarks one `Assist` may name.
+pub const MAX_ASSIST_LANDMARKS: u32 = 1024;
+/// Most robots in one navigation chain (and most hop landmarks).
+pub const MAX_CHAIN_LEN: u32 = 64;
+
+/// One recognized landmark with its match quality `q_ik`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Recognition {
+    pub landmark: LandmarkId,
+    pub quality: Quality,
+}
+
+/// Robot `robot`'s current recognitions at logical tick `tick`, sorted by landmark, no repeats.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Observe {
+    pub robot: RobotId,
+    pub tick: u64,
+    pub recognitions: Vec<Recognition>,
+}
+
+/// `helper` shared its view of the common `landmarks` with `helped` (a navigation hand-off).
+/// Signed by both; counts toward `alpha(helped, helper)`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Assist {
+    pub helper: RobotId,
+    pub helped: RobotId,
+    /// The common landmarks shared, sorted, no repeats, at least one.
+    pub landmarks: Vec<LandmarkId>,
+    pub tick: u64,
+}
+
+/// The landmark claim that turned out false: `claimant` said it sees `landmark`, and the
+/// navigator homing to it found it absent or blocked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ContradictedClaim {
+    pub claimant: RobotId,
+    pub landmark: LandmarkId,
+}
+
+/// How a navigation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum NavResult {
+    Reached,
+    /// Failed at hop `hop` (0-based, `hop == chain.len()` is the final hop to the goal),
+    /// naming the contradicted claim when there was one.
+    Failed {
+        hop: u32,
+        contradicted: Option<ContradictedClaim>,
+    },
+}
+
+/// Robot `robot` reached, or failed to reach, landmark `goal` along `chain` (the helpers in
+/// order, not including `robot`), homing along `landmarks[h]` toward `chain[h]`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct NavOutcome {
+    pub robot: RobotId,
+    pub goal: LandmarkId,
+    pub chain: Vec<RobotId>,
+    pub landmarks: Vec<LandmarkId>,
+    pub result: NavResult,
+    pub tick: u64,
+}
+
+impl NavOutcome {
+    pub fn success(&self) -> bool {
+        self.result == NavResult::Reached
+    }
+}
+
+/// The kind of a transaction, with its wire tag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum TxKind {
+    Observe = 1,
+    Assist = 2,
+    NavOutcome = 3,
+    Evidence = 4,
+}
+
+impl TxKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            TxKind::Observe => "Observe",
+            TxKind::Assist => "Assist",
+            TxKind::NavOutcome => "NavOutcome",
+            TxKind::Evidence => "Evidence",
+        }
+    }
+}
+
+/// The content of a transaction.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TxBody {
+    Observe(Observe),
+    Assist(Assist),
+    NavOutcome(NavOutcome),
+}
+
+/// A transaction: a per-author nonce and a body.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Transaction {
+    pub nonce: u64,
+    pub body: TxBody,
+}
+
+impl Transaction {
+    pub fn kind(&self) -> TxKind {
+        match &self.body {
+            TxBody::Observe(_) => TxKind::Observe,
+            TxBody::Assist(_) => TxKind::Assist,
+            TxBody::NavOutcome(_) => TxKind::NavOutcome,
+        }
+    }
+
+    /// The robot whose nonce this transaction uses and who signs it first.
+    pub fn author(&self) -> RobotId {
+        match &self.body {
+            TxBody::Observe(o) => o.robot,
+            TxBody::Assist(a) => a.helper,
+            TxBody::NavOutcome(n) => n.robot,
+        }
+    }
+
+    /// Who must sign, in signature order, and under which namespace.
+    pub fn signers(&self) -> Signers {
+        match &self.body {
+            TxBody::Assist(a) => {
+                Signers::Two([(a.helper, Namespace::Tx), (a.helped, Namespace::Assist)])
+            }
+            _ => Signers::One([(self.author(), Namespace::Tx)]),
+        }
+    }
+
+    /// Signs with the author's key and, for an `Assist`, the helped robot's key. A missing
+    /// co-signer key leaves the transaction with only the author's signature, which validation
+    /// refuses.
+    pub fn sign(self, author: &Keypair, cosigner: Option<&Keypair>) -> SignedTx {
+        let bytes = self.to_bytes();
+        let mut signatures = vec![sign(author, Namespace::Tx, &bytes)];
+        if let (Signers::Two(_), Some(cosigner)) = (self.signers(), cosigner) {
+            signatures.push(sign(cosigner, Namespace::Assist, &bytes));
+        }
+        SignedTx {
+            tx: self,
+            signatures,
+        }
+    }
+}
+
+/// The signers of a transaction (one, or two for `Assist`), as a fixed array.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signers {
+    One([(RobotId, Namespace); 1]),
+    Two([(RobotId, Namespace); 2]),
+}
+
+impl Signers {
+    pub fn as_slice(&self) -> &[(RobotId, Namespace)] {
+        match self {
+            Signers::One(s) => s,
+            Signers::Two(s) => s,
+        }
+    }
+}
+
+/// A transaction with its signatures, one per signer in [`Transaction::signers`] order.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SignedTx {
+    pub tx: Transaction,
+    pub signatures: Vec<Signature>,
+}
+
+impl SignedTx {
+    /// blake3 of the canonical bytes (transaction and signatures).
+    pub fn id(&self) -> Hash {
+        Hash::of(&self.to_bytes())
+    }
+
+    /// For each signer: (robot, namespace, the exact signed bytes `tag || tx bytes`, signature).
+    /// A signature missing from a malformed transaction is left out; validation counts them.
+    pub fn signed_messages(&self) -> Vec<(RobotId, Namespace, Vec<u8>, Signature)> {
+        let bytes = self.tx.to_bytes();
+        self.tx
+            .signers()
+            .as_slice()
+            .iter()
+            .zip(&self.signatures)
+            .map(|((robot, ns), sig)| (*robot, *ns, signed_message(*ns, &bytes), *sig))
+            .collect()
+    }
+}
+
+// ---------------------------------------------------------------- encoding
+
+impl Encode for Recognition {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u32(out, self.landmark);
+        self.quality.encode(out);
+    }
+}
+
+impl Decode for Recognition {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Recognition {
+            landmark: r.u32("recognition landmark")?,
+            quality: Quality::decode(r)?,
+        })
+    }
+}
+
+impl Encode for ContradictedClaim {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u32(out, self.claimant);
+        put_u32(out, self.landmark);
+    }
+}
+
+impl Decode for ContradictedClaim {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(ContradictedClaim {
+            claimant: r.u32("claimant")?,
+            landmark: r.u32("claimed landmark")?,
+        })
+    }
+}
+
+fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
+    match body {
+        TxBody::Observe(o) => {
+            put_u32(out, o.robot);
+            put_u64(out, o.tick);
+            put_list(out, &o.recognitions);
+        }
+        TxBody::Assist(a) => {
+            put_u32(out, a.helper);
+            put_u32(out, a.helped);
+            put_list(out, &a.landmarks);
+            put_u64(out, a.tick);
+        }
+        TxBody::NavOutcome(n) => {
+            put_u32(out, n.robot);
+            put_u32(out, n.goal);
+            put_list(out, &n.chain);
+            put_list(out, &n.landmarks);
+            match n.result {
+                NavResult::Reached => put_u8(out, 0),
+                NavResult::Failed { hop, contradicted } => {
+                    put_u8(out, 1);
+                    put_u32(out, hop);
+                    put_option(out, &contradicted);
+                }
+            }
+            put_u64(out, n.tick);
+        }
+    }
+}
+
+fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
+    Ok(match tag {
+        1 => TxBody::Observe(Observe {
+            robot: r.u32("observe robot")?,
+            tick: r.u64("observe tick")?,
+            recognitions: r.list(MAX_RECOGNITIONS, "recognitions")?,
+        }),
+        2 => TxBody::Assist(Assist {
+            helper: r.u32("assist helper")?,
+            helped: r.u32("assist helped")?,
+            landmarks: r.list(MAX_ASSIST_LANDMARKS, "assist landmarks")?,
+            tick: r.u64("assist tick")?,
+        }),
+        3 => {
+            let robot = r.u32("navoutcome robot")?;
+            let goal = r.u32("navoutcome goal")?;
+            let chain = r.list(MAX_CHAIN_LEN, "navoutcome chain")?;
+            let landmarks = r.list(MAX_CHAIN_LEN, "navoutcome landmarks")?;
+            let result = match r.u8("navoutcome result")? {
+                0 => NavResult::Reached,
+                1 => NavResult::Failed {
+                    hop: r.u32("failed hop")?,
+                    contradicted: r.option("contradicted claim")?,
+                },
+                tag => {
+                    return Err(DecodeError::BadTag {
+                        what: "navoutcome result",
+                        tag,
+                    });
+                }
+            };
+            let tick = r.u64("navoutcome tick")?;
+            TxBody::NavOutcome(NavOutcome {
+                robot,
+                goal,
+                chain,
+                landmarks,
+                result,
+                tick,
+            })
+        }
+        tag => {
+            return Err(DecodeError::BadTag {
+                what: "transaction kind",
+                tag,
+            });
+        }
+    })
+}
+
+impl Encode for Transaction {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_u8(out, self.kind() as u8);
+        put_u64(out, self.nonce);
+        encode_body(&self.body, out);
+    }
+}
+
+impl Decode for Transaction {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("transaction")?;
+        let tag = r.u8("transaction kind")?;
+        let nonce = r.u64("nonce")?;
+        let body = decode_body(tag, r)?;
+        Ok(Transaction { nonce, body })
+    }
+}
+
+impl Encode for SignedTx {
+    fn encode(&self, out: &mut Vec<u8>) {
+        self.tx.encode(out);
+        // The signature count is implied by the kind; a malformed in-memory value with the
+        // wrong count still encodes (and fails validation), keeping `encode` total.
+        for sig in &self.signatures {
+            sig.encode(out);
+        }
+    }
+}
+
+impl Decode for SignedTx {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        let tx = Transaction::decode(r)?;
+        let count = tx.signers().as_slice().len();
+        let mut signatures = Vec::with_capacity(count);
+        for _ in 0..count {
+            signatures.push(Signature::decode(r)?);
+        }
+        Ok(SignedTx { tx, signatures })
+    }
+}
