@@ -1,0 +1,291 @@
+//! Vote tallies for one height: who voted what in each round, and how much power stands behind
+//! each value.
+//!
+//! The keeper is generic over the stored vote `V` (the engine stores signed votes, so that a
+//! certificate or an equivocation proof can be cut straight out of the tally). Voters are
+//! indices into the committee of the height; the engine maps robot ids to indices and checks
+//! signatures before a vote gets here.
+
+use std::collections::BTreeMap;
+
+use crate::crypto::Hash;
+use crate::messages::VoteKind;
+
+/// A block hash, or `None` for a vote for nil.
+pub type VoteValue = Option<Hash>;
+
+/// What happened when a vote was added.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum AddOutcome<V> {
+    /// First vote of this voter for this (round, kind): counted.
+    Counted,
+    /// The same vote again (a duplicate delivery or a rebroadcast): ignored.
+    Duplicate,
+    /// The voter already voted for another value in this (round, kind): not counted; the first
+    /// vote is handed back so that the caller can build an equivocation proof.
+    Conflict(V),
+}
+
+/// The votes of one kind in one round.
+#[derive(Debug, Clone)]
+pub struct KindTally<V> {
+    /// voter index -> (value, the stored vote). First vote wins.
+    by_voter: BTreeMap<u32, (VoteValue, V)>,
+    /// value -> power that voted for it.
+    power_by_value: BTreeMap<VoteValue, u64>,
+    /// power of every counted vote of this kind, whatever the value.
+    power_any: u64,
+}
+
+impl<V> Default for KindTally<V> {
+    fn default() -> Self {
+        KindTally {
+            by_voter: BTreeMap::new(),
+            power_by_value: BTreeMap::new(),
+            power_any: 0,
+        }
+    }
+}
+
+impl<V: Clone> KindTally<V> {
+    fn add(&mut self, voter: u32, power: u64, value: VoteValue, vote: V) -> AddOutcome<V> {
+        if let Some((previous_value, previous_vote)) = self.by_voter.get(&voter) {
+            if *previous_value == value {
+                return AddOutcome::Duplicate;
+            }
+            return AddOutcome::Conflict(previous_vote.clone());
+        }
+        self.by_voter.insert(voter, (value, vote));
+        *self.power_by_value.entry(value).or_insert(0) += power;
+        self.power_any += power;
+        AddOutcome::Counted
+    }
+
+    /// Power that voted for exactly `value`.
+    pub fn power_for(&self, value: &VoteValue) -> u64 {
+        self.power_by_value.get(value).copied().unwrap_or(0)
+    }
+
+    /// Power that voted, whatever for.
+    pub fn power_any(&self) -> u64 {
+        self.power_any
+    }
+
+    /// The block hash (not nil) that holds a quorum, if any. At most one can while faulty power
+    /// is below 1/3, and a keeper that sees two takes the smallest, deterministically.
+    pub fn quorum_block(&self, total_power: u64) -> Option<Hash> {
+        self.power_by_value
+            .iter()
+            .find(|(value, power)| value.is_some() && is_quorum(**power, total_power))
+            .and_then(|(value, _)| *value)
+    }
+
+    /// The stored votes for exactly `value`, in voter order.
+    pub fn votes_for(&self, value: &VoteValue) -> Vec<V> {
+        self.by_voter
+            .values()
+            .filter(|(v, _)| v == value)
+            .map(|(_, vote)| vote.clone())
+            .collect()
+    }
+
+    /// Every stored vote of this kind, in voter order.
+    pub fn all_votes(&self) -> Vec<V> {
+        self.by_voter
+            .values()
+            .map(|(_, vote)| vote.clone())
+            .collect()
+    }
+
+    /// Whether this voter has a vote here.
+    pub fn has_voted(&self, voter: u32) -> bool {
+        self.by_voter.contains_key(&voter)
+    }
+}
+
+/// All votes of one round.
+#[derive(Debug, Clone)]
+pub struct RoundTally<V> {
+    pub prevotes: KindTally<V>,
+    pub precommits: KindTally<V>,
+    /// voter index -> power, for every author of a vote in this round (the round-skip rule).
+    authors: BTreeMap<u32, u64>,
+    author_power: u64,
+}
+
+impl<V> Default for RoundTally<V> {
+    fn default() -> Self {
+        RoundTally {
+            prevotes: KindTally::default(),
+            precommits: KindTally::default(),
+            authors: BTreeMap::new(),
+            author_power: 0,
+        }
+    }
+}
+
+impl<V: Clone> RoundTally<V> {
+    pub fn kind(&self, kind: VoteKind) -> &KindTally<V> {
+        match kind {
+            VoteKind::Prevote => &self.prevotes,
+            VoteKind::Precommit => &self.precommits,
+        }
+    }
+
+    /// Power of the distinct authors of any message in this round.
+    pub fn author_power(&self) -> u64 {
+        self.author_power
+    }
+
+    fn note_author(&mut self, voter: u32, power: u64) {
+        if self.authors.insert(voter, power).is_none() {
+            self.author_power += power;
+        }
+    }
+}
+
+/// Votes of every round of one height. Rounds are bounded by the engine (it drops votes for
+/// rounds too far ahead, see `consensus::MAX_ROUNDS_AHEAD`).
+#[derive(Debug, Clone)]
+pub struct VoteKeeper<V> {
+    rounds: BTreeMap<u32, RoundTally<V>>,
+}
+
+impl<V> Default for VoteKeeper<V> {
+    fn default() -> Self {
+        VoteKeeper {
+            rounds: BTreeMap::new(),
+        }
+    }
+}
+
+impl<V: Clone> VoteKeeper<V> {
+    /// Add one (already signature-checked) vote.
+    pub fn add(
+        &mut self,
+        round: u32,
+        kind: VoteKind,
+        voter: u32,
+        power: u64,
+        value: VoteValue,
+        vote: V,
+    ) -> AddOutcome<V> {
+        let tally = self.rounds.entry(round).or_default();
+        let outcome = match kind {
+            VoteKind::Prevote => tally.prevotes.add(voter, power, value, vote),
+            VoteKind::Precommit => tally.precommits.add(voter, power, value, vote),
+        };
+        if matches!(outcome, AddOutcome::Counted) {
+            tally.note_author(voter, power);
+        }
+        outcome
+    }
+
+    /// Record that `voter` sent some message (a proposal) in `round`, for the round-skip rule.
+    pub fn note_author(&mut self, round: u32, voter: u32, power: u64) {
+        self.rounds
+            .entry(round)
+            .or_default()
+            .note_author(voter, power);
+    }
+
+    pub fn round(&self, round: u32) -> Option<&RoundTally<V>> {
+        self.rounds.get(&round)
+    }
+
+    /// Rounds that hold any message, in increasing order.
+    pub fn rounds(&self) -> impl Iterator<Item = (&u32, &RoundTally<V>)> {
+        self.rounds.iter()
+    }
+
+    /// Power that voted `kind` for `value` in `round`.
+    pub fn power_for(&self, round: u32, kind: VoteKind, value: &VoteValue) -> u64 {
+        self.rounds
+            .get(&round)
+            .map(|t| t.kind(kind).power_for(value))
+            .unwrap_or(0)
+    }
+
+    /// Power that voted `kind` in `round`, whatever for.
+    pub fn power_any(&self, round: u32, kind: VoteKind) -> u64 {
+        self.rounds
+            .get(&round)
+            .map(|t| t.kind(kind).power_any())
+            .unwrap_or(0)
+    }
+}
+
+/// More than 2/3 of the total power: `3 * power > 2 * total`. Written in u128 so that it cannot
+/// overflow whatever the stakes.
+pub fn is_quorum(power: u64, total_power: u64) -> bool {
+    3 * u128::from(power) > 2 * u128::from(total_power)
+}
+
+/// More than 1/3 of the total power: at least one honest member is among them.
+pub fn is_one_third(power: u64, total_power: u64) -> bool {
+    3 * u128::from(power) > u128::from(total_power)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quorum_needs_strictly_more_than_two_thirds() {
+        // Exactly 2/3 is not enough, one unit more is.
+        assert!(!is_quorum(2, 3));
+        assert!(is_quorum(3, 4));
+        assert!(!is_quorum(66, 99));
+        assert!(is_quorum(67, 99));
+        assert!(!is_one_third(1, 3));
+        assert!(is_one_third(2, 4));
+        assert!(is_quorum(u64::MAX, u64::MAX));
+    }
+
+    #[test]
+    fn first_vote_wins_and_a_conflict_hands_back_the_first() {
+        // A second, different vote of one voter is reported as a conflict and not counted.
+        let mut keeper: VoteKeeper<&'static str> = VoteKeeper::default();
+        let a = Some(Hash([1u8; 32]));
+        let b = Some(Hash([2u8; 32]));
+        assert_eq!(
+            keeper.add(0, VoteKind::Prevote, 7, 10, a, "first"),
+            AddOutcome::Counted
+        );
+        assert_eq!(
+            keeper.add(0, VoteKind::Prevote, 7, 10, a, "again"),
+            AddOutcome::Duplicate
+        );
+        assert_eq!(
+            keeper.add(0, VoteKind::Prevote, 7, 10, b, "second"),
+            AddOutcome::Conflict("first")
+        );
+        assert_eq!(keeper.power_for(0, VoteKind::Prevote, &a), 10);
+        assert_eq!(keeper.power_for(0, VoteKind::Prevote, &b), 0);
+        assert_eq!(keeper.power_any(0, VoteKind::Prevote), 10);
+        // A precommit of the same voter is a different kind, not a conflict.
+        assert_eq!(
+            keeper.add(0, VoteKind::Precommit, 7, 10, b, "pc"),
+            AddOutcome::Counted
+        );
+        assert_eq!(keeper.round(0).map(|r| r.author_power()), Some(10));
+    }
+
+    #[test]
+    fn quorum_block_ignores_nil() {
+        // A nil quorum is not a block quorum.
+        let mut keeper: VoteKeeper<()> = VoteKeeper::default();
+        for voter in 0..3 {
+            keeper.add(1, VoteKind::Precommit, voter, 1, None, ());
+        }
+        let round = keeper.round(1).map(|r| r.precommits.quorum_block(4));
+        assert_eq!(round, Some(None));
+        keeper.add(1, VoteKind::Prevote, 0, 1, Some(Hash([9; 32])), ());
+        keeper.add(1, VoteKind::Prevote, 1, 1, Some(Hash([9; 32])), ());
+        keeper.add(1, VoteKind::Prevote, 2, 1, Some(Hash([9; 32])), ());
+        assert_eq!(
+            keeper.round(1).and_then(|r| r.prevotes.quorum_block(4)),
+            Some(Hash([9; 32]))
+        );
+    }
+}
