@@ -1,0 +1,440 @@
+//! Fast eqs. (2) and (3): pick the cheapest way to get exactly the outputs asked for.
+//!
+//! Write `S = Q D Q^T`, so `C(r_i, r_j) = W_i S_ij` and `N_i = W_i sum_{j != i} alpha_ij S_ij`.
+//!
+//! - **Column sums** (alpha = [`Alpha::OffDiagonalOnes`], navigability only): `sum_{j != i}
+//!   S_ij = sum_k d_k q_ik (t_k - q_ik)` with `t_k = sum_j q_jk`. That is O(nnz) work, no pair
+//!   is ever formed.
+//! - **Sparse**: an inverted index landmark -> robots. Row i of `S` is built by scattering,
+//!   for each landmark robot i sees, the products with every other robot that sees it. Work is
+//!   the number of (i, j, k) co-recognitions, rows in parallel.
+//! - **Dense**: `S = (Q D) Q^T` as a blocked matrix product over dense rows, computing each
+//!   pair once (symmetry). Work n^2 m / 2, but at streaming speed; it wins when most entries of
+//!   `Q` are non-zero. Common-landmark counts come from popcounts of row bitsets.
+//!
+//! [`score`] chooses by alpha, the outputs and the density of `Q` ([`DENSE_DENSITY_MIN`]).
+//! The choice depends only on the input, and every path sums in a fixed order per row, so the
+//! result is bit-identical for any thread count (see the module docs of `scoring`).
+
+use rayon::prelude::*;
+
+use super::{Alpha, Outputs, ScoreInput, Scores};
+use crate::ids::RobotId;
+
+/// Density of `Q` from which the dense path beats the sparse one (measured by
+/// `cargo bench -p navchain-core --bench scoring`, see docs/benchmarks/scoring.md).
+pub const DENSE_DENSITY_MIN: f64 = 0.35;
+
+/// The dense path keeps a full n x n matrix; above this many robots it is never chosen.
+pub const DENSE_ROBOTS_MAX: usize = 8192;
+
+/// How to compute; [`Strategy::Auto`] is what [`score`] uses. The others exist so tests and
+/// benchmarks can pin a path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    Auto,
+    ColumnSums,
+    Sparse,
+    Dense,
+}
+
+/// Eqs. (1)-(3) with the outputs asked for, by the cheapest path.
+pub fn score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
+    score_with(input, outputs, Strategy::Auto)
+}
+
+/// The path [`score`] takes for this input and these outputs.
+pub fn choose(input: &ScoreInput<'_>, outputs: Outputs) -> Strategy {
+    let pairs = outputs.common_landmarks || outputs.consensus;
+    if !pairs && matches!(input.alpha(), Alpha::OffDiagonalOnes) {
+        Strategy::ColumnSums
+    } else if input.robots() <= DENSE_ROBOTS_MAX
+        && input.recognitions().density() >= DENSE_DENSITY_MIN
+    {
+        Strategy::Dense
+    } else {
+        Strategy::Sparse
+    }
+}
+
+/// Like [`score`] with a pinned path. [`Strategy::ColumnSums`] only applies to
+/// [`Alpha::OffDiagonalOnes`] without pair outputs; otherwise it falls back to sparse.
+pub fn score_with(input: &ScoreInput<'_>, outputs: Outputs, strategy: Strategy) -> Scores {
+    let pairs = outputs.common_landmarks || outputs.consensus;
+    let strategy = match strategy {
+        Strategy::Auto => choose(input, outputs),
+        Strategy::ColumnSums if pairs || !matches!(input.alpha(), Alpha::OffDiagonalOnes) => {
+            Strategy::Sparse
+        }
+        other => other,
+    };
+    match strategy {
+        Strategy::ColumnSums => Scores {
+            stake_weight: input.stake_weight().to_vec(),
+            common_landmarks: None,
+            consensus: None,
+            navigability: column_sums_navigability(input),
+        },
+        Strategy::Dense => dense::score(input, outputs),
+        Strategy::Sparse | Strategy::Auto => sparse_score(input, outputs),
+    }
+}
+
+/// `N_i = W_i sum_k d_k q_ik (t_k - q_ik)`, for alpha = 1 off the diagonal.
+fn column_sums_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
+    let rec = input.recognitions();
+    // t_k summed over robots in robot order: one thread per landmark chunk would need the
+    // transpose; a single pass in row order gives the same fixed order and is O(nnz).
+    let mut totals = vec![0.0; rec.landmarks()];
+    for row in rec.rows() {
+        for &(l, q) in row {
+            if let Some(t) = totals.get_mut(l.index()) {
+                *t += q;
+            }
+        }
+    }
+    let d = input.distinctiveness();
+    rec.rows()
+        .par_iter()
+        .zip(input.stake_weight().par_iter())
+        .map(|(row, &w)| {
+            let mut sum = 0.0;
+            for &(l, q) in row {
+                let k = l.index();
+                let others = totals.get(k).copied().unwrap_or(0.0) - q;
+                sum += d.get(k).copied().unwrap_or(0.0) * q * others;
+            }
+            w * sum
+        })
+        .collect()
+}
+
+/// One robot's results on the sparse path.
+struct RowResult {
+    common: Option<Vec<u32>>,
+    consensus: Option<Vec<f64>>,
+    navigability: f64,
+}
+
+/// Per-thread work space for one row of `S`: sums, counts, and which entries were touched.
+struct Scratch {
+    sum: Vec<f64>,
+    count: Vec<u32>,
+    touched: Vec<u32>,
+}
+
+impl Scratch {
+    fn new(n: usize) -> Self {
+        Scratch {
+            sum: vec![0.0; n],
+            count: vec![0; n],
+            touched: Vec::new(),
+        }
+    }
+
+    /// Fills row i of `S` (and the common counts) from the inverted index, diagonal excluded.
+    /// Landmarks in row order, robots in index order: a fixed summation order.
+    fn fill(&mut self, input: &ScoreInput<'_>, index: &[Vec<(RobotId, f64)>], i: usize) {
+        let d = input.distinctiveness();
+        for &(l, qi) in input.recognitions().row(i) {
+            let k = l.index();
+            let dq = d.get(k).copied().unwrap_or(0.0) * qi;
+            for &(j, qj) in index.get(k).map_or(&[][..], Vec::as_slice) {
+                let j = j.index();
+                if j == i {
+                    continue;
+                }
+                if let (Some(s), Some(c)) = (self.sum.get_mut(j), self.count.get_mut(j)) {
+                    if *c == 0 {
+                        self.touched.push(j as u32);
+                    }
+                    *s += dq * qj;
+                    *c += 1;
+                }
+            }
+        }
+    }
+
+    fn clear(&mut self) {
+        for &j in &self.touched {
+            if let (Some(s), Some(c)) =
+                (self.sum.get_mut(j as usize), self.count.get_mut(j as usize))
+            {
+                *s = 0.0;
+                *c = 0;
+            }
+        }
+        self.touched.clear();
+    }
+}
+
+/// `sum_{j != i} alpha_ij S_ij` over the touched entries of a filled scratch row.
+fn weighted_row_sum(alpha: &Alpha, i: usize, scratch: &Scratch) -> f64 {
+    match alpha {
+        Alpha::Sparse(rows) => {
+            let mut total = 0.0;
+            for &(j, a) in rows.get(i).map_or(&[][..], Vec::as_slice) {
+                if j.index() != i {
+                    total += a * scratch.sum.get(j.index()).copied().unwrap_or(0.0);
+                }
+            }
+            total
+        }
+        _ => {
+            let mut total = 0.0;
+            for &j in &scratch.touched {
+                let j = j as usize;
+                total += alpha.get(i, j) * scratch.sum.get(j).copied().unwrap_or(0.0);
+            }
+            total
+        }
+    }
+}
+
+fn sparse_score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
+    let n = input.robots();
+    let index = input.recognitions().by_landmark();
+    let rows: Vec<RowResult> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || Scratch::new(n),
+            |scratch, i| {
+                scratch.fill(input, &index, i);
+                let w = input.stake_weight().get(i).copied().unwrap_or(0.0);
+                let navigability = w * weighted_row_sum(input.alpha(), i, scratch);
+                let common = outputs.common_landmarks.then(|| scratch.count.clone());
+                let consensus = outputs
+                    .consensus
+                    .then(|| scratch.sum.iter().map(|s| w * s).collect());
+                scratch.clear();
+                RowResult {
+                    common,
+                    consensus,
+                    navigability,
+                }
+            },
+        )
+        .collect();
+    collect_rows(input, rows, outputs)
+}
+
+fn collect_rows(input: &ScoreInput<'_>, rows: Vec<RowResult>, outputs: Outputs) -> Scores {
+    let n = rows.len();
+    let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
+    let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
+    let mut navigability = Vec::with_capacity(n);
+    for row in rows {
+        if let (Some(all), Some(r)) = (common.as_mut(), row.common) {
+            all.push(r);
+        }
+        if let (Some(all), Some(r)) = (consensus.as_mut(), row.consensus) {
+            all.push(r);
+        }
+        navigability.push(row.navigability);
+    }
+    Scores {
+        stake_weight: input.stake_weight().to_vec(),
+        common_landmarks: common,
+        consensus,
+        navigability,
+    }
+}
+
+/// One robot's partners on the common-landmark graph: robot j, the number of common
+/// landmarks, and `C(r_i, r_j)` (eq. 2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SharedPair {
+    pub other: RobotId,
+    pub common_landmarks: u32,
+    pub consensus: f64,
+}
+
+/// For each robot, the robots it shares at least one landmark with, sorted by robot, with
+/// the pair's common count and consensus score. Memory O(pairs), unlike the n x n matrices;
+/// this is the edge list of the common-landmark graph.
+pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
+    let n = input.robots();
+    let index = input.recognitions().by_landmark();
+    (0..n)
+        .into_par_iter()
+        .map_init(
+            || Scratch::new(n),
+            |scratch, i| {
+                scratch.fill(input, &index, i);
+                let w = input.stake_weight().get(i).copied().unwrap_or(0.0);
+                let mut touched = scratch.touched.clone();
+                touched.sort_unstable();
+                let pairs = touched
+                    .iter()
+                    .map(|&j| SharedPair {
+                        other: RobotId(j),
+                        common_landmarks: scratch.count.get(j as usize).copied().unwrap_or(0),
+                        consensus: w * scratch.sum.get(j as usize).copied().unwrap_or(0.0),
+                    })
+                    .collect();
+                scratch.clear();
+                pairs
+            },
+        )
+        .collect()
+}
+
+mod dense {
+    //! `S = (Q D) Q^T` over dense rows, upper triangle only, mirrored.
+
+    use rayon::prelude::*;
+
+    use super::super::{Outputs, ScoreInput, Scores};
+
+    /// Landmarks per k-block: a block of 4 rows of `Q D` and one row of `Q` stay in L1.
+    const K_BLOCK: usize = 512;
+    /// Rows of `Q D` computed together against each row of `Q`.
+    const I_BLOCK: usize = 4;
+    /// Independent accumulators per dot product, so the loop vectorizes without reordering
+    /// a sum at run time: lane l always adds entries k = l mod LANES, then lanes are added in
+    /// order. Fixed order, hence deterministic.
+    const LANES: usize = 4;
+
+    pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
+        let n = input.robots();
+        let m = input.landmarks();
+        let rec = input.recognitions();
+        let d = input.distinctiveness();
+        // Rows padded to a multiple of LANES so the kernel has no tail.
+        let stride = m.div_ceil(LANES) * LANES;
+        let mut q = vec![0.0; n * stride];
+        let mut qd = vec![0.0; n * stride];
+        for (i, row) in rec.rows().iter().enumerate() {
+            for &(l, v) in row {
+                let k = l.index();
+                if let (Some(a), Some(b)) = (q.get_mut(i * stride + k), qd.get_mut(i * stride + k))
+                {
+                    *a = v;
+                    *b = d.get(k).copied().unwrap_or(0.0) * v;
+                }
+            }
+        }
+        // Upper triangle S_ij, j > i, one block of I_BLOCK rows per task.
+        let blocks: Vec<Vec<Vec<f64>>> = (0..n.div_ceil(I_BLOCK))
+            .into_par_iter()
+            .map(|b| upper_rows(&qd, &q, stride, n, b * I_BLOCK, ((b + 1) * I_BLOCK).min(n)))
+            .collect();
+        let mut s = vec![0.0; n * n];
+        for (b, block) in blocks.into_iter().enumerate() {
+            for (r, row) in block.into_iter().enumerate() {
+                let i = b * I_BLOCK + r;
+                for (offset, v) in row.into_iter().enumerate() {
+                    let j = i + 1 + offset;
+                    if let Some(x) = s.get_mut(i * n + j) {
+                        *x = v;
+                    }
+                    if let Some(x) = s.get_mut(j * n + i) {
+                        *x = v;
+                    }
+                }
+            }
+        }
+        let w = input.stake_weight();
+        let alpha = input.alpha();
+        let navigability: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let row = s.get(i * n..(i + 1) * n).unwrap_or(&[]);
+                let mut total = 0.0;
+                for (j, &v) in row.iter().enumerate() {
+                    if j != i && v != 0.0 {
+                        total += alpha.get(i, j) * v;
+                    }
+                }
+                w.get(i).copied().unwrap_or(0.0) * total
+            })
+            .collect();
+        let consensus = outputs.consensus.then(|| {
+            (0..n)
+                .map(|i| {
+                    let wi = w.get(i).copied().unwrap_or(0.0);
+                    s.get(i * n..(i + 1) * n)
+                        .unwrap_or(&[])
+                        .iter()
+                        .map(|v| wi * v)
+                        .collect()
+                })
+                .collect()
+        });
+        let common_landmarks = outputs.common_landmarks.then(|| common_counts(input));
+        Scores {
+            stake_weight: w.to_vec(),
+            common_landmarks,
+            consensus,
+            navigability,
+        }
+    }
+
+    /// Rows `lo..hi` of the strict upper triangle: for each i, `S_ij` for j in i+1..n.
+    fn upper_rows(
+        qd: &[f64],
+        q: &[f64],
+        stride: usize,
+        n: usize,
+        lo: usize,
+        hi: usize,
+    ) -> Vec<Vec<f64>> {
+        let mut out: Vec<Vec<f64>> = (lo..hi).map(|i| vec![0.0; n - i - 1]).collect();
+        let mut k0 = 0;
+        while k0 < stride {
+            let k1 = (k0 + K_BLOCK).min(stride);
+            for j in lo + 1..n {
+                let qj = q.get(j * stride + k0..j * stride + k1).unwrap_or(&[]);
+                for (r, i) in (lo..hi.min(j)).enumerate() {
+                    let a = qd.get(i * stride + k0..i * stride + k1).unwrap_or(&[]);
+                    if let Some(slot) = out.get_mut(r).and_then(|row| row.get_mut(j - i - 1)) {
+                        *slot += dot(a, qj);
+                    }
+                }
+            }
+            k0 = k1;
+        }
+        out
+    }
+
+    /// Dot product with LANES fixed accumulators (slices have a length multiple of LANES).
+    fn dot(a: &[f64], b: &[f64]) -> f64 {
+        let mut acc = [0.0; LANES];
+        for (ca, cb) in a.chunks_exact(LANES).zip(b.chunks_exact(LANES)) {
+            for l in 0..LANES {
+                acc[l] += ca[l] * cb[l];
+            }
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// Common-landmark counts from row bitsets: popcount of the AND of two rows.
+    fn common_counts(input: &ScoreInput<'_>) -> Vec<Vec<u32>> {
+        let n = input.robots();
+        let words = input.landmarks().div_ceil(64);
+        let mut bits = vec![0u64; n * words];
+        for (i, row) in input.recognitions().rows().iter().enumerate() {
+            for &(l, _) in row {
+                let k = l.index();
+                if let Some(w) = bits.get_mut(i * words + k / 64) {
+                    *w |= 1 << (k % 64);
+                }
+            }
+        }
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let bi = bits.get(i * words..(i + 1) * words).unwrap_or(&[]);
+                (0..n)
+                    .map(|j| {
+                        if i == j {
+                            return 0;
+                        }
+                        let bj = bits.get(j * words..(j + 1) * words).unwrap_or(&[]);
+                        bi.iter().zip(bj).map(|(x, y)| (x & y).count_ones()).sum()
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}

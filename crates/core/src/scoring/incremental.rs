@@ -1,0 +1,251 @@
+//! Navigability kept up to date while robots change what they recognize.
+//!
+//! The scorer holds, for every robot, `U_i = sum_{j != i} sum_k alpha_ij d_k q_ik q_jk`, so
+//! `N_i = W_i U_i` (eqs. 2 and 3). When robot c changes its recognition of landmark k, only
+//! the terms with c and k change: the scorer subtracts the old ones and adds the new ones, for
+//! every robot j that sees k, using an inverted index landmark -> robots. An update therefore
+//! costs O(sum over changed entries of the robots that see that landmark), independent of the
+//! rest of the team; unchanged entries of a changed row cost nothing.
+//!
+//! Exactness: each term is rounded once to a fixed-point integer (scale 2^-62, see
+//! [`FIXED_SCALE`]) and the sums are `i128`. Integer sums are exact and order-free, so adding
+//! and later removing a term leaves no drift, and after any sequence of updates `U` is
+//! bit-identical to a scorer built fresh from the final recognitions. Against the
+//! floating-point [`super::fast`] path it differs by at most 2^-62 per term (relative error
+//! ~1e-18 for qualities near 1; terms below 2^-62 ~ 2e-19 vanish).
+
+use rayon::prelude::*;
+
+use super::{Alpha, ScoreInput, stake_weight};
+use crate::error::{CoreError, Result};
+use crate::ids::{LandmarkId, RobotId};
+use crate::recognition::{Recognition, normalize_row};
+
+/// Fixed-point scale of one term: `term_fixed = floor(term * 2^62)`. Terms are in [0, 1], so a
+/// term fits an i64 and n m terms fit the i128 sums with a margin of 2^60.
+pub const FIXED_SCALE: f64 = 4_611_686_018_427_387_904.0;
+
+/// Keeps `N` current under row changes; see the module docs.
+#[derive(Clone, Debug)]
+pub struct IncrementalScorer {
+    stake_weight: Vec<f64>,
+    distinctiveness: Vec<f64>,
+    alpha: Alpha,
+    rows: Vec<Vec<Recognition>>,
+    /// For each landmark, the robots that see it with their quality, sorted by robot.
+    index: Vec<Vec<(RobotId, f64)>>,
+    /// `U_i` in units of 2^-62.
+    sums: Vec<i128>,
+    navigability: Vec<f64>,
+}
+
+/// One term `alpha_ij d_k q_ik q_jk` in fixed point. The same (i, j, k, q) always gives the
+/// same integer, which is what makes removal exact.
+fn term(alpha_ij: f64, d_k: f64, q_ik: f64, q_jk: f64) -> i128 {
+    i128::from((alpha_ij * (d_k * (q_ik * q_jk)) * FIXED_SCALE) as i64)
+}
+
+fn to_float(sum: i128) -> f64 {
+    sum as f64 / FIXED_SCALE
+}
+
+impl IncrementalScorer {
+    /// Builds the sums from scratch: O(sum_k (robots seeing k)^2).
+    pub fn new(input: &ScoreInput<'_>) -> Self {
+        let n = input.robots();
+        let mut scorer = IncrementalScorer {
+            stake_weight: input.stake_weight().to_vec(),
+            distinctiveness: input.distinctiveness().to_vec(),
+            alpha: input.alpha().clone(),
+            rows: input.recognitions().rows().to_vec(),
+            index: input.recognitions().by_landmark(),
+            sums: vec![0; n],
+            navigability: vec![0.0; n],
+        };
+        // Each robot's sum is independent; integer sums make the thread split irrelevant.
+        let sums: Vec<i128> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut sum = 0;
+                for &(l, qi) in scorer.rows.get(i).map_or(&[][..], Vec::as_slice) {
+                    let k = l.index();
+                    let d = scorer.distinctiveness.get(k).copied().unwrap_or(0.0);
+                    for &(j, qj) in scorer.index.get(k).map_or(&[][..], Vec::as_slice) {
+                        if j.index() != i {
+                            sum += term(scorer.alpha.get(i, j.index()), d, qi, qj);
+                        }
+                    }
+                }
+                sum
+            })
+            .collect();
+        scorer.sums = sums;
+        scorer.refresh_all();
+        scorer
+    }
+
+    /// Eq. (3), `N(r_i)`, for the current recognitions and stakes.
+    pub fn navigability(&self) -> &[f64] {
+        &self.navigability
+    }
+
+    /// Eq. (1) for the current stakes.
+    pub fn stake_weight(&self) -> &[f64] {
+        &self.stake_weight
+    }
+
+    /// Robot i's current row.
+    pub fn row(&self, robot: usize) -> &[Recognition] {
+        self.rows.get(robot).map_or(&[], Vec::as_slice)
+    }
+
+    /// New stakes: W changes for everyone, so N is rescaled in O(n).
+    pub fn set_stakes(&mut self, stakes: &[f64]) -> Result<()> {
+        if stakes.len() != self.rows.len() {
+            return Err(CoreError::LengthMismatch {
+                field: "stakes".to_string(),
+                len: stakes.len(),
+                expected: self.rows.len(),
+            });
+        }
+        self.stake_weight = stake_weight(stakes)?;
+        self.refresh_all();
+        Ok(())
+    }
+
+    /// Replaces the rows of the listed robots (validated first: on an error nothing changes)
+    /// and updates N. A robot listed twice gets its last row.
+    pub fn update(&mut self, changed: &[(RobotId, Vec<(LandmarkId, f64)>)]) -> Result<()> {
+        let robots = self.rows.len();
+        let landmarks = self.index.len();
+        let mut rows = Vec::with_capacity(changed.len());
+        for (robot, row) in changed {
+            if robot.index() >= robots {
+                return Err(CoreError::RobotOutOfRange {
+                    robot: robot.index(),
+                    robots,
+                });
+            }
+            rows.push((
+                *robot,
+                normalize_row(robot.index(), landmarks, row.clone())?,
+            ));
+        }
+        let mut touched = Vec::new();
+        for (robot, row) in rows {
+            self.replace_row(robot, row, &mut touched);
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        for i in touched {
+            self.refresh(i);
+        }
+        Ok(())
+    }
+
+    /// Applies one validated, sorted row: walks old and new rows together by landmark and
+    /// moves only the entries whose quality changed.
+    fn replace_row(&mut self, robot: RobotId, new: Vec<Recognition>, touched: &mut Vec<usize>) {
+        let c = robot.index();
+        let old = self.rows.get(c).cloned().unwrap_or_default();
+        touched.push(c);
+        let (mut a, mut b) = (0, 0);
+        loop {
+            let (o, n) = (old.get(a), new.get(b));
+            let (k, q_old, q_new) = match (o, n) {
+                (None, None) => break,
+                (Some(&(lo, qo)), Some(&(ln, qn))) if lo == ln => {
+                    a += 1;
+                    b += 1;
+                    (lo, qo, qn)
+                }
+                (Some(&(lo, qo)), Some(&(ln, _))) if lo < ln => {
+                    a += 1;
+                    (lo, qo, 0.0)
+                }
+                (Some(&(lo, qo)), None) => {
+                    a += 1;
+                    (lo, qo, 0.0)
+                }
+                (_, Some(&(ln, qn))) => {
+                    b += 1;
+                    (ln, 0.0, qn)
+                }
+            };
+            if q_old.to_bits() != q_new.to_bits() {
+                self.change_entry(robot, k, q_old, q_new, touched);
+            }
+        }
+        if let Some(slot) = self.rows.get_mut(c) {
+            *slot = new;
+        }
+    }
+
+    /// Robot c's quality for landmark k goes from `q_old` to `q_new` (0 = not seen).
+    fn change_entry(
+        &mut self,
+        robot: RobotId,
+        landmark: LandmarkId,
+        q_old: f64,
+        q_new: f64,
+        touched: &mut Vec<usize>,
+    ) {
+        let c = robot.index();
+        let k = landmark.index();
+        let d = self.distinctiveness.get(k).copied().unwrap_or(0.0);
+        let Some(viewers) = self.index.get_mut(k) else {
+            return;
+        };
+        let mut delta_c: i128 = 0;
+        for &(j, qj) in viewers.iter() {
+            let jx = j.index();
+            if jx == c {
+                continue;
+            }
+            let a_cj = self.alpha.get(c, jx);
+            let a_jc = self.alpha.get(jx, c);
+            let mut delta_j: i128 = 0;
+            if q_old > 0.0 {
+                delta_c -= term(a_cj, d, q_old, qj);
+                delta_j -= term(a_jc, d, qj, q_old);
+            }
+            if q_new > 0.0 {
+                delta_c += term(a_cj, d, q_new, qj);
+                delta_j += term(a_jc, d, qj, q_new);
+            }
+            if let Some(s) = self.sums.get_mut(jx) {
+                *s += delta_j;
+            }
+            touched.push(jx);
+        }
+        if let Some(s) = self.sums.get_mut(c) {
+            *s += delta_c;
+        }
+        match viewers.binary_search_by_key(&robot, |(r, _)| *r) {
+            Ok(pos) if q_new > 0.0 => {
+                if let Some(e) = viewers.get_mut(pos) {
+                    e.1 = q_new;
+                }
+            }
+            Ok(pos) => {
+                viewers.remove(pos);
+            }
+            Err(pos) if q_new > 0.0 => viewers.insert(pos, (robot, q_new)),
+            Err(_) => {}
+        }
+    }
+
+    fn refresh(&mut self, i: usize) {
+        let w = self.stake_weight.get(i).copied().unwrap_or(0.0);
+        let u = self.sums.get(i).copied().unwrap_or(0);
+        if let Some(n) = self.navigability.get_mut(i) {
+            *n = w * to_float(u);
+        }
+    }
+
+    fn refresh_all(&mut self) {
+        for i in 0..self.navigability.len() {
+            self.refresh(i);
+        }
+    }
+}
