@@ -1,0 +1,779 @@
+//! The redb-backed store: one atomic write transaction per finalized block, a checksum on every
+//! record, and a full verification when the store is opened.
+
+use std::path::{Path, PathBuf};
+
+use redb::{Database, ReadableTable, ReadableTableMetadata, StorageBackend, TableDefinition};
+
+use crate::error::StoreError;
+use crate::record;
+
+/// Finalized blocks by height. Payload: `hash || parent || block bytes`.
+const BLOCKS: TableDefinition<u64, &[u8]> = TableDefinition::new("blocks");
+/// Commit certificates by height (the ledger's encoding, opaque here).
+const CERTIFICATES: TableDefinition<u64, &[u8]> = TableDefinition::new("certificates");
+/// State snapshots by height; only the newest `SNAPSHOTS_RETAINED` are kept.
+const SNAPSHOTS: TableDefinition<u64, &[u8]> = TableDefinition::new("snapshots");
+/// Format version, anchor, tip and the host's consensus record.
+const META: TableDefinition<&str, &[u8]> = TableDefinition::new("meta");
+
+const META_FORMAT: &str = "format";
+const META_ANCHOR: &str = "anchor";
+const META_TIP: &str = "tip";
+const META_CONSENSUS: &str = "consensus";
+
+/// Version of the table layout. A store of another version is refused, never migrated in place.
+pub const STORE_FORMAT_VERSION: u32 = 1;
+
+/// How many state snapshots are kept (the newest ones). Older snapshots are deleted in the same
+/// transaction that adds a new one, so the file does not grow with the state size times height.
+pub const SNAPSHOTS_RETAINED: u64 = 8;
+
+/// Largest payload of one record (block, certificate, snapshot or consensus record).
+pub const MAX_RECORD_PAYLOAD_BYTES: usize = 64 * 1024 * 1024;
+
+/// Bytes of a block hash.
+pub const HASH_BYTES: usize = 32;
+
+/// A block hash.
+pub type Hash = [u8; HASH_BYTES];
+
+/// A (height, hash) point of the chain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Link {
+    pub height: u64,
+    pub hash: Hash,
+}
+
+/// Everything written for one finalized block, in one atomic transaction.
+#[derive(Debug, Clone, Copy)]
+pub struct Finalized<'a> {
+    pub height: u64,
+    pub hash: Hash,
+    pub parent: Hash,
+    pub block: &'a [u8],
+    pub certificate: &'a [u8],
+    pub state: &'a [u8],
+}
+
+/// A block as read back (checksum verified).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StoredBlock {
+    pub height: u64,
+    pub hash: Hash,
+    pub parent: Hash,
+    pub bytes: Vec<u8>,
+}
+
+/// What `verify` checked.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct VerifyReport {
+    pub anchor: Link,
+    pub tip: Link,
+    pub blocks: u64,
+    pub certificates: u64,
+    pub snapshots: u64,
+}
+
+/// An open store. Writes go through `&mut self`; a failed write poisons the handle.
+#[derive(Debug)]
+pub struct Store {
+    db: Database,
+    path: PathBuf,
+    anchor: Link,
+    tip: Link,
+    poisoned: Option<String>,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn db_error<E: std::fmt::Display>(path: &Path, action: &'static str) -> impl Fn(E) -> StoreError {
+    let path = path.to_path_buf();
+    move |error| StoreError::Database {
+        path: path.clone(),
+        action,
+        message: error.to_string(),
+    }
+}
+
+fn encode_link(link: &Link) -> Vec<u8> {
+    let mut out = Vec::with_capacity(8 + HASH_BYTES);
+    out.extend_from_slice(&link.height.to_le_bytes());
+    out.extend_from_slice(&link.hash);
+    out
+}
+
+fn decode_link(bytes: &[u8]) -> Option<Link> {
+    if bytes.len() != 8 + HASH_BYTES {
+        return None;
+    }
+    let height = u64::from_le_bytes(bytes[..8].try_into().ok()?);
+    let hash = bytes[8..].try_into().ok()?;
+    Some(Link { height, hash })
+}
+
+fn decode_block(height: u64, payload: &[u8]) -> Option<StoredBlock> {
+    if payload.len() < 2 * HASH_BYTES {
+        return None;
+    }
+    Some(StoredBlock {
+        height,
+        hash: payload[..HASH_BYTES].try_into().ok()?,
+        parent: payload[HASH_BYTES..2 * HASH_BYTES].try_into().ok()?,
+        bytes: payload[2 * HASH_BYTES..].to_vec(),
+    })
+}
+
+/// The redb file header magic (redb 2, file formats 2 and 3).
+const REDB_MAGIC: [u8; 9] = [b'r', b'e', b'd', b'b', 0x1A, 0x0A, 0xA9, 0x0D, 0x0A];
+/// Bytes of the redb header fields read by `check_redb_layout`.
+const REDB_LAYOUT_BYTES: usize = 32;
+
+/// Checks that the file is at least as long as the layout its redb header declares. redb 2
+/// asserts on that instead of returning an error, so a truncated file is caught here first, with
+/// a message that says what happened. The offsets are those of redb 2's `header.rs` (pinned major).
+fn check_redb_layout(path: &Path, len_bytes: u64) -> Result<(), StoreError> {
+    let corrupt = |detail: String| StoreError::Corrupt {
+        path: path.to_path_buf(),
+        table: "redb",
+        key: "header".into(),
+        detail,
+    };
+    let mut header = [0u8; REDB_LAYOUT_BYTES];
+    let mut file = std::fs::File::open(path).map_err(|source| StoreError::Io {
+        path: path.to_path_buf(),
+        action: "opening the store file",
+        source,
+    })?;
+    std::io::Read::read_exact(&mut file, &mut header).map_err(|_| {
+        corrupt(format!(
+            "the file is only {len_bytes} bytes, shorter than a redb header (truncated?)"
+        ))
+    })?;
+    if header[..REDB_MAGIC.len()] != REDB_MAGIC {
+        return Err(corrupt("not a redb file (bad magic number)".into()));
+    }
+    let field = |at: usize| {
+        u64::from(u32::from_le_bytes([
+            header[at],
+            header[at + 1],
+            header[at + 2],
+            header[at + 3],
+        ]))
+    };
+    let page_size = field(12);
+    let region_header_pages = field(16);
+    let region_max_data_pages = field(20);
+    let full_regions = field(24);
+    let trailing_data_pages = field(28);
+    let region_len = (region_header_pages + region_max_data_pages) * page_size;
+    let trailing_len = if trailing_data_pages > 0 {
+        (region_header_pages + trailing_data_pages) * page_size
+    } else {
+        0
+    };
+    let declared = page_size + full_regions * region_len + trailing_len;
+    if full_regions == 0 && trailing_data_pages == 0 {
+        return Err(corrupt("the header declares no regions".into()));
+    }
+    if len_bytes < declared {
+        return Err(corrupt(format!(
+            "the file is {len_bytes} bytes but its header declares {declared} bytes (truncated?)"
+        )));
+    }
+    Ok(())
+}
+
+impl Store {
+    /// Creates a new store at `path`, anchored at `anchor` (the genesis: height and hash). Fails if
+    /// any file already exists at `path`.
+    pub fn create(path: &Path, anchor: Link) -> Result<Store, StoreError> {
+        // create_new: never initialise over an existing file, even an empty one.
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .open(path)
+            .map_err(|source| match source.kind() {
+                std::io::ErrorKind::AlreadyExists => StoreError::AlreadyExists {
+                    path: path.to_path_buf(),
+                },
+                _ => StoreError::Io {
+                    path: path.to_path_buf(),
+                    action: "creating the store file",
+                    source,
+                },
+            })?;
+        let db = Database::builder()
+            .create_file(file)
+            .map_err(db_error(path, "creating the database"))?;
+        Self::initialise(db, path.to_path_buf(), anchor)
+    }
+
+    /// Creates a store on any redb backend (an in-memory one for simulations and tests).
+    pub fn create_with_backend(
+        backend: impl StorageBackend,
+        anchor: Link,
+    ) -> Result<Store, StoreError> {
+        let path = PathBuf::from("<backend>");
+        let db = Database::builder()
+            .create_with_backend(backend)
+            .map_err(db_error(&path, "creating the database"))?;
+        Self::initialise(db, path, anchor)
+    }
+
+    fn initialise(db: Database, path: PathBuf, anchor: Link) -> Result<Store, StoreError> {
+        let txn = db
+            .begin_write()
+            .map_err(db_error(&path, "beginning the initial transaction"))?;
+        {
+            let mut meta = txn
+                .open_table(META)
+                .map_err(db_error(&path, "creating table meta"))?;
+            let put = |meta: &mut redb::Table<&str, &[u8]>, key: &str, payload: &[u8]| {
+                meta.insert(
+                    key,
+                    record::seal("meta", key.as_bytes(), payload).as_slice(),
+                )
+                .map(|_| ())
+                .map_err(db_error(&path, "writing meta"))
+            };
+            put(&mut meta, META_FORMAT, &STORE_FORMAT_VERSION.to_le_bytes())?;
+            put(&mut meta, META_ANCHOR, &encode_link(&anchor))?;
+            put(&mut meta, META_TIP, &encode_link(&anchor))?;
+            for table in [BLOCKS, CERTIFICATES, SNAPSHOTS] {
+                txn.open_table(table)
+                    .map_err(db_error(&path, "creating a table"))?;
+            }
+        }
+        txn.commit()
+            .map_err(db_error(&path, "committing the initial transaction"))?;
+        Ok(Store {
+            db,
+            path,
+            anchor,
+            tip: anchor,
+            poisoned: None,
+        })
+    }
+
+    /// Opens an existing store and verifies all of it (every checksum, every chain link, the
+    /// tip). Any fault is an error; the file is left as it is.
+    pub fn open(path: &Path) -> Result<Store, StoreError> {
+        let len_bytes = std::fs::metadata(path)
+            .map_err(|source| match source.kind() {
+                std::io::ErrorKind::NotFound => StoreError::NotFound {
+                    path: path.to_path_buf(),
+                },
+                _ => StoreError::Io {
+                    path: path.to_path_buf(),
+                    action: "reading the store file's metadata",
+                    source,
+                },
+            })?
+            .len();
+        if len_bytes == 0 {
+            return Err(StoreError::EmptyFile {
+                path: path.to_path_buf(),
+            });
+        }
+        check_redb_layout(path, len_bytes)?;
+        // Builder::open never initialises a file. After an unclean shutdown redb repairs its own
+        // allocator state from the last committed transaction; our records are untouched by that.
+        // redb 2 asserts on some malformed files instead of returning an error; a panic there is
+        // turned into a corruption report so that bad input never crashes the node.
+        let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let db = Database::builder()
+                .open(path)
+                .map_err(db_error(path, "opening the database"))?;
+            Self::from_database(db, path.to_path_buf())
+        }));
+        opened.unwrap_or_else(|_| {
+            Err(StoreError::Corrupt {
+                path: path.to_path_buf(),
+                table: "redb",
+                key: "file".into(),
+                detail: "redb could not read the file structure (it aborted while opening)".into(),
+            })
+        })
+    }
+
+    /// Opens the store at `path` if a file exists there (checking it belongs to `anchor`), or
+    /// creates it.
+    pub fn open_or_create(path: &Path, anchor: Link) -> Result<Store, StoreError> {
+        if path.exists() {
+            let store = Self::open(path)?;
+            if store.anchor != anchor {
+                return Err(StoreError::AnchorMismatch {
+                    path: path.to_path_buf(),
+                    stored_height: store.anchor.height,
+                    stored_hash: hex(&store.anchor.hash),
+                    expected_height: anchor.height,
+                    expected_hash: hex(&anchor.hash),
+                });
+            }
+            Ok(store)
+        } else {
+            Self::create(path, anchor)
+        }
+    }
+
+    fn from_database(db: Database, path: PathBuf) -> Result<Store, StoreError> {
+        let mut store = Store {
+            db,
+            path,
+            anchor: Link {
+                height: 0,
+                hash: [0; HASH_BYTES],
+            },
+            tip: Link {
+                height: 0,
+                hash: [0; HASH_BYTES],
+            },
+            poisoned: None,
+        };
+        let report = store.verify()?;
+        store.anchor = report.anchor;
+        store.tip = report.tip;
+        Ok(store)
+    }
+
+    /// The path the store was opened from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The genesis point the chain starts from.
+    pub fn anchor(&self) -> Link {
+        self.anchor
+    }
+
+    /// The last finalized block stored (the anchor when none is).
+    pub fn tip(&self) -> Link {
+        self.tip
+    }
+
+    fn corrupt(
+        &self,
+        table: &'static str,
+        key: String,
+        detail: impl std::fmt::Display,
+    ) -> StoreError {
+        StoreError::Corrupt {
+            path: self.path.clone(),
+            table,
+            key,
+            detail: detail.to_string(),
+        }
+    }
+
+    fn check_size(&self, what: &'static str, len_bytes: usize) -> Result<(), StoreError> {
+        if len_bytes > MAX_RECORD_PAYLOAD_BYTES {
+            return Err(StoreError::TooLarge {
+                path: self.path.clone(),
+                what,
+                len_bytes,
+                max_bytes: MAX_RECORD_PAYLOAD_BYTES,
+            });
+        }
+        Ok(())
+    }
+
+    fn check_writable(&self) -> Result<(), StoreError> {
+        match &self.poisoned {
+            Some(cause) => Err(StoreError::Poisoned {
+                path: self.path.clone(),
+                cause: cause.clone(),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes one finalized block with its certificate and the state after it, in one atomic
+    /// transaction, durable when this returns. The block must extend the tip.
+    pub fn put_finalized(&mut self, finalized: &Finalized<'_>) -> Result<(), StoreError> {
+        self.check_writable()?;
+        if finalized.height != self.tip.height + 1 {
+            return Err(StoreError::HeightNotNext {
+                path: self.path.clone(),
+                height: finalized.height,
+                tip_height: self.tip.height,
+            });
+        }
+        if finalized.parent != self.tip.hash {
+            return Err(StoreError::ParentMismatch {
+                path: self.path.clone(),
+                height: finalized.height,
+                parent: hex(&finalized.parent),
+                tip_hash: hex(&self.tip.hash),
+            });
+        }
+        self.check_size("block", finalized.block.len() + 2 * HASH_BYTES)?;
+        self.check_size("certificate", finalized.certificate.len())?;
+        self.check_size("state snapshot", finalized.state.len())?;
+        let tip = Link {
+            height: finalized.height,
+            hash: finalized.hash,
+        };
+        match self.write_finalized(finalized, &tip) {
+            Ok(()) => {
+                self.tip = tip;
+                Ok(())
+            }
+            Err(error) => {
+                // STYLE.md: a failed storage write is fatal for the handle, never retried blind.
+                self.poisoned = Some(error.to_string());
+                Err(error)
+            }
+        }
+    }
+
+    fn write_finalized(&self, finalized: &Finalized<'_>, tip: &Link) -> Result<(), StoreError> {
+        let path = &self.path;
+        let height = finalized.height;
+        let key = height.to_be_bytes();
+        let mut block_payload = Vec::with_capacity(2 * HASH_BYTES + finalized.block.len());
+        block_payload.extend_from_slice(&finalized.hash);
+        block_payload.extend_from_slice(&finalized.parent);
+        block_payload.extend_from_slice(finalized.block);
+        let txn = self
+            .db
+            .begin_write()
+            .map_err(db_error(path, "beginning a block transaction"))?;
+        {
+            let mut blocks = txn
+                .open_table(BLOCKS)
+                .map_err(db_error(path, "opening table blocks"))?;
+            let previous = blocks
+                .insert(
+                    height,
+                    record::seal("blocks", &key, &block_payload).as_slice(),
+                )
+                .map_err(db_error(path, "writing a block"))?;
+            if previous.is_some() {
+                // The tip check above makes this impossible unless the file changed under us.
+                return Err(self.corrupt(
+                    "blocks",
+                    height.to_string(),
+                    "a block already existed above the tip",
+                ));
+            }
+            let mut certificates = txn
+                .open_table(CERTIFICATES)
+                .map_err(db_error(path, "opening table certificates"))?;
+            certificates
+                .insert(
+                    height,
+                    record::seal("certificates", &key, finalized.certificate).as_slice(),
+                )
+                .map_err(db_error(path, "writing a certificate"))?;
+            let mut snapshots = txn
+                .open_table(SNAPSHOTS)
+                .map_err(db_error(path, "opening table snapshots"))?;
+            snapshots
+                .insert(
+                    height,
+                    record::seal("snapshots", &key, finalized.state).as_slice(),
+                )
+                .map_err(db_error(path, "writing a state snapshot"))?;
+            if let Some(old) = height.checked_sub(SNAPSHOTS_RETAINED) {
+                snapshots
+                    .remove(old)
+                    .map_err(db_error(path, "pruning an old snapshot"))?;
+            }
+            let mut meta = txn
+                .open_table(META)
+                .map_err(db_error(path, "opening table meta"))?;
+            meta.insert(
+                META_TIP,
+                record::seal("meta", META_TIP.as_bytes(), &encode_link(tip)).as_slice(),
+            )
+            .map_err(db_error(path, "writing the tip"))?;
+        }
+        txn.commit()
+            .map_err(db_error(path, "committing a block transaction"))
+    }
+
+    /// Records the host's consensus state (for example its last signed vote, so that a restart
+    /// never signs a conflicting one). Durable when this returns.
+    pub fn put_consensus(&mut self, payload: &[u8]) -> Result<(), StoreError> {
+        self.check_writable()?;
+        self.check_size("consensus record", payload.len())?;
+        let result = (|| {
+            let txn = self
+                .db
+                .begin_write()
+                .map_err(db_error(&self.path, "beginning a consensus transaction"))?;
+            {
+                let mut meta = txn
+                    .open_table(META)
+                    .map_err(db_error(&self.path, "opening table meta"))?;
+                meta.insert(
+                    META_CONSENSUS,
+                    record::seal("meta", META_CONSENSUS.as_bytes(), payload).as_slice(),
+                )
+                .map_err(db_error(&self.path, "writing the consensus record"))?;
+            }
+            txn.commit()
+                .map_err(db_error(&self.path, "committing the consensus record"))
+        })();
+        if let Err(error) = &result {
+            self.poisoned = Some(error.to_string());
+        }
+        result
+    }
+
+    /// The host's consensus record, if one was written.
+    pub fn consensus(&self) -> Result<Option<Vec<u8>>, StoreError> {
+        self.read_meta(META_CONSENSUS)
+    }
+
+    fn read_meta(&self, key: &'static str) -> Result<Option<Vec<u8>>, StoreError> {
+        let txn = self
+            .db
+            .begin_read()
+            .map_err(db_error(&self.path, "beginning a read"))?;
+        let meta = txn
+            .open_table(META)
+            .map_err(db_error(&self.path, "opening table meta"))?;
+        let Some(value) = meta
+            .get(key)
+            .map_err(db_error(&self.path, "reading meta"))?
+        else {
+            return Ok(None);
+        };
+        let payload = record::open("meta", key.as_bytes(), value.value())
+            .map_err(|fault| self.corrupt("meta", key.to_string(), fault))?;
+        Ok(Some(payload.to_vec()))
+    }
+
+    fn read_height(
+        &self,
+        table: TableDefinition<u64, &[u8]>,
+        name: &'static str,
+        height: u64,
+    ) -> Result<Option<Vec<u8>>, StoreError> {
+        let txn = self
+            .db
+            .begin_read()
+            .map_err(db_error(&self.path, "beginning a read"))?;
+        let table = txn
+            .open_table(table)
+            .map_err(db_error(&self.path, "opening a table"))?;
+        let Some(value) = table
+            .get(height)
+            .map_err(db_error(&self.path, "reading a record"))?
+        else {
+            return Ok(None);
+        };
+        let payload = record::open(name, &height.to_be_bytes(), value.value())
+            .map_err(|fault| self.corrupt(name, height.to_string(), fault))?;
+        Ok(Some(payload.to_vec()))
+    }
+
+    /// The block at `height`, checksum verified.
+    pub fn block(&self, height: u64) -> Result<Option<StoredBlock>, StoreError> {
+        let Some(payload) = self.read_height(BLOCKS, "blocks", height)? else {
+            return Ok(None);
+        };
+        decode_block(height, &payload).map(Some).ok_or_else(|| {
+            self.corrupt(
+                "blocks",
+                height.to_string(),
+                "payload shorter than two hashes",
+            )
+        })
+    }
+
+    /// The certificate of the block at `height`, checksum verified.
+    pub fn certificate(&self, height: u64) -> Result<Option<Vec<u8>>, StoreError> {
+        self.read_height(CERTIFICATES, "certificates", height)
+    }
+
+    /// The state snapshot after the block at `height`, if still retained.
+    pub fn snapshot(&self, height: u64) -> Result<Option<Vec<u8>>, StoreError> {
+        self.read_height(SNAPSHOTS, "snapshots", height)
+    }
+
+    /// Verifies the whole store: format, anchor, tip, every record's checksum, contiguous heights
+    /// from anchor to tip, every parent link, a certificate per block and the tip's snapshot.
+    pub fn verify(&self) -> Result<VerifyReport, StoreError> {
+        let format = self
+            .read_meta(META_FORMAT)?
+            .ok_or_else(|| self.corrupt("meta", META_FORMAT.into(), "missing"))?;
+        let expected = STORE_FORMAT_VERSION.to_le_bytes();
+        if format != expected {
+            return Err(self.corrupt(
+                "meta",
+                META_FORMAT.into(),
+                format!(
+                    "format {}, this build reads {}",
+                    hex(&format),
+                    hex(&expected)
+                ),
+            ));
+        }
+        let link = |key: &'static str| -> Result<Link, StoreError> {
+            let bytes = self
+                .read_meta(key)?
+                .ok_or_else(|| self.corrupt("meta", key.into(), "missing"))?;
+            decode_link(&bytes).ok_or_else(|| {
+                self.corrupt(
+                    "meta",
+                    key.into(),
+                    format!("{} bytes, expected 40", bytes.len()),
+                )
+            })
+        };
+        let anchor = link(META_ANCHOR)?;
+        let tip = link(META_TIP)?;
+        if tip.height < anchor.height {
+            return Err(self.corrupt(
+                "meta",
+                META_TIP.into(),
+                format!(
+                    "tip height {} below anchor height {}",
+                    tip.height, anchor.height
+                ),
+            ));
+        }
+        let blocks = self.verify_blocks(&anchor, &tip)?;
+        let certificates =
+            self.verify_heights(CERTIFICATES, "certificates", &anchor, &tip, true)?;
+        let snapshots = self.verify_heights(SNAPSHOTS, "snapshots", &anchor, &tip, false)?;
+        if tip.height > anchor.height && self.snapshot(tip.height)?.is_none() {
+            return Err(self.corrupt(
+                "snapshots",
+                tip.height.to_string(),
+                "the tip has no state snapshot",
+            ));
+        }
+        // The consensus record is checksummed like the rest; read it to verify it.
+        self.read_meta(META_CONSENSUS)?;
+        Ok(VerifyReport {
+            anchor,
+            tip,
+            blocks,
+            certificates,
+            snapshots,
+        })
+    }
+
+    fn verify_blocks(&self, anchor: &Link, tip: &Link) -> Result<u64, StoreError> {
+        let txn = self
+            .db
+            .begin_read()
+            .map_err(db_error(&self.path, "beginning a read"))?;
+        let table = txn
+            .open_table(BLOCKS)
+            .map_err(db_error(&self.path, "opening table blocks"))?;
+        let mut previous = *anchor;
+        let mut count = 0u64;
+        for entry in table
+            .iter()
+            .map_err(db_error(&self.path, "iterating table blocks"))?
+        {
+            let (key, value) = entry.map_err(db_error(&self.path, "reading table blocks"))?;
+            let height = key.value();
+            let payload = record::open("blocks", &height.to_be_bytes(), value.value())
+                .map_err(|fault| self.corrupt("blocks", height.to_string(), fault))?;
+            let block = decode_block(height, payload).ok_or_else(|| {
+                self.corrupt(
+                    "blocks",
+                    height.to_string(),
+                    "payload shorter than two hashes",
+                )
+            })?;
+            if height != previous.height + 1 {
+                return Err(self.corrupt(
+                    "blocks",
+                    height.to_string(),
+                    format!(
+                        "expected height {} next (heights not contiguous)",
+                        previous.height + 1
+                    ),
+                ));
+            }
+            if block.parent != previous.hash {
+                return Err(self.corrupt(
+                    "blocks",
+                    height.to_string(),
+                    format!(
+                        "parent {} does not match hash {} of height {}",
+                        hex(&block.parent),
+                        hex(&previous.hash),
+                        previous.height
+                    ),
+                ));
+            }
+            previous = Link {
+                height,
+                hash: block.hash,
+            };
+            count += 1;
+        }
+        if previous != *tip {
+            return Err(self.corrupt(
+                "meta",
+                META_TIP.into(),
+                format!(
+                    "tip says {}:{} but the last block is {}:{}",
+                    tip.height,
+                    hex(&tip.hash),
+                    previous.height,
+                    hex(&previous.hash)
+                ),
+            ));
+        }
+        Ok(count)
+    }
+
+    fn verify_heights(
+        &self,
+        definition: TableDefinition<u64, &[u8]>,
+        name: &'static str,
+        anchor: &Link,
+        tip: &Link,
+        every_height: bool,
+    ) -> Result<u64, StoreError> {
+        let txn = self
+            .db
+            .begin_read()
+            .map_err(db_error(&self.path, "beginning a read"))?;
+        let table = txn
+            .open_table(definition)
+            .map_err(db_error(&self.path, "opening a table"))?;
+        let len = table
+            .len()
+            .map_err(db_error(&self.path, "counting a table"))?;
+        let expected = tip.height - anchor.height;
+        if every_height && len != expected {
+            return Err(self.corrupt(
+                name,
+                "*".into(),
+                format!("{len} records, expected one per block ({expected})"),
+            ));
+        }
+        let mut count = 0;
+        for entry in table
+            .iter()
+            .map_err(db_error(&self.path, "iterating a table"))?
+        {
+            let (key, value) = entry.map_err(db_error(&self.path, "reading a table"))?;
+            let height = key.value();
+            if height <= anchor.height || height > tip.height {
+                return Err(self.corrupt(
+                    name,
+                    height.to_string(),
+                    format!("outside the chain {}..={}", anchor.height + 1, tip.height),
+                ));
+            }
+            record::open(name, &height.to_be_bytes(), value.value())
+                .map_err(|fault| self.corrupt(name, height.to_string(), fault))?;
+            count += 1;
+        }
+        Ok(count)
+    }
+}

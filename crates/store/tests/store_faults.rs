@@ -1,0 +1,94 @@
+//! A failed write poisons the store handle: nothing is retried blind.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::io;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use navchain_store::{Finalized, Link, Store, StoreError};
+use redb::StorageBackend;
+use redb::backends::InMemoryBackend;
+
+/// An in-memory backend whose writes start failing when the switch is flipped.
+#[derive(Debug)]
+struct FailingBackend {
+    inner: InMemoryBackend,
+    fail: Arc<AtomicBool>,
+}
+
+impl StorageBackend for FailingBackend {
+    fn len(&self) -> Result<u64, io::Error> {
+        self.inner.len()
+    }
+    fn read(&self, offset: u64, len: usize) -> Result<Vec<u8>, io::Error> {
+        self.inner.read(offset, len)
+    }
+    fn set_len(&self, len: u64) -> Result<(), io::Error> {
+        self.inner.set_len(len)
+    }
+    fn sync_data(&self, eventual: bool) -> Result<(), io::Error> {
+        if self.fail.load(Ordering::SeqCst) {
+            return Err(io::Error::other("injected sync failure"));
+        }
+        self.inner.sync_data(eventual)
+    }
+    fn write(&self, offset: u64, data: &[u8]) -> Result<(), io::Error> {
+        if self.fail.load(Ordering::SeqCst) {
+            return Err(io::Error::other("injected write failure"));
+        }
+        self.inner.write(offset, data)
+    }
+}
+
+fn finalized(height: u64) -> ([u8; 32], [u8; 32]) {
+    let hash = |h: u64| *blake3::hash(&h.to_le_bytes()).as_bytes();
+    (hash(height), hash(height - 1))
+}
+
+// After one failed commit every later write is refused as Poisoned, even once the disk recovers.
+#[test]
+fn failed_write_poisons_the_handle() {
+    let fail = Arc::new(AtomicBool::new(false));
+    let backend = FailingBackend {
+        inner: InMemoryBackend::new(),
+        fail: fail.clone(),
+    };
+    let anchor = Link {
+        height: 0,
+        hash: *blake3::hash(&0u64.to_le_bytes()).as_bytes(),
+    };
+    let mut store = Store::create_with_backend(backend, anchor).unwrap();
+    let (hash, parent) = finalized(1);
+    let one = Finalized {
+        height: 1,
+        hash,
+        parent,
+        block: b"block",
+        certificate: b"cert",
+        state: b"state",
+    };
+    store.put_finalized(&one).unwrap();
+    fail.store(true, Ordering::SeqCst);
+    let (hash, parent) = finalized(2);
+    let two = Finalized {
+        height: 2,
+        hash,
+        parent,
+        ..one
+    };
+    let error = store.put_finalized(&two).unwrap_err();
+    assert!(matches!(error, StoreError::Database { .. }), "{error}");
+    assert_eq!(
+        store.tip().height,
+        1,
+        "a failed write must not move the tip"
+    );
+    fail.store(false, Ordering::SeqCst);
+    let again = store.put_finalized(&two).unwrap_err();
+    assert!(matches!(again, StoreError::Poisoned { .. }), "{again}");
+    assert!(matches!(
+        store.put_consensus(b"x"),
+        Err(StoreError::Poisoned { .. })
+    ));
+}

@@ -1,0 +1,277 @@
+//! Store behaviour on real files: roundtrip, reopen, corruption and truncation.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::Path;
+
+use navchain_store::{Finalized, Link, SNAPSHOTS_RETAINED, Store, StoreError};
+
+fn hash_of(height: u64) -> [u8; 32] {
+    *blake3::hash(&height.to_le_bytes()).as_bytes()
+}
+
+fn anchor() -> Link {
+    Link {
+        height: 0,
+        hash: hash_of(0),
+    }
+}
+
+fn block_bytes(height: u64) -> Vec<u8> {
+    format!("NAVCHAIN-TEST-BLOCK-{height:06}-")
+        .repeat(8)
+        .into_bytes()
+}
+
+fn put(store: &mut Store, height: u64) {
+    let block = block_bytes(height);
+    let certificate = format!("cert-{height}").into_bytes();
+    let state = format!("state-{height}").into_bytes();
+    store
+        .put_finalized(&Finalized {
+            height,
+            hash: hash_of(height),
+            parent: hash_of(height - 1),
+            block: &block,
+            certificate: &certificate,
+            state: &state,
+        })
+        .unwrap();
+}
+
+fn store_with(path: &Path, blocks: u64) {
+    let mut store = Store::create(path, anchor()).unwrap();
+    for height in 1..=blocks {
+        put(&mut store, height);
+    }
+}
+
+// Every block, certificate and retained snapshot written comes back byte for byte.
+#[test]
+fn roundtrip() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    let mut store = Store::create(&path, anchor()).unwrap();
+    for height in 1..=20 {
+        put(&mut store, height);
+    }
+    assert_eq!(
+        store.tip(),
+        Link {
+            height: 20,
+            hash: hash_of(20)
+        }
+    );
+    for height in 1..=20 {
+        let block = store.block(height).unwrap().unwrap();
+        assert_eq!(block.bytes, block_bytes(height));
+        assert_eq!(block.hash, hash_of(height));
+        assert_eq!(block.parent, hash_of(height - 1));
+        assert_eq!(
+            store.certificate(height).unwrap().unwrap(),
+            format!("cert-{height}").into_bytes()
+        );
+    }
+    assert_eq!(store.block(21).unwrap(), None);
+    // Only the newest snapshots are retained.
+    assert_eq!(store.snapshot(20).unwrap().unwrap(), b"state-20".to_vec());
+    assert_eq!(store.snapshot(20 - SNAPSHOTS_RETAINED).unwrap(), None);
+    let report = store.verify().unwrap();
+    assert_eq!(
+        (report.blocks, report.certificates, report.snapshots),
+        (20, 20, SNAPSHOTS_RETAINED)
+    );
+}
+
+// A reopened store has the same tip and accepts the next block.
+#[test]
+fn reopen_resumes_at_tip() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 5);
+    let mut store = Store::open(&path).unwrap();
+    assert_eq!(
+        store.tip(),
+        Link {
+            height: 5,
+            hash: hash_of(5)
+        }
+    );
+    assert_eq!(store.anchor(), anchor());
+    put(&mut store, 6);
+    drop(store);
+    let store = Store::open_or_create(&path, anchor()).unwrap();
+    assert_eq!(store.tip().height, 6);
+}
+
+// A block that does not extend the tip, or names the wrong parent, is refused and nothing moves.
+#[test]
+fn non_extending_blocks_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    let mut store = Store::create(&path, anchor()).unwrap();
+    put(&mut store, 1);
+    let gap = store.put_finalized(&Finalized {
+        height: 3,
+        hash: hash_of(3),
+        parent: hash_of(2),
+        block: b"b",
+        certificate: b"c",
+        state: b"s",
+    });
+    assert!(matches!(
+        gap,
+        Err(StoreError::HeightNotNext {
+            height: 3,
+            tip_height: 1,
+            ..
+        })
+    ));
+    let fork = store.put_finalized(&Finalized {
+        height: 2,
+        hash: hash_of(2),
+        parent: [9; 32],
+        block: b"b",
+        certificate: b"c",
+        state: b"s",
+    });
+    assert!(matches!(
+        fork,
+        Err(StoreError::ParentMismatch { height: 2, .. })
+    ));
+    // Refusals are input errors, not write failures: the handle still works.
+    put(&mut store, 2);
+    assert_eq!(store.tip().height, 2);
+}
+
+// create never initialises over an existing file, and open_or_create refuses another chain.
+#[test]
+fn never_overwrites_existing_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 2);
+    assert!(matches!(
+        Store::create(&path, anchor()),
+        Err(StoreError::AlreadyExists { .. })
+    ));
+    let other = Link {
+        height: 0,
+        hash: [1; 32],
+    };
+    let error = Store::open_or_create(&path, other).unwrap_err();
+    assert!(
+        matches!(error, StoreError::AnchorMismatch { .. }),
+        "{error}"
+    );
+    assert_eq!(Store::open(&path).unwrap().tip().height, 2);
+}
+
+fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
+    haystack
+        .windows(needle.len())
+        .position(|window| window == needle)
+}
+
+// One flipped byte inside a stored block makes open fail with the table and key, every time.
+#[test]
+fn corrupt_byte_is_reported_and_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 10);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = find(&bytes, b"NAVCHAIN-TEST-BLOCK-000007-").expect("block 7 is in the file");
+    bytes[at + 3] ^= 0x20;
+    std::fs::write(&path, &bytes).unwrap();
+    for _ in 0..2 {
+        // Twice: the failed open left the corruption in place rather than "fixing" it.
+        let error = Store::open(&path).unwrap_err();
+        let message = error.to_string();
+        match &error {
+            StoreError::Corrupt {
+                table, key, detail, ..
+            } => {
+                assert_eq!(*table, "blocks");
+                assert_eq!(key, "7");
+                assert!(detail.contains("checksum mismatch"), "{message}");
+            }
+            other => panic!("expected a corruption error, got {other}"),
+        }
+        assert!(message.contains(path.to_str().unwrap()), "{message}");
+    }
+    let after = std::fs::read(&path).unwrap();
+    assert_eq!(
+        after[at + 3],
+        bytes[at + 3],
+        "the corrupt byte was rewritten"
+    );
+}
+
+// A truncated file is refused with an error, and an emptied one is never re-initialised.
+#[test]
+fn truncated_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 10);
+    let len = std::fs::metadata(&path).unwrap().len();
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    file.set_len(len / 2).unwrap();
+    drop(file);
+    let error = Store::open(&path).unwrap_err();
+    assert!(
+        matches!(&error, StoreError::Corrupt { table: "redb", .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("truncated"), "{error}");
+    assert!(
+        error.to_string().contains(path.to_str().unwrap()),
+        "{error}"
+    );
+    // Truncation inside the header itself is reported too.
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    file.set_len(20).unwrap();
+    drop(file);
+    assert!(matches!(
+        Store::open(&path),
+        Err(StoreError::Corrupt { table: "redb", .. })
+    ));
+
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    file.set_len(0).unwrap();
+    drop(file);
+    assert!(matches!(
+        Store::open(&path),
+        Err(StoreError::EmptyFile { .. })
+    ));
+    assert!(matches!(
+        Store::open_or_create(&path, anchor()),
+        Err(StoreError::EmptyFile { .. })
+    ));
+    assert_eq!(std::fs::metadata(&path).unwrap().len(), 0);
+}
+
+// A missing file is reported as missing by open.
+#[test]
+fn open_missing_file_is_not_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("absent.redb");
+    assert!(matches!(
+        Store::open(&path),
+        Err(StoreError::NotFound { .. })
+    ));
+}
+
+// The consensus record survives a reopen and is checksummed like every other record.
+#[test]
+fn consensus_record_roundtrips() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    let mut store = Store::create(&path, anchor()).unwrap();
+    assert_eq!(store.consensus().unwrap(), None);
+    store.put_consensus(b"last vote: height 1 round 0").unwrap();
+    drop(store);
+    let store = Store::open(&path).unwrap();
+    assert_eq!(
+        store.consensus().unwrap().unwrap(),
+        b"last vote: height 1 round 0".to_vec()
+    );
+}
