@@ -1,1 +1,106 @@
-//! mempool: data layer of the ledger (to be written).
+//! A bounded, deduplicating pool of transactions waiting for a block.
+//!
+//! Transactions are kept in arrival order (a sequence number, so the order is the same on
+//! every replay of the same inputs; no hash-map order). `take(max)` copies the oldest `max`
+//! without removing them: a proposed block may fail to finalize, so transactions leave only
+//! when a finalized block includes them ([`Mempool::remove_included`]) or when the state makes
+//! them stale ([`Mempool::remove_stale`]). Hosts call `State::check_tx` before `insert`; the
+//! pool itself checks only capacity and duplicates.
+
+use std::collections::BTreeMap;
+
+use crate::block::Block;
+use crate::crypto::Hash;
+use crate::error::{LedgerError, Result};
+use crate::state::State;
+use crate::tx::SignedTx;
+
+/// A bounded transaction pool.
+#[derive(Clone, Debug, Default)]
+pub struct Mempool {
+    capacity: usize,
+    next_seq: u64,
+    by_seq: BTreeMap<u64, (Hash, SignedTx)>,
+    by_id: BTreeMap<Hash, u64>,
+}
+
+impl Mempool {
+    /// An empty pool holding at most `capacity` transactions (config `mempool_capacity`).
+    pub fn new(capacity: usize) -> Mempool {
+        Mempool {
+            capacity,
+            ..Mempool::default()
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    pub fn len(&self) -> usize {
+        self.by_seq.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.by_seq.is_empty()
+    }
+
+    pub fn contains(&self, id: &Hash) -> bool {
+        self.by_id.contains_key(id)
+    }
+
+    /// Adds a transaction; refuses a duplicate (same id) and a full pool.
+    pub fn insert(&mut self, tx: SignedTx) -> Result<Hash> {
+        let id = tx.id();
+        if self.by_id.contains_key(&id) {
+            return Err(LedgerError::DuplicateTx { id });
+        }
+        if self.by_seq.len() >= self.capacity {
+            return Err(LedgerError::MempoolFull {
+                capacity: self.capacity,
+            });
+        }
+        let seq = self.next_seq;
+        self.next_seq = self.next_seq.saturating_add(1);
+        self.by_seq.insert(seq, (id, tx));
+        self.by_id.insert(id, seq);
+        Ok(id)
+    }
+
+    /// Copies of the oldest `max` transactions, oldest first; the pool keeps them.
+    pub fn take(&self, max: usize) -> Vec<SignedTx> {
+        self.by_seq
+            .values()
+            .take(max)
+            .map(|(_, tx)| tx.clone())
+            .collect()
+    }
+
+    /// Removes one transaction by id; true when it was there.
+    pub fn remove(&mut self, id: &Hash) -> bool {
+        match self.by_id.remove(id) {
+            Some(seq) => self.by_seq.remove(&seq).is_some(),
+            None => false,
+        }
+    }
+
+    /// Removes every transaction the (finalized) block includes.
+    pub fn remove_included(&mut self, block: &Block) {
+        for tx in &block.txs {
+            self.remove(&tx.id());
+        }
+    }
+
+    /// Removes transactions whose nonce the state has already used (they can never apply).
+    pub fn remove_stale(&mut self, state: &State) {
+        let stale: Vec<Hash> = self
+            .by_seq
+            .values()
+            .filter(|(_, tx)| tx.tx.nonce < state.next_nonce(tx.tx.author()))
+            .map(|(id, _)| *id)
+            .collect();
+        for id in stale {
+            self.remove(&id);
+        }
+    }
+}

@@ -17,6 +17,7 @@ use crate::codec::{
 use crate::crypto::{Hash, Keypair, Namespace, Signature, sign, signed_message};
 use crate::error::DecodeError;
 use crate::fixed::Quality;
+use crate::messages::Equivocation;
 
 /// A robot: its index in the genesis robot list.
 pub type RobotId = u32;
@@ -94,6 +95,15 @@ impl NavOutcome {
     }
 }
 
+/// Proof of misbehaviour, reported by `reporter`. The proof type is the consensus layer's
+/// (`messages::Equivocation`: two conflicting signed proposals or votes by one author for one
+/// height and round); the offender is the proof's author.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Evidence {
+    pub reporter: RobotId,
+    pub equivocation: Equivocation,
+}
+
 /// The kind of a transaction, with its wire tag.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum TxKind {
@@ -120,6 +130,7 @@ pub enum TxBody {
     Observe(Observe),
     Assist(Assist),
     NavOutcome(NavOutcome),
+    Evidence(Evidence),
 }
 
 /// A transaction: a per-author nonce and a body.
@@ -135,6 +146,7 @@ impl Transaction {
             TxBody::Observe(_) => TxKind::Observe,
             TxBody::Assist(_) => TxKind::Assist,
             TxBody::NavOutcome(_) => TxKind::NavOutcome,
+            TxBody::Evidence(_) => TxKind::Evidence,
         }
     }
 
@@ -144,6 +156,7 @@ impl Transaction {
             TxBody::Observe(o) => o.robot,
             TxBody::Assist(a) => a.helper,
             TxBody::NavOutcome(n) => n.robot,
+            TxBody::Evidence(e) => e.reporter,
         }
     }
 
@@ -278,6 +291,10 @@ fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
             }
             put_u64(out, n.tick);
         }
+        TxBody::Evidence(e) => {
+            put_u32(out, e.reporter);
+            e.equivocation.encode(out);
+        }
     }
 }
 
@@ -322,6 +339,10 @@ fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
                 tick,
             })
         }
+        4 => TxBody::Evidence(Evidence {
+            reporter: r.u32("evidence reporter")?,
+            equivocation: Equivocation::decode(r)?,
+        }),
         tag => {
             return Err(DecodeError::BadTag {
                 what: "transaction kind",

@@ -1,0 +1,421 @@
+//! State transition tests: typed rejections, alpha, stake rules, evidence, blocks, committee,
+//! leader weights and the mempool.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod data_support;
+
+use data_support::*;
+use navchain_ledger::codec::{Encode, from_bytes};
+use navchain_ledger::config::LedgerConfig;
+use navchain_ledger::crypto::{Hash, Signature};
+use navchain_ledger::error::LedgerError;
+use navchain_ledger::fixed::{Quality, Stake};
+use navchain_ledger::mempool::Mempool;
+use navchain_ledger::messages::{Equivocation, Vote, VoteKind};
+use navchain_ledger::state::State;
+use navchain_ledger::tx::{ContradictedClaim, Evidence, NavResult, SignedTx, Transaction, TxBody};
+
+// Proves an Observe goes through propose/apply: nonce advances, observation is stored, roots
+// in the header match what a second node recomputes.
+#[test]
+fn observe_applies_and_second_node_agrees() {
+    let mut a = state(4, 10);
+    let mut b = a.clone();
+    let block = commit(&mut a, vec![observe(1, 0, 5, &[(2, 9000), (7, 5000)])]);
+    assert_eq!(block.txs.len(), 1);
+    b.apply_block(&block).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.height(), 1);
+    assert_eq!(a.last_hash(), block.hash());
+    assert_eq!(a.next_nonce(1), 1);
+    let obs = a.observation(1).unwrap();
+    assert_eq!((obs.tick, obs.height, obs.recognitions.len()), (5, 1, 2));
+    // The block round-trips through its canonical encoding.
+    assert_eq!(
+        from_bytes::<navchain_ledger::block::Block>(&block.to_bytes()).unwrap(),
+        block
+    );
+}
+
+// Proves each class of bad transaction gets its own typed error.
+#[test]
+fn typed_rejections() {
+    let s = state(3, 10);
+    let good = observe(0, 0, 1, &[(1, 100)]);
+    s.check_tx(&good).unwrap();
+
+    let mut s1 = s.clone();
+    commit(&mut s1, vec![good.clone()]);
+    assert!(matches!(
+        s1.check_tx(&good),
+        Err(LedgerError::Replay {
+            robot: 0,
+            nonce: 0,
+            expected: 1
+        })
+    ));
+    assert!(matches!(
+        s.check_tx(&observe(0, 5, 1, &[])),
+        Err(LedgerError::FutureNonce {
+            nonce: 5,
+            expected: 0,
+            ..
+        })
+    ));
+
+    let mut forged = good.clone();
+    forged.signatures[0] = Signature([3; 64]);
+    assert!(matches!(
+        s.check_tx(&forged),
+        Err(LedgerError::BadSignature { .. })
+    ));
+    let mut wrong_signer = good.clone();
+    wrong_signer.signatures[0] = observe(1, 0, 1, &[(1, 100)]).signatures[0];
+    assert!(matches!(
+        s.check_tx(&wrong_signer),
+        Err(LedgerError::BadSignature { .. })
+    ));
+
+    assert!(matches!(
+        s.check_tx(&observe(9, 0, 1, &[])),
+        Err(LedgerError::UnknownRobot {
+            robot: 9,
+            robot_count: 3
+        })
+    ));
+    assert!(matches!(
+        s.check_tx(&observe(0, 0, 1, &[(1, 10_001)])),
+        Err(LedgerError::OutOfRange {
+            field: "recognition quality",
+            ..
+        })
+    ));
+    assert!(matches!(
+        s.check_tx(&observe(0, 0, 1, &[(10, 100)])),
+        Err(LedgerError::OutOfRange {
+            field: "recognition landmark",
+            value: 10,
+            ..
+        })
+    ));
+    assert!(matches!(
+        s.check_tx(&observe(0, 0, 1, &[(3, 100), (3, 200)])),
+        Err(LedgerError::NotStrictlyIncreasing { .. })
+    ));
+    assert!(matches!(
+        s.check_tx(&assist(1, 1, 0, &[1])),
+        Err(LedgerError::SameRobotTwice { .. })
+    ));
+}
+
+// Proves an Assist needs the helped robot's co-signature, under the Assist namespace.
+#[test]
+fn assist_needs_both_signatures() {
+    let s = state(3, 10);
+    let both = assist(0, 1, 0, &[4]);
+    s.check_tx(&both).unwrap();
+    let mut one = both.clone();
+    one.signatures.truncate(1);
+    assert!(matches!(
+        s.check_tx(&one),
+        Err(LedgerError::InvalidTx { .. })
+    ));
+    // The helper signing twice (once under each namespace) is not the helped robot's consent.
+    let mut self_signed = both.clone();
+    let helper_as_cosigner = both.tx.clone().sign(&keypair(0), Some(&keypair(0)));
+    self_signed.signatures[1] = helper_as_cosigner.signatures[1];
+    assert!(matches!(
+        s.check_tx(&self_signed),
+        Err(LedgerError::BadSignature { .. })
+    ));
+}
+
+// Proves alpha counts confirmed Assists per (helped, helper), caps at 10 and slides out of
+// the window.
+#[test]
+fn alpha_counts_caps_and_slides() {
+    let config = LedgerConfig {
+        alpha_window_blocks: 3,
+        ..LedgerConfig::default()
+    };
+    let mut s = State::genesis(&genesis(3, 10), &config).unwrap();
+    let txs: Vec<SignedTx> = (0..12).map(|n| assist(2, 0, n, &[1, 2])).collect();
+    commit(&mut s, txs);
+    assert_eq!(s.alpha_count(0, 2), 12);
+    assert_eq!(s.alpha(0, 2), 1.0);
+    assert_eq!(
+        s.alpha(2, 0),
+        0.0,
+        "alpha is directed: helped relies on helper"
+    );
+    commit(&mut s, vec![assist(2, 0, 12, &[1])]);
+    assert_eq!(s.alpha_count(0, 2), 13);
+    commit(&mut s, vec![]);
+    commit(&mut s, vec![]); // height 4: block 1 leaves the window (blocks 2..=4 remain)
+    assert_eq!(s.alpha_count(0, 2), 1);
+    assert!((s.alpha(0, 2) - 0.1).abs() < 1e-12);
+    commit(&mut s, vec![]);
+    assert_eq!(s.alpha_count(0, 2), 0);
+}
+
+// Proves the stake rules: helpers whose claim is on chain gain on success; a contradicted
+// claimant loses only when the ledger holds the claim.
+#[test]
+fn stake_rules_reward_and_penalty() {
+    let config = LedgerConfig::default();
+    let mut s = state(4, 10);
+    commit(
+        &mut s,
+        vec![
+            observe(1, 0, 1, &[(3, 9000)]),
+            observe(2, 0, 1, &[(5, 9000)]),
+        ],
+    );
+    let before: Vec<Stake> = (0..4).map(|i| s.stake_of(i)).collect();
+    commit(
+        &mut s,
+        vec![nav(0, 0, 8, &[1, 2], &[3, 4], NavResult::Reached)],
+    );
+    assert_eq!(
+        s.stake_of(1),
+        before[1].saturating_add(config.reward_helper())
+    );
+    assert_eq!(s.stake_of(2), before[2], "robot 2 never claimed landmark 4");
+    assert_eq!(s.stake_of(0), before[0], "the navigator is not rewarded");
+
+    let claim = |claimant, landmark| NavResult::Failed {
+        hop: 0,
+        contradicted: Some(ContradictedClaim { claimant, landmark }),
+    };
+    let mid: Vec<Stake> = (0..4).map(|i| s.stake_of(i)).collect();
+    commit(
+        &mut s,
+        vec![
+            nav(0, 1, 8, &[1], &[3], claim(1, 3)),
+            nav(3, 0, 8, &[2], &[4], claim(2, 4)),
+        ],
+    );
+    assert_eq!(
+        s.stake_of(1),
+        mid[1].saturating_sub(config.penalty_contradicted())
+    );
+    assert_eq!(
+        s.stake_of(2),
+        mid[2],
+        "no on-chain claim of landmark 4, no penalty"
+    );
+    assert!(matches!(
+        s.check_tx(&nav(0, 2, 8, &[1], &[3], claim(2, 3))),
+        Err(LedgerError::InvalidTx { .. })
+    ));
+}
+
+fn vote(voter: u32, height: u64, block: u8) -> navchain_ledger::messages::SignedVote {
+    Vote {
+        kind: VoteKind::Precommit,
+        height,
+        round: 0,
+        block: Some(Hash([block; 32])),
+        voter,
+    }
+    .sign(&keypair(voter))
+}
+
+fn evidence(reporter: u32, nonce: u64, equivocation: Equivocation) -> SignedTx {
+    Transaction {
+        nonce,
+        body: TxBody::Evidence(Evidence {
+            reporter,
+            equivocation,
+        }),
+    }
+    .sign(&keypair(reporter), None)
+}
+
+// Proves evidence of a double vote slashes the offender once, keeps a record, and that the
+// same (offender, height, round) cannot be slashed twice; a fake proof is refused.
+#[test]
+fn evidence_slashes_once() {
+    let mut s = state(4, 10);
+    commit(&mut s, vec![]);
+    let stake = s.stake_of(3);
+    let proof = Equivocation::votes(vote(3, 1, 1), vote(3, 1, 2));
+    commit(&mut s, vec![evidence(0, 0, proof)]);
+    let slashed = Quality(LedgerConfig::default().slash_bps).of_stake(stake);
+    assert_eq!(s.stake_of(3), stake.saturating_sub(slashed));
+    assert_eq!(s.slashes().len(), 1);
+    assert_eq!(s.slashes()[0].offender, 3);
+    let again = Equivocation::votes(vote(3, 1, 1), vote(3, 1, 9));
+    assert!(matches!(
+        s.check_tx(&evidence(1, 0, again)),
+        Err(LedgerError::DuplicateEvidence {
+            offender: 3,
+            height: 1,
+            round: 0
+        })
+    ));
+    let same_twice = Equivocation::votes(vote(2, 1, 1), vote(2, 1, 1));
+    assert!(s.check_tx(&evidence(1, 0, same_twice)).is_err());
+    let mut forged = vote(2, 1, 5);
+    forged.signature = Signature([1; 64]);
+    let forged = Equivocation::votes(vote(2, 1, 4), forged);
+    assert!(matches!(
+        s.check_tx(&evidence(1, 0, forged)),
+        Err(LedgerError::BadSignature { .. })
+    ));
+}
+
+// Proves validate_block refuses wrong height, parent, proposer, tx_root, state_root and a bad
+// signature inside, and that a refused block leaves the state untouched.
+#[test]
+fn block_validation_refuses_and_leaves_state() {
+    let mut s = state(4, 10);
+    let block = s.propose_block(0, 1, 1, vec![observe(0, 0, 1, &[(1, 100)])]);
+    s.validate_block(&block).unwrap();
+
+    let mut bad = block.clone();
+    bad.header.height = 2;
+    assert!(matches!(
+        s.validate_block(&bad),
+        Err(LedgerError::InvalidBlockHeight { .. })
+    ));
+    let mut bad = block.clone();
+    bad.header.parent = Hash([1; 32]);
+    assert!(matches!(
+        s.validate_block(&bad),
+        Err(LedgerError::InvalidParent { .. })
+    ));
+    let mut bad = block.clone();
+    bad.header.proposer = 77;
+    assert!(matches!(
+        s.validate_block(&bad),
+        Err(LedgerError::ProposerNotInCommittee { .. })
+    ));
+    let mut bad = block.clone();
+    bad.txs.push(observe(1, 0, 1, &[]));
+    assert!(matches!(
+        s.validate_block(&bad),
+        Err(LedgerError::TxRootMismatch { .. })
+    ));
+    let mut bad = block.clone();
+    bad.header.state_root = Hash([2; 32]);
+    assert!(matches!(
+        s.validate_block(&bad),
+        Err(LedgerError::StateRootMismatch { .. })
+    ));
+
+    let mut bad = block.clone();
+    bad.txs[0].signatures[0].0[5] ^= 1;
+    bad.header.tx_root = bad.compute_tx_root();
+    let before = s.clone();
+    let err = s.apply_block(&bad).unwrap_err();
+    assert!(
+        matches!(&err, LedgerError::InvalidBlockTx { index: 0, source, .. } if matches!(**source, LedgerError::BadSignature { .. })),
+        "{err}"
+    );
+    assert_eq!(s, before);
+    s.apply_block(&block).unwrap();
+}
+
+// Proves propose_block keeps only transactions that apply in order: replays, gaps, bad
+// signatures and duplicates are dropped, and out-of-order nonces are sorted.
+#[test]
+fn propose_keeps_only_applicable() {
+    let s = state(3, 10);
+    let mut bad_sig = observe(2, 0, 1, &[]);
+    bad_sig.signatures[0].0[0] ^= 1;
+    let candidates = vec![
+        observe(0, 1, 2, &[]), // nonce 1 before nonce 0: sorted into place
+        observe(0, 0, 1, &[]),
+        observe(0, 0, 1, &[]), // duplicate
+        observe(1, 3, 1, &[]), // gap
+        bad_sig,
+    ];
+    let block = s.propose_block(0, 0, 1, candidates);
+    let kept: Vec<(u32, u64)> = block
+        .txs
+        .iter()
+        .map(|t| (t.tx.author(), t.tx.nonce))
+        .collect();
+    assert_eq!(kept, vec![(0, 0), (0, 1)]);
+    s.validate_block(&block).unwrap();
+}
+
+// Proves the committee is the top K by stake with ties to the lower id, and quorum is more
+// than 2/3.
+#[test]
+fn committee_top_k_and_quorum() {
+    let config = LedgerConfig {
+        committee_size: 2,
+        ..LedgerConfig::default()
+    };
+    let s = State::genesis(&genesis(4, 1), &config).unwrap();
+    let ids: Vec<u32> = s.committee().members.iter().map(|m| m.id).collect();
+    assert_eq!(ids, vec![2, 3]); // stakes are 10 + i units
+    let total = s.committee().total_power;
+    assert_eq!(total, Stake::from_units(25).0);
+    let q = s.committee().quorum();
+    assert!(s.committee().is_quorum(q) && !s.committee().is_quorum(q - 1));
+    assert!(u128::from(q) * 3 > u128::from(total) * 2);
+    assert_eq!(s.committee().power_of(0), 0);
+}
+
+// Proves leader weights are stake alone before any observation, and move toward the robots
+// with navigability once observations and confirmed assists exist.
+#[test]
+fn leader_weights_follow_stake_then_navigability() {
+    let mut s = state(3, 5);
+    let weights = s.leader_weights();
+    let total: u64 = weights.iter().map(|w| w.1).sum();
+    let expect0 = (10.0 / 33.0) * (1u64 << 40) as f64;
+    assert!((weights[0].1 as f64 - expect0).abs() < 2.0, "{weights:?}");
+    assert!(total <= 1 << 40);
+    // Robots 0 and 1 share landmarks and robot 0 relied on robot 1; robot 2 sees nothing shared.
+    commit(
+        &mut s,
+        vec![
+            observe(0, 0, 1, &[(1, 10_000), (2, 10_000)]),
+            observe(1, 0, 1, &[(1, 10_000), (2, 10_000)]),
+            observe(2, 0, 1, &[(4, 10_000)]),
+            assist(1, 0, 1, &[1]),
+            assist(0, 1, 1, &[2]),
+        ],
+    );
+    let n = s.navigability();
+    assert!(n[0] > 0.0 && n[1] > 0.0 && n[2] == 0.0, "{n:?}");
+    let after = s.leader_weights();
+    assert!(after[2].1 < weights[2].1, "{weights:?} -> {after:?}");
+    assert!(after[0].1 > weights[0].1);
+    // Deterministic: a second node computes identical integers.
+    assert_eq!(s.clone().leader_weights(), after);
+}
+
+// Proves the mempool is bounded, deduplicates by id, hands out in arrival order without
+// removing, and drops included and stale transactions.
+#[test]
+fn mempool_bounded_dedup_and_cleanup() {
+    let mut s = state(3, 5);
+    let mut pool = Mempool::new(3);
+    let a = observe(0, 0, 1, &[]);
+    let b = observe(1, 0, 1, &[]);
+    let c = observe(2, 0, 1, &[]);
+    pool.insert(a.clone()).unwrap();
+    assert!(matches!(
+        pool.insert(a.clone()),
+        Err(LedgerError::DuplicateTx { .. })
+    ));
+    pool.insert(b.clone()).unwrap();
+    pool.insert(c.clone()).unwrap();
+    assert!(matches!(
+        pool.insert(observe(0, 1, 2, &[])),
+        Err(LedgerError::MempoolFull { capacity: 3 })
+    ));
+    assert_eq!(pool.take(2), vec![a.clone(), b.clone()]);
+    assert_eq!(pool.len(), 3);
+    let block = commit(&mut s, vec![a.clone()]);
+    pool.remove_included(&block);
+    assert_eq!(pool.len(), 2);
+    commit(&mut s, vec![b.clone()]);
+    pool.remove_stale(&s);
+    assert_eq!(pool.take(10), vec![c]);
+}
