@@ -9,19 +9,21 @@
 //! - a precommit: the encoding of its [`Vote`], under [`Namespace::Vote`]. Precommits are the
 //!   votes that go into a [`Certificate`].
 
+use crate::block::Block;
 use crate::codec::{
-    Decode, Encode, Reader, put_list, put_option, put_u8, put_u32, put_u64, put_version,
+    Decode, Encode, Reader, from_bytes, put_bytes, put_list, put_option, put_u8, put_u32, put_u64,
+    put_version,
 };
+use crate::config::MAX_COMMITTEE_SIZE;
 use crate::consensus::votes::is_quorum;
 use crate::crypto::{self, Hash, Keypair, Namespace, PublicKey, Signature};
 use crate::error::{DecodeError, LedgerError, Result};
+use crate::tx::SignedTx;
 
-/// A robot's id: its index in the genesis robot list.
-pub type RobotId = u32;
+pub use crate::tx::RobotId;
 
-/// The most votes a certificate (or a gossip bundle) may hold: the committee bound with room for
-/// duplicates that a decoder refuses anyway.
-pub const MAX_CERTIFICATE_VOTES: u32 = 1_024;
+/// The most votes a certificate may hold: one per member of the largest committee.
+pub const MAX_CERTIFICATE_VOTES: u32 = MAX_COMMITTEE_SIZE;
 
 /// Who may vote at a height, and with how much power. The state's committee implements it; the
 /// trait keeps messages independent of how the committee is chosen.
@@ -495,5 +497,373 @@ impl Decode for Equivocation {
                 tag,
             }),
         }
+    }
+}
+
+/// A leader's proposal of a block at (height, round). `pol_round` is the round of the polka that
+/// justifies re-proposing a block that an earlier round locked on (`None` for a fresh block).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Proposal {
+    pub height: u64,
+    pub round: u32,
+    pub block: Block,
+    pub pol_round: Option<u32>,
+    pub proposer: RobotId,
+}
+
+impl Proposal {
+    /// What the proposer signs: the proposal with the block replaced by its hash.
+    pub fn id(&self) -> ProposalId {
+        ProposalId {
+            height: self.height,
+            round: self.round,
+            pol_round: self.pol_round,
+            proposer: self.proposer,
+            block_hash: self.block.hash(),
+        }
+    }
+
+    pub fn sign(self, keypair: &Keypair) -> SignedProposal {
+        let signature = crypto::sign(keypair, Namespace::Proposal, &self.id().to_bytes());
+        SignedProposal {
+            proposal: self,
+            signature,
+        }
+    }
+}
+
+/// A proposal with the proposer's signature over its [`ProposalId`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SignedProposal {
+    pub proposal: Proposal,
+    pub signature: Signature,
+}
+
+impl SignedProposal {
+    /// The block-free signed form (the signature covers exactly this id).
+    pub fn signed_id(&self) -> SignedProposalId {
+        SignedProposalId {
+            id: self.proposal.id(),
+            signature: self.signature,
+        }
+    }
+
+    pub fn verify(&self, key: &PublicKey) -> Result<()> {
+        self.signed_id().verify(key)
+    }
+}
+
+impl Encode for SignedProposal {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_u64(out, self.proposal.height);
+        put_u32(out, self.proposal.round);
+        put_option(out, &self.proposal.pol_round);
+        put_u32(out, self.proposal.proposer);
+        self.proposal.block.encode(out);
+        self.signature.encode(out);
+    }
+}
+
+impl Decode for SignedProposal {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("signed proposal")?;
+        let height = r.u64("proposal height")?;
+        let round = r.u32("proposal round")?;
+        let pol_round = r.option("proposal pol_round")?;
+        let proposer = r.u32("proposal proposer")?;
+        let block = Block::decode(r)?;
+        let signature = Signature::decode(r)?;
+        Ok(SignedProposal {
+            proposal: Proposal {
+                height,
+                round,
+                block,
+                pol_round,
+                proposer,
+            },
+            signature,
+        })
+    }
+}
+
+/// Most proposal ids one gossip bundle may carry.
+pub const MAX_GOSSIP_PROPOSALS: u32 = 64;
+/// Most votes one gossip bundle may carry (prevotes and precommits of one round).
+pub const MAX_GOSSIP_VOTES: u32 = 2 * MAX_CERTIFICATE_VOTES;
+
+/// A bundle of the signed messages a node holds for one height: it spreads votes past lost
+/// messages, and lets two conflicting messages of one author meet at some honest node.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Gossip {
+    pub height: u64,
+    pub proposals: Vec<SignedProposalId>,
+    pub votes: Vec<SignedVote>,
+}
+
+impl Encode for Gossip {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_u64(out, self.height);
+        put_list(out, &self.proposals);
+        put_list(out, &self.votes);
+    }
+}
+
+impl Decode for Gossip {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("gossip")?;
+        Ok(Gossip {
+            height: r.u64("gossip height")?,
+            proposals: r.list(MAX_GOSSIP_PROPOSALS, "gossip proposals")?,
+            votes: r.list(MAX_GOSSIP_VOTES, "gossip votes")?,
+        })
+    }
+}
+
+/// Most blocks one sync response carries.
+pub const MAX_SYNC_BLOCKS: u32 = 32;
+
+/// "Send me finalized blocks from `from_height` on, with their certificates."
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SyncRequest {
+    pub from_height: u64,
+}
+
+impl Encode for SyncRequest {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_u64(out, self.from_height);
+    }
+}
+
+impl Decode for SyncRequest {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("sync request")?;
+        Ok(SyncRequest {
+            from_height: r.u64("sync from_height")?,
+        })
+    }
+}
+
+/// A finalized block and the certificate that makes it final.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CertifiedBlock {
+    pub block: Block,
+    pub certificate: Certificate,
+}
+
+impl Encode for CertifiedBlock {
+    fn encode(&self, out: &mut Vec<u8>) {
+        self.block.encode(out);
+        self.certificate.encode(out);
+    }
+}
+
+impl Decode for CertifiedBlock {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(CertifiedBlock {
+            block: Block::decode(r)?,
+            certificate: Certificate::decode(r)?,
+        })
+    }
+}
+
+/// Consecutive finalized blocks, in height order, each with its certificate.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SyncResponse {
+    pub blocks: Vec<CertifiedBlock>,
+}
+
+impl Encode for SyncResponse {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_list(out, &self.blocks);
+    }
+}
+
+impl Decode for SyncResponse {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("sync response")?;
+        Ok(SyncResponse {
+            blocks: r.list(MAX_SYNC_BLOCKS, "sync blocks")?,
+        })
+    }
+}
+
+/// Everything one node sends another.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Message {
+    Proposal(SignedProposal),
+    Vote(SignedVote),
+    Gossip(Gossip),
+    SyncRequest(SyncRequest),
+    SyncResponse(SyncResponse),
+    Tx(SignedTx),
+}
+
+/// Upper bound of an encoded proposal message, in bytes.
+pub const MAX_PROPOSAL_BYTES: usize = 32 << 20;
+/// Upper bound of an encoded vote message, in bytes.
+pub const MAX_VOTE_BYTES: usize = 256;
+/// Upper bound of an encoded gossip message, in bytes.
+pub const MAX_GOSSIP_BYTES: usize = 4 << 20;
+/// Upper bound of an encoded sync request, in bytes.
+pub const MAX_SYNC_REQUEST_BYTES: usize = 64;
+/// Upper bound of an encoded sync response, in bytes.
+pub const MAX_SYNC_RESPONSE_BYTES: usize = 64 << 20;
+/// Upper bound of an encoded transaction message, in bytes.
+pub const MAX_TX_BYTES: usize = 1 << 16;
+
+/// Message kinds on the wire, with their tag byte and size bound.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum MessageKind {
+    Proposal = 1,
+    Vote = 2,
+    Gossip = 3,
+    SyncRequest = 4,
+    SyncResponse = 5,
+    Tx = 6,
+}
+
+impl MessageKind {
+    pub fn from_tag(tag: u8) -> Option<MessageKind> {
+        Some(match tag {
+            1 => MessageKind::Proposal,
+            2 => MessageKind::Vote,
+            3 => MessageKind::Gossip,
+            4 => MessageKind::SyncRequest,
+            5 => MessageKind::SyncResponse,
+            6 => MessageKind::Tx,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MessageKind::Proposal => "proposal",
+            MessageKind::Vote => "vote",
+            MessageKind::Gossip => "gossip",
+            MessageKind::SyncRequest => "sync request",
+            MessageKind::SyncResponse => "sync response",
+            MessageKind::Tx => "tx",
+        }
+    }
+
+    /// The largest payload this kind may have.
+    pub fn max_bytes(self) -> usize {
+        match self {
+            MessageKind::Proposal => MAX_PROPOSAL_BYTES,
+            MessageKind::Vote => MAX_VOTE_BYTES,
+            MessageKind::Gossip => MAX_GOSSIP_BYTES,
+            MessageKind::SyncRequest => MAX_SYNC_REQUEST_BYTES,
+            MessageKind::SyncResponse => MAX_SYNC_RESPONSE_BYTES,
+            MessageKind::Tx => MAX_TX_BYTES,
+        }
+    }
+}
+
+impl Message {
+    pub fn kind(&self) -> MessageKind {
+        match self {
+            Message::Proposal(_) => MessageKind::Proposal,
+            Message::Vote(_) => MessageKind::Vote,
+            Message::Gossip(_) => MessageKind::Gossip,
+            Message::SyncRequest(_) => MessageKind::SyncRequest,
+            Message::SyncResponse(_) => MessageKind::SyncResponse,
+            Message::Tx(_) => MessageKind::Tx,
+        }
+    }
+
+    fn payload(&self) -> Vec<u8> {
+        match self {
+            Message::Proposal(m) => m.to_bytes(),
+            Message::Vote(m) => m.to_bytes(),
+            Message::Gossip(m) => m.to_bytes(),
+            Message::SyncRequest(m) => m.to_bytes(),
+            Message::SyncResponse(m) => m.to_bytes(),
+            Message::Tx(m) => m.to_bytes(),
+        }
+    }
+
+    /// The height this message is about, when it is about one.
+    pub fn height(&self) -> Option<u64> {
+        match self {
+            Message::Proposal(m) => Some(m.proposal.height),
+            Message::Vote(m) => Some(m.vote.height),
+            Message::Gossip(m) => Some(m.height),
+            _ => None,
+        }
+    }
+}
+
+/// The wire envelope: `version | team id (32 bytes) | kind tag | u32 payload length | payload`.
+/// The team id is the genesis hash, so nodes of two teams (or two rule sets) never mix.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NetMessage {
+    pub team: Hash,
+    pub message: Message,
+}
+
+/// Bytes of the envelope around the payload.
+pub const ENVELOPE_BYTES: usize = 1 + 32 + 1 + 4;
+
+impl NetMessage {
+    /// The canonical bytes. Fails if the payload is over its kind's bound, so a node never sends
+    /// what a peer must refuse.
+    pub fn encode(&self) -> Result<Vec<u8>> {
+        let kind = self.message.kind();
+        let payload = self.message.payload();
+        if payload.len() > kind.max_bytes() {
+            return Err(LedgerError::MessageTooLarge {
+                kind: kind.name(),
+                len: payload.len(),
+                max: kind.max_bytes(),
+            });
+        }
+        let mut out = Vec::with_capacity(ENVELOPE_BYTES + payload.len());
+        put_version(&mut out);
+        self.team.encode(&mut out);
+        put_u8(&mut out, kind as u8);
+        put_bytes(&mut out, &payload);
+        Ok(out)
+    }
+
+    /// Decodes and checks the envelope: version, team, kind, size bound, then the payload
+    /// (refusing trailing bytes). Never panics, whatever the input.
+    pub fn decode(bytes: &[u8], expected_team: &Hash) -> Result<NetMessage> {
+        let mut r = Reader::new(bytes);
+        r.version("net message")?;
+        let team = Hash::decode(&mut r)?;
+        if team != *expected_team {
+            return Err(LedgerError::WrongTeam {
+                found: team,
+                expected: *expected_team,
+            });
+        }
+        let tag = r.u8("net message kind")?;
+        let kind = MessageKind::from_tag(tag).ok_or(DecodeError::BadTag {
+            what: "net message kind",
+            tag,
+        })?;
+        let len = r.u32("net message length")? as usize;
+        if len > kind.max_bytes() {
+            return Err(LedgerError::MessageTooLarge {
+                kind: kind.name(),
+                len,
+                max: kind.max_bytes(),
+            });
+        }
+        let payload = r.take(len, "net message payload")?;
+        r.finish("net message")?;
+        let message = match kind {
+            MessageKind::Proposal => Message::Proposal(from_bytes(payload)?),
+            MessageKind::Vote => Message::Vote(from_bytes(payload)?),
+            MessageKind::Gossip => Message::Gossip(from_bytes(payload)?),
+            MessageKind::SyncRequest => Message::SyncRequest(from_bytes(payload)?),
+            MessageKind::SyncResponse => Message::SyncResponse(from_bytes(payload)?),
+            MessageKind::Tx => Message::Tx(from_bytes(payload)?),
+        };
+        Ok(NetMessage { team, message })
     }
 }

@@ -97,6 +97,11 @@ impl<V: Clone> KindTally<V> {
             .collect()
     }
 
+    /// The value this voter voted for, if it voted.
+    pub fn value_of(&self, voter: u32) -> Option<VoteValue> {
+        self.by_voter.get(&voter).map(|(value, _)| *value)
+    }
+
     /// Whether this voter has a vote here.
     pub fn has_voted(&self, voter: u32) -> bool {
         self.by_voter.contains_key(&voter)

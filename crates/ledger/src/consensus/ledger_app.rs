@@ -1,0 +1,181 @@
+//! The engine's [`App`] over the ledger's [`State`] and [`Mempool`].
+
+use crate::block::Block;
+use crate::consensus::app::App;
+use crate::crypto::{self, Hash, Keypair, PublicKey};
+use crate::error::{LedgerError, Result};
+use crate::mempool::Mempool;
+use crate::messages::{Equivocation, RobotId};
+use crate::state::State;
+use crate::tx::{Evidence, SignedTx, Transaction, TxBody};
+
+/// How far ahead of the state's next nonce a transaction may be and still wait in the mempool
+/// (a robot may submit several transactions per block; the block builder orders them).
+pub const MAX_NONCE_AHEAD: u64 = 64;
+
+/// The ledger state of the last finalized block, the mempool, and the one block validated last
+/// (so that finalizing it does not execute it a second time).
+#[derive(Debug, Clone)]
+pub struct LedgerApp {
+    state: State,
+    mempool: Mempool,
+    validated: Option<(Hash, State)>,
+}
+
+impl LedgerApp {
+    pub fn new(state: State) -> LedgerApp {
+        let capacity = state.config().mempool_capacity as usize;
+        LedgerApp {
+            state,
+            mempool: Mempool::new(capacity),
+            validated: None,
+        }
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub fn mempool(&self) -> &Mempool {
+        &self.mempool
+    }
+
+    /// The next nonce `robot` should use, counting its transactions already in the mempool.
+    fn next_free_nonce(&self, robot: RobotId) -> u64 {
+        let pending = self
+            .mempool
+            .take(self.mempool.len())
+            .iter()
+            .filter(|tx| tx.tx.author() == robot)
+            .map(|tx| tx.tx.nonce.saturating_add(1))
+            .max()
+            .unwrap_or(0);
+        self.state.next_nonce(robot).max(pending)
+    }
+
+    /// Signature check for a transaction whose nonce is ahead of the state (which `check_tx`
+    /// refuses before looking at signatures).
+    fn check_signatures(&self, tx: &SignedTx) -> Result<()> {
+        let messages = tx.signed_messages();
+        if messages.len() != tx.tx.signers().as_slice().len() {
+            return Err(LedgerError::InvalidTx {
+                robot: tx.tx.author(),
+                reason: "wrong number of signatures for this kind",
+            });
+        }
+        for (robot, _, bytes, signature) in messages {
+            let key = self
+                .state
+                .public_key(robot)
+                .ok_or(LedgerError::UnknownRobot {
+                    robot,
+                    robot_count: self.state.robot_count(),
+                })?;
+            // `bytes` already carry the namespace tag: verify them with an empty-tag check.
+            verify_tagged(&key, &bytes, &signature)?;
+        }
+        Ok(())
+    }
+}
+
+/// Verifies a signature over bytes that already start with their namespace tag.
+fn verify_tagged(key: &PublicKey, tagged: &[u8], signature: &crypto::Signature) -> Result<()> {
+    for namespace in crypto::Namespace::ALL {
+        if let Some(message) = tagged.strip_prefix(namespace.tag()) {
+            return crypto::verify(key, namespace, message, signature);
+        }
+    }
+    Err(LedgerError::BadSignature {
+        signer: key.to_hex(),
+        namespace: "unknown",
+    })
+}
+
+impl App for LedgerApp {
+    fn height(&self) -> u64 {
+        self.state.height()
+    }
+
+    fn last_hash(&self) -> Hash {
+        self.state.last_hash()
+    }
+
+    fn committee(&self) -> Vec<(RobotId, PublicKey, u64)> {
+        self.state
+            .committee()
+            .members
+            .iter()
+            .map(|m| (m.id, m.key, m.power))
+            .collect()
+    }
+
+    fn leader_weights(&self) -> Vec<(RobotId, u64)> {
+        self.state.leader_weights()
+    }
+
+    fn robot_key(&self, robot: RobotId) -> Option<PublicKey> {
+        self.state.public_key(robot)
+    }
+
+    fn propose(&mut self, round: u32, proposer: RobotId, timestamp: u64) -> Result<Block> {
+        let candidates = self.mempool.take(self.mempool.len());
+        let block = self
+            .state
+            .propose_block(round, proposer, timestamp, candidates);
+        Ok(block)
+    }
+
+    fn validate(&mut self, block: &Block) -> Result<()> {
+        let hash = block.hash();
+        if self.validated.as_ref().is_some_and(|(h, _)| *h == hash) {
+            return Ok(());
+        }
+        let mut next = self.state.clone();
+        next.apply_block(block)?;
+        self.validated = Some((hash, next));
+        Ok(())
+    }
+
+    fn commit(&mut self, block: &Block) -> Result<()> {
+        let hash = block.hash();
+        match self.validated.take() {
+            Some((h, next)) if h == hash => self.state = next,
+            _ => self.state.apply_block(block)?,
+        }
+        self.mempool.remove_included(block);
+        self.mempool.remove_stale(&self.state);
+        Ok(())
+    }
+
+    fn submit_tx(&mut self, tx: SignedTx) -> Result<()> {
+        match self.state.check_tx(&tx) {
+            Ok(()) => {}
+            Err(LedgerError::FutureNonce {
+                nonce, expected, ..
+            }) if nonce.saturating_sub(expected) <= MAX_NONCE_AHEAD => {
+                self.check_signatures(&tx)?;
+            }
+            Err(e) => return Err(e),
+        }
+        self.mempool.insert(tx).map(|_| ())
+    }
+
+    fn pending_txs(&self) -> usize {
+        self.mempool.len()
+    }
+
+    fn evidence_tx(
+        &mut self,
+        evidence: &Equivocation,
+        reporter: RobotId,
+        keypair: &Keypair,
+    ) -> Option<SignedTx> {
+        self.state.public_key(reporter)?;
+        let nonce = self.next_free_nonce(reporter);
+        let body = TxBody::Evidence(Evidence {
+            reporter,
+            equivocation: *evidence,
+        });
+        Some(Transaction { nonce, body }.sign(keypair, None))
+    }
+}
