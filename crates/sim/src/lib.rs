@@ -1,4 +1,17 @@
 //! navchain-sim: world, robots, motion, recognition, Byzantine behaviours, the team running the
 //! ledger on the deterministic simulated network, metrics, plots and reports.
+//!
+//! The run of one scenario, loop by loop, is written out in docs/SIMULATION.md.
 
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+pub mod error;
+pub mod events;
 pub mod nav;
+pub mod recognition;
+pub mod rng;
+pub mod scenario;
+pub mod team;
+pub mod world;
+
+pub use error::SimError;
