@@ -451,6 +451,11 @@ impl<A: App> Engine<A> {
         };
         let signed = proposal.sign(&self.keypair);
         out.push(Effect::Broadcast(Message::Proposal(signed.clone())));
+        // A re-proposal carries its justification: the polka of `pol_round`, which nodes that
+        // missed it need before they may prevote for a block they are not locked on (l.28).
+        if let Some(gossip) = self.polka_bundle() {
+            out.push(Effect::Broadcast(Message::Gossip(gossip)));
+        }
         self.own_proposal = Some(signed.clone());
         self.on_proposal(self.me, signed, out);
     }
@@ -665,8 +670,8 @@ impl<A: App> Engine<A> {
         let held = self
             .votes
             .round(vote.round)
-            .and_then(|t| t.kind(vote.kind).value_of(vote.voter));
-        if held == Some(vote.block) {
+            .is_some_and(|t| t.kind(vote.kind).holds(vote.voter, &vote.block));
+        if held {
             return;
         }
         if signed.verify(&key).is_err() {
@@ -991,7 +996,29 @@ impl<A: App> Engine<A> {
                 to: peer,
                 message: Message::Gossip(gossip),
             });
+            if let Some(polka) = self.polka_bundle() {
+                out.push(Effect::Send {
+                    to: peer,
+                    message: Message::Gossip(polka),
+                });
+            }
         }
+    }
+
+    /// The prevotes of the polka behind our valid block (Tendermint's proof-of-lock), if any.
+    fn polka_bundle(&self) -> Option<Gossip> {
+        let (round, hash) = self.valid?;
+        let votes = self.votes.round(round)?.prevotes.votes_for(&Some(hash));
+        let proposals = self
+            .proposals
+            .get(&round)
+            .map(|p| vec![*p])
+            .unwrap_or_default();
+        Some(Gossip {
+            height: self.height,
+            proposals,
+            votes,
+        })
     }
 
     /// The proposals and votes we hold, for one round or for all.

@@ -10,6 +10,7 @@
 //! written out in docs/PROTOCOL.md.
 
 pub mod app;
+pub mod campaign;
 pub mod engine;
 pub mod ledger_app;
 pub mod votes;

@@ -14,6 +14,13 @@ use crate::messages::VoteKind;
 /// A block hash, or `None` for a vote for nil.
 pub type VoteValue = Option<Hash>;
 
+/// Most distinct values one voter's votes are counted for in one (round, kind). An honest voter
+/// has one; an equivocator's second vote still counts for its value (safe: two quorums for
+/// different values then still share more than 1/3 of the power, so an honest voter), which
+/// keeps a polka that an equivocator took part in provable to everyone. The bound keeps a
+/// faulty voter from making us store unboundedly many votes.
+pub const MAX_VALUES_PER_VOTER: usize = 3;
+
 /// What happened when a vote was added.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum AddOutcome<V> {
@@ -21,19 +28,21 @@ pub enum AddOutcome<V> {
     Counted,
     /// The same vote again (a duplicate delivery or a rebroadcast): ignored.
     Duplicate,
-    /// The voter already voted for another value in this (round, kind): not counted; the first
-    /// vote is handed back so that the caller can build an equivocation proof.
+    /// The voter already voted for another value in this (round, kind). The new vote is
+    /// counted for its value (up to [`MAX_VALUES_PER_VOTER`] values) but not again in the
+    /// voter's total; the first vote is handed back so that the caller can build an
+    /// equivocation proof.
     Conflict(V),
 }
 
 /// The votes of one kind in one round.
 #[derive(Debug, Clone)]
 pub struct KindTally<V> {
-    /// voter index -> (value, the stored vote). First vote wins.
-    by_voter: BTreeMap<u32, (VoteValue, V)>,
+    /// voter index -> the values it voted for, first first, with the stored votes.
+    by_voter: BTreeMap<u32, Vec<(VoteValue, V)>>,
     /// value -> power that voted for it.
     power_by_value: BTreeMap<VoteValue, u64>,
-    /// power of every counted vote of this kind, whatever the value.
+    /// power of the distinct voters of this kind, whatever the value.
     power_any: u64,
 }
 
@@ -49,16 +58,26 @@ impl<V> Default for KindTally<V> {
 
 impl<V: Clone> KindTally<V> {
     fn add(&mut self, voter: u32, power: u64, value: VoteValue, vote: V) -> AddOutcome<V> {
-        if let Some((previous_value, previous_vote)) = self.by_voter.get(&voter) {
-            if *previous_value == value {
-                return AddOutcome::Duplicate;
-            }
-            return AddOutcome::Conflict(previous_vote.clone());
+        let entry = self.by_voter.entry(voter).or_default();
+        if entry.iter().any(|(v, _)| *v == value) {
+            return AddOutcome::Duplicate;
         }
-        self.by_voter.insert(voter, (value, vote));
+        let first = entry.first().map(|(_, vote)| vote.clone());
+        if entry.len() >= MAX_VALUES_PER_VOTER {
+            return match first {
+                Some(first) => AddOutcome::Conflict(first),
+                None => AddOutcome::Duplicate,
+            };
+        }
+        entry.push((value, vote));
         *self.power_by_value.entry(value).or_insert(0) += power;
-        self.power_any += power;
-        AddOutcome::Counted
+        match first {
+            Some(first) => AddOutcome::Conflict(first),
+            None => {
+                self.power_any += power;
+                AddOutcome::Counted
+            }
+        }
     }
 
     /// Power that voted for exactly `value`.
@@ -66,7 +85,7 @@ impl<V: Clone> KindTally<V> {
         self.power_by_value.get(value).copied().unwrap_or(0)
     }
 
-    /// Power that voted, whatever for.
+    /// Power of the distinct voters, whatever they voted for.
     pub fn power_any(&self) -> u64 {
         self.power_any
     }
@@ -80,12 +99,16 @@ impl<V: Clone> KindTally<V> {
             .and_then(|(value, _)| *value)
     }
 
-    /// The stored votes for exactly `value`, in voter order.
+    /// The stored votes for exactly `value`, in voter order (one per voter).
     pub fn votes_for(&self, value: &VoteValue) -> Vec<V> {
         self.by_voter
             .values()
-            .filter(|(v, _)| v == value)
-            .map(|(_, vote)| vote.clone())
+            .filter_map(|votes| {
+                votes
+                    .iter()
+                    .find(|(v, _)| v == value)
+                    .map(|(_, vote)| vote.clone())
+            })
             .collect()
     }
 
@@ -93,13 +116,15 @@ impl<V: Clone> KindTally<V> {
     pub fn all_votes(&self) -> Vec<V> {
         self.by_voter
             .values()
-            .map(|(_, vote)| vote.clone())
+            .flat_map(|votes| votes.iter().map(|(_, vote)| vote.clone()))
             .collect()
     }
 
-    /// The value this voter voted for, if it voted.
-    pub fn value_of(&self, voter: u32) -> Option<VoteValue> {
-        self.by_voter.get(&voter).map(|(value, _)| *value)
+    /// Whether this voter's vote for `value` is held.
+    pub fn holds(&self, voter: u32, value: &VoteValue) -> bool {
+        self.by_voter
+            .get(&voter)
+            .is_some_and(|votes| votes.iter().any(|(v, _)| v == value))
     }
 
     /// Whether this voter has a vote here.
@@ -248,8 +273,8 @@ mod tests {
     }
 
     #[test]
-    fn first_vote_wins_and_a_conflict_hands_back_the_first() {
-        // A second, different vote of one voter is reported as a conflict and not counted.
+    fn a_conflict_hands_back_the_first_vote() {
+        // A second, different vote of one voter is reported as a conflict with the first vote.
         let mut keeper: VoteKeeper<&'static str> = VoteKeeper::default();
         let a = Some(Hash([1u8; 32]));
         let b = Some(Hash([2u8; 32]));
@@ -265,8 +290,9 @@ mod tests {
             keeper.add(0, VoteKind::Prevote, 7, 10, b, "second"),
             AddOutcome::Conflict("first")
         );
+        // The conflicting vote counts for its own value, but the voter only once in total.
         assert_eq!(keeper.power_for(0, VoteKind::Prevote, &a), 10);
-        assert_eq!(keeper.power_for(0, VoteKind::Prevote, &b), 0);
+        assert_eq!(keeper.power_for(0, VoteKind::Prevote, &b), 10);
         assert_eq!(keeper.power_any(0, VoteKind::Prevote), 10);
         // A precommit of the same voter is a different kind, not a conflict.
         assert_eq!(
