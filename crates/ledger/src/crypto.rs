@@ -235,11 +235,22 @@ pub fn verify(
     signature: &Signature,
 ) -> Result<()> {
     let key = public_key.to_verifying_key()?;
+    verify_prepared(&key, namespace, message, signature)
+}
+
+/// [`verify`] with a key already decoded and checked by [`PublicKey::to_verifying_key`] (the
+/// state decodes each genesis key once).
+pub(crate) fn verify_prepared(
+    key: &VerifyingKey,
+    namespace: Namespace,
+    message: &[u8],
+    signature: &Signature,
+) -> Result<()> {
     let bytes = signed_message(namespace, message);
     let sig = ed25519_dalek::Signature::from_bytes(&signature.0);
     key.verify_strict(&bytes, &sig)
         .map_err(|_| LedgerError::BadSignature {
-            signer: public_key.to_hex(),
+            signer: hex::encode(key.as_bytes()),
             namespace: namespace.name(),
         })
 }

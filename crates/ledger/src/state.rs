@@ -27,6 +27,9 @@
 //! (see [`State::leader_weights`]).
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::sync::Arc;
+
+use ed25519_dalek::VerifyingKey;
 
 use navchain_core::scoring::fast;
 use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
@@ -204,6 +207,9 @@ pub struct State {
     slashes: Vec<SlashRecord>,
     slashed: BTreeSet<(RobotId, Height, Round)>,
     committee: Committee,
+    /// Each robot's key decoded once at genesis (keys never change), shared by every copy of
+    /// the state: decoding a point costs as much as a third of a batch verification.
+    verifying_keys: Arc<Vec<VerifyingKey>>,
 }
 
 impl State {
@@ -222,6 +228,10 @@ impl State {
             })
             .collect();
         let committee = Committee::from_accounts(&accounts, config.committee_size);
+        let verifying_keys = accounts
+            .iter()
+            .map(|a| a.key.to_verifying_key())
+            .collect::<Result<Vec<_>>>()?;
         let distinctiveness = (0..genesis.landmark_count)
             .map(|k| genesis.distinctiveness(k))
             .collect();
@@ -240,6 +250,7 @@ impl State {
             slashes: Vec::new(),
             slashed: BTreeSet::new(),
             committee,
+            verifying_keys: Arc::new(verifying_keys),
         })
     }
 
@@ -653,16 +664,29 @@ impl State {
         &self,
         stx: &SignedTx,
         tx_bytes: &[u8],
-    ) -> Result<Vec<(PublicKey, Vec<u8>, Signature)>> {
+    ) -> Result<Vec<(VerifyingKey, Vec<u8>, Signature)>> {
         stx.tx
             .signers()
             .as_slice()
             .iter()
             .zip(&stx.signatures)
             .map(|((robot, ns), sig)| {
-                Ok((self.known(*robot)?.key, signed_message(*ns, tx_bytes), *sig))
+                Ok((
+                    *self.verifying_key(*robot)?,
+                    signed_message(*ns, tx_bytes),
+                    *sig,
+                ))
             })
             .collect()
+    }
+
+    fn verifying_key(&self, robot: RobotId) -> Result<&VerifyingKey> {
+        self.verifying_keys
+            .get(robot as usize)
+            .ok_or(LedgerError::UnknownRobot {
+                robot,
+                robot_count: self.robot_count(),
+            })
     }
 
     /// Checks one transaction against this state: known robots, the nonce (a replay and a gap
@@ -671,7 +695,7 @@ impl State {
         self.check_tx_unsigned(stx)?;
         let bytes = stx.tx.to_bytes();
         for ((robot, ns), sig) in stx.tx.signers().as_slice().iter().zip(&stx.signatures) {
-            crypto::verify(&self.known(*robot)?.key, *ns, &bytes, sig)?;
+            crypto::verify_prepared(self.verifying_key(*robot)?, *ns, &bytes, sig)?;
         }
         Ok(())
     }
@@ -893,7 +917,7 @@ impl State {
             }
             ids.push(Hash(*hasher.finalize().as_bytes()));
             for (key, message, sig) in next.signature_items(stx, &tx_bytes).map_err(wrap)? {
-                keys.push(key.to_verifying_key().map_err(wrap)?);
+                keys.push(key);
                 messages.push(message);
                 signatures.push(sig);
             }
@@ -912,8 +936,8 @@ impl State {
             for (index, stx) in block.txs.iter().enumerate() {
                 let bytes = stx.tx.to_bytes();
                 for ((robot, ns), sig) in stx.tx.signers().as_slice().iter().zip(&stx.signatures) {
-                    let key = self.known(*robot)?.key;
-                    crypto::verify(&key, *ns, &bytes, sig).map_err(|source| {
+                    let key = self.verifying_key(*robot)?;
+                    crypto::verify_prepared(key, *ns, &bytes, sig).map_err(|source| {
                         LedgerError::InvalidBlockTx {
                             height,
                             index,
@@ -1035,13 +1059,7 @@ impl State {
                 Err(_) => return false,
             }
         }
-        let mut keys = Vec::with_capacity(items.len());
-        for (key, _, _) in &items {
-            match key.to_verifying_key() {
-                Ok(k) => keys.push(k),
-                Err(_) => return false,
-            }
-        }
+        let keys: Vec<VerifyingKey> = items.iter().map(|(k, _, _)| *k).collect();
         let messages: Vec<Vec<u8>> = items.iter().map(|(_, m, _)| m.clone()).collect();
         crypto::verify_batch_prepared(&keys, &messages, items.iter().map(|(_, _, s)| s), || Ok(()))
             .is_ok()
