@@ -1,0 +1,247 @@
+//! chain.jsonl export: an outsider holding only the exported lines and docs/FORMAT.md can
+//! re-check every hash, the tx merkle root, every signature and every certificate.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod data_support;
+
+use data_support::*;
+use navchain_ledger::block::Block;
+use navchain_ledger::export::Exporter;
+use navchain_ledger::messages::{Certificate, Vote, VoteKind};
+use navchain_ledger::state::State;
+use navchain_ledger::tx::{ContradictedClaim, NavResult};
+use serde_json::Value;
+
+fn certificate(state: &State, block: &Block) -> Certificate {
+    let votes = state
+        .committee()
+        .members
+        .iter()
+        .map(|m| {
+            Vote {
+                kind: VoteKind::Precommit,
+                height: block.height(),
+                round: block.header.round,
+                block: Some(block.hash()),
+                voter: m.id,
+            }
+            .sign(&keypair(m.id))
+        })
+        .collect();
+    Certificate {
+        height: block.height(),
+        round: block.header.round,
+        block_hash: block.hash(),
+        votes,
+    }
+}
+
+/// Builds a 3-block chain with every non-evidence kind and exports it.
+fn export_chain() -> Vec<String> {
+    let genesis_state = state(4, 10);
+    let mut s = genesis_state.clone();
+    let batches = vec![
+        vec![
+            observe(0, 0, 1, &[(1, 9000), (3, 4000)]),
+            observe(1, 0, 1, &[(3, 10_000)]),
+        ],
+        vec![assist(1, 0, 1, &[3]), observe(2, 0, 2, &[])],
+        vec![
+            nav(0, 1, 9, &[1], &[3], NavResult::Reached),
+            nav(
+                3,
+                0,
+                9,
+                &[1],
+                &[3],
+                NavResult::Failed {
+                    hop: 0,
+                    contradicted: Some(ContradictedClaim {
+                        claimant: 1,
+                        landmark: 3,
+                    }),
+                },
+            ),
+        ],
+    ];
+    let mut exporter = Exporter::new(genesis_state);
+    let mut lines = Vec::new();
+    for txs in batches {
+        let block = s.propose_block(0, 2, s.last_timestamp() + 3, txs);
+        let cert = certificate(&s, &block);
+        s.apply_block(&block).unwrap();
+        lines.push(exporter.line(&block, Some(&cert)).unwrap());
+    }
+    assert_eq!(exporter.state(), &s);
+    lines
+}
+
+fn hex(v: &Value) -> Vec<u8> {
+    hex::decode(v.as_str().expect("hex string")).expect("valid hex")
+}
+
+fn blake3(bytes: &[u8]) -> [u8; 32] {
+    *blake3::hash(bytes).as_bytes()
+}
+
+/// Merkle root as docs/FORMAT.md defines it.
+fn merkle(ids: &[[u8; 32]]) -> [u8; 32] {
+    if ids.is_empty() {
+        return [0; 32];
+    }
+    let mut level: Vec<[u8; 32]> = ids
+        .iter()
+        .map(|id| blake3(&[&[0u8][..], id].concat()))
+        .collect();
+    while level.len() > 1 {
+        level = level
+            .chunks(2)
+            .map(|p| {
+                if p.len() == 2 {
+                    blake3(&[&[1u8][..], &p[0], &p[1]].concat())
+                } else {
+                    p[0]
+                }
+            })
+            .collect();
+    }
+    level[0]
+}
+
+fn ed25519_ok(public_key: &[u8], message: &[u8], signature: &[u8]) -> bool {
+    let key = ed25519_dalek::VerifyingKey::from_bytes(public_key.try_into().unwrap()).unwrap();
+    let sig = ed25519_dalek::Signature::from_bytes(signature.try_into().unwrap());
+    key.verify_strict(message, &sig).is_ok()
+}
+
+// Proves every hash, merkle root, signature and certificate in the export checks out from the
+// file and the documented byte layout alone, and that a tampered line fails the same checks.
+#[test]
+fn exported_lines_verify_from_format_alone() {
+    let lines = export_chain();
+    let mut previous_hash: Option<String> = None;
+    for line in &lines {
+        let v: Value = serde_json::from_str(line).unwrap();
+        verify_line(&v, previous_hash.as_deref()).unwrap();
+        previous_hash = Some(v["hash"].as_str().unwrap().to_string());
+    }
+    // Tampering with a signed field breaks verification.
+    let mut v: Value = serde_json::from_str(&lines[1]).unwrap();
+    let assist = v["transactions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|t| t["kind"] == "Assist")
+        .unwrap();
+    let cosig = &mut v["transactions"][assist]["signatures"][1];
+    assert_eq!(cosig["namespace"], "_NAVCHAIN_ASSIST");
+    let mut msg = hex(&cosig["message"]);
+    let last = msg.len() - 1;
+    msg[last] ^= 1;
+    cosig["message"] = Value::String(hex::encode(msg));
+    assert!(verify_line(&v, None).is_err());
+    let mut v: Value = serde_json::from_str(&lines[2]).unwrap();
+    v["certificate"]["votes"]
+        .as_array_mut()
+        .unwrap()
+        .truncate(2);
+    assert!(
+        verify_line(&v, None).is_err(),
+        "2 of 4 equal-ish stakes is not a quorum"
+    );
+}
+
+/// The outsider's check of one line, using only docs/FORMAT.md.
+fn verify_line(v: &Value, previous_hash: Option<&str>) -> Result<(), String> {
+    // Header: hash = blake3(header_bytes); layout version(1) height(8) parent(32) round(4)
+    // proposer(4) tx_root(32) state_root(32) timestamp(8), little-endian.
+    let header = hex(&v["header_bytes"]);
+    if header.len() != 121 || header[0] != 1 {
+        return Err("header length or version".into());
+    }
+    let hash = blake3(&header);
+    if hash.to_vec() != hex(&v["hash"]) {
+        return Err("hash".into());
+    }
+    let height = u64::from_le_bytes(header[1..9].try_into().unwrap());
+    if Some(height) != v["height"].as_u64() || header[9..41] != hex(&v["parent"])[..] {
+        return Err("height or parent".into());
+    }
+    if let Some(p) = previous_hash
+        && hex::encode(&header[9..41]) != p
+    {
+        return Err("parent chain".into());
+    }
+    let proposer = u32::from_le_bytes(header[45..49].try_into().unwrap());
+    if Some(u64::from(proposer)) != v["proposer"].as_u64() {
+        return Err("proposer".into());
+    }
+    // Transactions: id = blake3(bytes); tx_root = merkle(ids); each signature over `message`,
+    // which is a namespace tag then the transaction bytes (the signed bytes minus the trailing
+    // signatures).
+    let mut ids = Vec::new();
+    for tx in v["transactions"].as_array().unwrap() {
+        let bytes = hex(&tx["bytes"]);
+        let id = blake3(&bytes);
+        if id.to_vec() != hex(&tx["id"]) {
+            return Err("tx id".into());
+        }
+        ids.push(id);
+        let signatures = tx["signatures"].as_array().unwrap();
+        let tx_bytes = &bytes[..bytes.len() - 64 * signatures.len()];
+        for (k, sig) in signatures.iter().enumerate() {
+            let message = hex(&sig["message"]);
+            let tag: &[u8] = if k == 0 {
+                b"_NAVCHAIN_TX\0"
+            } else {
+                b"_NAVCHAIN_ASSIST\0"
+            };
+            if message != [tag, tx_bytes].concat() {
+                return Err("signed message is not tag || tx bytes".into());
+            }
+            let signature = hex(&sig["signature"]);
+            if signature != bytes[tx_bytes.len() + 64 * k..tx_bytes.len() + 64 * (k + 1)] {
+                return Err("signature not the one in the tx bytes".into());
+            }
+            if !ed25519_ok(&hex(&sig["public_key"]), &message, &signature) {
+                return Err("tx signature".into());
+            }
+        }
+    }
+    if merkle(&ids)[..] != header[49..81] {
+        return Err("tx_root".into());
+    }
+    // Certificate: each vote message is "_NAVCHAIN_VOTE\0" then the vote encoding: version(1)
+    // kind(1, 1 = precommit) height(8) round(4) option(1) block hash(32) voter(4); stakes sum to
+    // more than 2/3 of total_stake.
+    let cert = &v["certificate"];
+    let total = cert["total_stake"].as_u64().unwrap();
+    let mut power = 0u64;
+    for vote in cert["votes"].as_array().unwrap() {
+        let message = hex(&vote["message"]);
+        let tag = b"_NAVCHAIN_VOTE\0";
+        if message.len() != tag.len() + 51 || &message[..tag.len()] != tag {
+            return Err("vote message layout".into());
+        }
+        let body = &message[tag.len()..];
+        if body[1] != 1
+            || body[2..10] != height.to_le_bytes()
+            || body[14] != 1
+            || body[15..47] != hash
+        {
+            return Err("vote is not a precommit for this block".into());
+        }
+        if !ed25519_ok(
+            &hex(&vote["public_key"]),
+            &message,
+            &hex(&vote["signature"]),
+        ) {
+            return Err("vote signature".into());
+        }
+        power += vote["stake"].as_u64().unwrap();
+    }
+    if u128::from(power) * 3 <= u128::from(total) * 2 {
+        return Err("certificate below 2/3".into());
+    }
+    Ok(())
+}
