@@ -24,6 +24,9 @@ pub type Round = u32;
 
 /// Most transactions a block encoding may hold (the config's `block_max_txs` is at most this).
 pub const MAX_BLOCK_TXS: u32 = 65_536;
+/// Most bytes the transactions of one block may take (encoded, signatures included). Kept
+/// below the consensus layer's proposal message bound (`messages::MAX_PROPOSAL_BYTES`).
+pub const MAX_BLOCK_TX_BYTES: usize = 16 << 20;
 
 /// A block header.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]

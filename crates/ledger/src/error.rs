@@ -130,6 +130,8 @@ pub enum LedgerError {
         block_timestamp: u64,
         parent_timestamp: u64,
     },
+    #[error("block transactions take {bytes} bytes, more than the maximum {max}")]
+    BlockTooLarge { bytes: usize, max: usize },
     #[error("block holds {count} transactions, more than the maximum {max}")]
     TooManyTxs { count: usize, max: usize },
     #[error("header tx_root {header} does not match the transactions' merkle root {computed}")]

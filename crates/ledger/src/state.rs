@@ -34,7 +34,7 @@ use ed25519_dalek::VerifyingKey;
 use navchain_core::scoring::fast;
 use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
 
-use crate::block::{Block, Header, Height, Round};
+use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round};
 use crate::codec::{Encode, put_list, put_option, put_u32, put_u64, put_version};
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
 use crate::crypto::{self, Hash, PublicKey, Signature, signed_message};
@@ -902,6 +902,7 @@ impl State {
         let mut keys = Vec::with_capacity(block.txs.len());
         let mut messages = Vec::with_capacity(block.txs.len());
         let mut signatures = Vec::with_capacity(block.txs.len());
+        let mut block_bytes = 0usize;
         for (index, stx) in block.txs.iter().enumerate() {
             let wrap = |source: LedgerError| LedgerError::InvalidBlockTx {
                 height,
@@ -910,6 +911,15 @@ impl State {
             };
             next.check_tx_unsigned(stx).map_err(wrap)?;
             let tx_bytes = stx.tx.to_bytes();
+            block_bytes = block_bytes
+                .saturating_add(tx_bytes.len())
+                .saturating_add(stx.signatures.len() * crate::crypto::SIGNATURE_LEN);
+            if block_bytes > MAX_BLOCK_TX_BYTES {
+                return Err(LedgerError::BlockTooLarge {
+                    bytes: block_bytes,
+                    max: MAX_BLOCK_TX_BYTES,
+                });
+            }
             let mut hasher = blake3::Hasher::new();
             hasher.update(&tx_bytes);
             for sig in &stx.signatures {
@@ -1033,6 +1043,7 @@ impl State {
         let mut pairs = Vec::new();
         let mut keep = Vec::new();
         let mut ids = BTreeSet::new();
+        let mut block_bytes = 0usize;
         for stx in candidates {
             if keep.len() >= max {
                 break;
@@ -1042,7 +1053,15 @@ impl State {
             } else {
                 scratch.check_tx_unsigned(stx)
             };
-            if ok.is_ok() && ids.insert(stx.id()) {
+            if ok.is_err() {
+                continue;
+            }
+            let bytes = stx.to_bytes();
+            if block_bytes.saturating_add(bytes.len()) > MAX_BLOCK_TX_BYTES {
+                continue;
+            }
+            if ids.insert(Hash::of(&bytes)) {
+                block_bytes += bytes.len();
                 scratch.apply_tx(stx, height, &mut pairs);
                 keep.push(stx.clone());
             }
