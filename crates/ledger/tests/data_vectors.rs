@@ -1,0 +1,73 @@
+//! Test vectors printed in docs/FORMAT.md: if an encoding changes, this test fails until the
+//! document is updated with it.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use navchain_ledger::block::Header;
+use navchain_ledger::codec::Encode;
+use navchain_ledger::crypto::{Hash, Keypair, Namespace, signed_message};
+use navchain_ledger::fixed::Quality;
+use navchain_ledger::merkle::merkle_root;
+use navchain_ledger::tx::{Observe, Recognition, Transaction, TxBody};
+
+fn vector() -> (String, String, String, String, String, String) {
+    let key = Keypair::from_seed([1; 32]);
+    let stx = Transaction {
+        nonce: 3,
+        body: TxBody::Observe(Observe {
+            robot: 2,
+            tick: 100,
+            recognitions: vec![Recognition {
+                landmark: 7,
+                quality: Quality(9500),
+            }],
+        }),
+    }
+    .sign(&key, None);
+    let tx_bytes = stx.tx.to_bytes();
+    let header = Header {
+        version: 1,
+        height: 1,
+        parent: Hash([0xaa; 32]),
+        round: 0,
+        proposer: 2,
+        tx_root: merkle_root(&[stx.id()]),
+        state_root: Hash([0xbb; 32]),
+        timestamp: 5,
+    };
+    (
+        key.public().to_hex(),
+        hex::encode(&tx_bytes),
+        hex::encode(signed_message(Namespace::Tx, &tx_bytes)),
+        stx.signatures[0].to_hex(),
+        stx.id().to_hex(),
+        format!(
+            "{} {}",
+            hex::encode(header.to_bytes()),
+            header.hash().to_hex()
+        ),
+    )
+}
+
+// Proves the encodings and hashes match the worked example in docs/FORMAT.md.
+#[test]
+fn format_md_vectors() {
+    let (public_key, tx, message, signature, id, header) = vector();
+    println!(
+        "public_key {public_key}\ntx {tx}\nmessage {message}\nsignature {signature}\nid {id}\nheader {header}"
+    );
+    let doc = include_str!("../../../docs/FORMAT.md");
+    for value in [&public_key, &tx, &message, &signature, &id] {
+        assert!(doc.contains(value.as_str()), "docs/FORMAT.md lacks {value}");
+    }
+    for part in header.split(' ') {
+        assert!(doc.contains(part), "docs/FORMAT.md lacks {part}");
+    }
+    // Sizes the document states.
+    assert_eq!(header.split(' ').next().unwrap().len(), 2 * 121);
+    let config = navchain_ledger::config::LedgerConfig::default().to_bytes();
+    assert_eq!(config.len(), 49);
+    for ns in Namespace::ALL {
+        let row = format!("`{}` | {}", hex::encode(ns.tag()), ns.tag().len());
+        assert!(doc.contains(&row), "docs/FORMAT.md lacks the tag row {row}");
+    }
+}
