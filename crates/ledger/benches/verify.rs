@@ -191,7 +191,7 @@ fn main() {
     let robots = args.first().copied().unwrap_or(1000) as u32;
     let block_txs = args.get(1).copied().unwrap_or(1000);
     let blocks = args.get(2).copied().unwrap_or(8);
-    let repeats = args.get(3).copied().unwrap_or(7);
+    let repeats = args.get(3).copied().unwrap_or(9);
     println!(
         "navchain-ledger verify benchmark: {robots} robots, {block_txs} txs/block, {blocks} blocks, median of {repeats} runs"
     );
@@ -214,15 +214,21 @@ fn main() {
         // Warm up caches and the allocator once.
         time_apply(w);
         time_raw_batch(&prepared);
-        let (mut ledger, mut raw, mut single) = (Vec::new(), Vec::new(), Vec::new());
+        // Ledger and raw runs alternate, and the ratio is the median of each adjacent pair's
+        // ratio, so load from other processes on a shared machine hits both sides alike.
+        let (mut ledger, mut raw, mut single, mut ratios) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..repeats {
-            ledger.push(time_apply(w));
-            raw.push(time_raw_batch(&prepared));
+            let l = time_apply(w);
+            let r = time_raw_batch(&prepared);
+            ratios.push(r / l);
+            ledger.push(l);
+            raw.push(r);
             single.push(time_raw_single(&prepared));
         }
         let (ledger, raw, single) = (median(ledger), median(raw), median(single));
         let sigs = w.signatures as f64;
-        let ratio = (sigs / ledger) / (sigs / raw);
+        let ratio = median(ratios);
         println!(
             "{:<28} {:>8} {:>14.0} {:>14.0} {:>16.0} {:>16.0} {:>8.1}%",
             w.name,
@@ -235,6 +241,6 @@ fn main() {
         );
     }
     println!(
-        "ratio = ledger signatures verified+applied per second / raw ed25519-dalek batch verification of the same signatures (target >= 80%)"
+        "ratio = ledger sig/s over raw ed25519-dalek batch sig/s on the same signatures, median of adjacent run pairs (target >= 80%)"
     );
 }

@@ -37,7 +37,7 @@ use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
 use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round};
 use crate::codec::{Encode, put_list, put_option, put_u32, put_u64, put_version};
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
-use crate::crypto::{self, Hash, PublicKey, Signature, signed_message};
+use crate::crypto::{self, Hash, Namespace, PublicKey, Signature, signed_message};
 use crate::error::{LedgerError, Result};
 use crate::fixed::{QUALITY_ONE, Quality, Stake};
 use crate::genesis::{Genesis, genesis_hash};
@@ -910,7 +910,13 @@ impl State {
                 source: Box::new(source),
             };
             next.check_tx_unsigned(stx).map_err(wrap)?;
-            let tx_bytes = stx.tx.to_bytes();
+            // Encode once, straight after the first signer's tag: the signed message of the
+            // first signature is this buffer, and the transaction bytes are its tail.
+            let first_tag = Namespace::Tx.tag();
+            let mut first_message = Vec::with_capacity(first_tag.len() + 128);
+            first_message.extend_from_slice(first_tag);
+            stx.tx.encode(&mut first_message);
+            let tx_bytes = &first_message[first_tag.len()..];
             block_bytes = block_bytes
                 .saturating_add(tx_bytes.len())
                 .saturating_add(stx.signatures.len() * crate::crypto::SIGNATURE_LEN);
@@ -921,12 +927,33 @@ impl State {
                 });
             }
             let mut hasher = blake3::Hasher::new();
-            hasher.update(&tx_bytes);
+            hasher.update(tx_bytes);
             for sig in &stx.signatures {
                 hasher.update(&sig.0);
             }
             ids.push(Hash(*hasher.finalize().as_bytes()));
-            for (key, message, sig) in next.signature_items(stx, &tx_bytes).map_err(wrap)? {
+            let signers = stx.tx.signers();
+            let mut rest = Vec::new();
+            for ((robot, ns), sig) in signers.as_slice().iter().zip(&stx.signatures).skip(1) {
+                rest.push((
+                    *next.verifying_key(*robot).map_err(wrap)?,
+                    signed_message(*ns, tx_bytes),
+                    *sig,
+                ));
+            }
+            if let (Some((robot, ns)), Some(sig)) =
+                (signers.as_slice().first(), stx.signatures.first())
+            {
+                debug_assert_eq!(
+                    *ns,
+                    Namespace::Tx,
+                    "the first signer signs under the Tx tag"
+                );
+                keys.push(*next.verifying_key(*robot).map_err(wrap)?);
+                messages.push(first_message);
+                signatures.push(*sig);
+            }
+            for (key, message, sig) in rest {
                 keys.push(key);
                 messages.push(message);
                 signatures.push(sig);
