@@ -22,9 +22,10 @@ use serde_json::{Value, json};
 
 use crate::block::Block;
 use crate::codec::Encode;
+use crate::crypto::Hash;
 use crate::crypto::PublicKey;
 use crate::error::{LedgerError, Result};
-use crate::messages::{Certificate, Equivocation, SignedProposalId, SignedVote};
+use crate::messages::{Certificate, CertifiedBlock, Equivocation, SignedProposalId, SignedVote};
 use crate::state::{Committee, State};
 use crate::tx::{NavResult, SignedTx, TxBody};
 
@@ -263,4 +264,198 @@ impl Exporter {
         self.state.apply_block(block)?;
         Ok(line)
     }
+
+    /// [`Exporter::line`] for a block and its certificate as the consensus layer hands them out.
+    pub fn certified_line(&mut self, certified: &CertifiedBlock) -> Result<String> {
+        self.line(&certified.block, Some(&certified.certificate))
+    }
+}
+
+/// What [`check_line`] found on a valid line.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LineSummary {
+    pub height: u64,
+    pub hash: Hash,
+    pub transactions: usize,
+    pub signatures: usize,
+    pub votes: usize,
+    /// False when the line has no certificate (`null`).
+    pub certified: bool,
+}
+
+/// Header layout of docs/FORMAT.md section 4: total size and field offsets.
+const HEADER_BYTES: usize = 121;
+const HEADER_PARENT: std::ops::Range<usize> = 9..41;
+const HEADER_TX_ROOT: std::ops::Range<usize> = 49..81;
+/// Offset of the block hash within a signed precommit message (`tag || vote`).
+const VOTE_MESSAGE_BLOCK_HASH: usize = 30;
+
+/// Checks one `chain.jsonl` line the way an outsider would, from the JSON and the byte layout
+/// of docs/FORMAT.md alone (it does not use the ledger's decoders): `hash` = blake3 of
+/// `header_bytes`, the parent link (when `previous_hash` is given), every transaction id, the
+/// merkle root, every signature over its `message`, and a certificate of precommits for this
+/// block holding more than 2/3 of `total_stake`. The error names the field at fault.
+pub fn check_line(line: &str, previous_hash: Option<&Hash>) -> Result<LineSummary> {
+    let fail = |reason: String| LedgerError::Export { reason };
+    let v: Value = serde_json::from_str(line).map_err(|e| fail(format!("not JSON: {e}")))?;
+    let header = hex_field(&v, "header_bytes")?;
+    if header.len() != HEADER_BYTES || header[0] != crate::codec::VERSION {
+        return Err(fail(format!(
+            "header_bytes: {} bytes with version {:?}, expected {HEADER_BYTES} bytes of version 1",
+            header.len(),
+            header.first()
+        )));
+    }
+    let hash = Hash::of(&header);
+    if hex_field(&v, "hash")? != hash.0 {
+        return Err(fail("hash is not blake3(header_bytes)".to_string()));
+    }
+    let mut height_bytes = [0u8; 8];
+    height_bytes.copy_from_slice(&header[1..9]);
+    let height = u64::from_le_bytes(height_bytes);
+    if v["height"].as_u64() != Some(height) {
+        return Err(fail(format!("height differs from header_bytes ({height})")));
+    }
+    if hex_field(&v, "parent")? != header[HEADER_PARENT] {
+        return Err(fail("parent differs from header_bytes".to_string()));
+    }
+    if let Some(previous) = previous_hash
+        && header[HEADER_PARENT] != previous.0
+    {
+        return Err(fail(format!(
+            "parent is not the previous line's hash {previous}"
+        )));
+    }
+    let txs = v["transactions"]
+        .as_array()
+        .ok_or_else(|| fail("transactions: not a list".to_string()))?;
+    let mut ids = Vec::with_capacity(txs.len());
+    let mut signature_count = 0;
+    for (i, tx) in txs.iter().enumerate() {
+        let bytes = hex_field(tx, "bytes")?;
+        let id = Hash::of(&bytes);
+        if hex_field(tx, "id")? != id.0 {
+            return Err(fail(format!("transactions[{i}].id is not blake3(bytes)")));
+        }
+        ids.push(id);
+        let sigs = tx["signatures"]
+            .as_array()
+            .ok_or_else(|| fail(format!("transactions[{i}].signatures: not a list")))?;
+        let tail = crate::crypto::SIGNATURE_LEN * sigs.len();
+        let tx_len = bytes.len().checked_sub(tail).ok_or_else(|| {
+            fail(format!(
+                "transactions[{i}].bytes shorter than its signatures"
+            ))
+        })?;
+        for (k, sig) in sigs.iter().enumerate() {
+            let message = hex_field(sig, "message")?;
+            let signature = hex_field(sig, "signature")?;
+            let start = tx_len + crate::crypto::SIGNATURE_LEN * k;
+            // The author signs under the Tx tag; an Assist's second signer under the Assist tag.
+            let tag = if k == 0 {
+                crate::crypto::Namespace::Tx.tag()
+            } else {
+                crate::crypto::Namespace::Assist.tag()
+            };
+            let message_ok = message.len() == tag.len() + tx_len
+                && message.starts_with(tag)
+                && message.ends_with(&bytes[..tx_len]);
+            if !message_ok || signature != bytes[start..start + 64] {
+                return Err(fail(format!(
+                    "transactions[{i}].signatures[{k}]: message or signature is not the transaction's"
+                )));
+            }
+            ed25519_check(sig, &message, &signature)
+                .map_err(|r| fail(format!("transactions[{i}].signatures[{k}]: {r}")))?;
+            signature_count += 1;
+        }
+    }
+    if crate::merkle::merkle_root(&ids).0[..] != header[HEADER_TX_ROOT] {
+        return Err(fail(
+            "tx_root in header_bytes is not the merkle root of the ids".to_string(),
+        ));
+    }
+    let certificate = v
+        .get("certificate")
+        .ok_or_else(|| fail("certificate: missing (null when the block has none)".to_string()))?;
+    if certificate.is_null() {
+        return Ok(LineSummary {
+            height,
+            hash,
+            transactions: txs.len(),
+            signatures: signature_count,
+            votes: 0,
+            certified: false,
+        });
+    }
+    let total = certificate["total_stake"]
+        .as_u64()
+        .ok_or_else(|| fail("certificate.total_stake: not a number".to_string()))?;
+    let votes = certificate["votes"]
+        .as_array()
+        .ok_or_else(|| fail("certificate.votes: not a list".to_string()))?;
+    let tag = crate::crypto::Namespace::Vote.tag();
+    let mut power: u64 = 0;
+    let mut voters = std::collections::BTreeSet::new();
+    for (i, vote) in votes.iter().enumerate() {
+        let message = hex_field(vote, "message")?;
+        let body_ok = message.len() == VOTE_MESSAGE_BLOCK_HASH + 32 + 4
+            && message.starts_with(tag)
+            && message[tag.len() + 1] == 1
+            && message[tag.len() + 2..tag.len() + 10] == height.to_le_bytes()
+            && message[VOTE_MESSAGE_BLOCK_HASH - 1] == 1
+            && message[VOTE_MESSAGE_BLOCK_HASH..VOTE_MESSAGE_BLOCK_HASH + 32] == hash.0;
+        if !body_ok {
+            return Err(fail(format!(
+                "certificate.votes[{i}]: message is not a precommit for this block"
+            )));
+        }
+        if !voters.insert(message[VOTE_MESSAGE_BLOCK_HASH + 32..].to_vec()) {
+            return Err(fail(format!("certificate.votes[{i}]: voter votes twice")));
+        }
+        let signature = hex_field(vote, "signature")?;
+        ed25519_check(vote, &message, &signature)
+            .map_err(|r| fail(format!("certificate.votes[{i}]: {r}")))?;
+        power = power.saturating_add(vote["stake"].as_u64().unwrap_or(0));
+    }
+    if u128::from(power) * 3 <= u128::from(total) * 2 {
+        return Err(fail(format!(
+            "certificate: votes carry {power} of {total}, not more than 2/3"
+        )));
+    }
+    Ok(LineSummary {
+        height,
+        hash,
+        transactions: txs.len(),
+        signatures: signature_count,
+        votes: votes.len(),
+        certified: true,
+    })
+}
+
+fn hex_field(v: &Value, field: &str) -> Result<Vec<u8>> {
+    let text = v[field].as_str().ok_or_else(|| LedgerError::Export {
+        reason: format!("{field}: missing or not a string"),
+    })?;
+    hex::decode(text).map_err(|e| LedgerError::Export {
+        reason: format!("{field}: not hex ({e})"),
+    })
+}
+
+fn ed25519_check(
+    item: &Value,
+    message: &[u8],
+    signature: &[u8],
+) -> std::result::Result<(), String> {
+    let key = hex_field(item, "public_key").map_err(|e| e.to_string())?;
+    let key: [u8; 32] = key
+        .try_into()
+        .map_err(|_| "public_key is not 32 bytes".to_string())?;
+    let signature: [u8; 64] = signature
+        .try_into()
+        .map_err(|_| "signature is not 64 bytes".to_string())?;
+    let key = ed25519_dalek::VerifyingKey::from_bytes(&key)
+        .map_err(|_| "public_key is not a curve point".to_string())?;
+    key.verify_strict(message, &ed25519_dalek::Signature::from_bytes(&signature))
+        .map_err(|_| "signature does not verify".to_string())
 }

@@ -6,7 +6,8 @@ mod data_support;
 
 use data_support::*;
 use navchain_ledger::block::Block;
-use navchain_ledger::export::Exporter;
+use navchain_ledger::crypto::Hash;
+use navchain_ledger::export::{Exporter, check_line};
 use navchain_ledger::messages::{Certificate, Vote, VoteKind};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{ContradictedClaim, NavResult};
@@ -123,6 +124,9 @@ fn exported_lines_verify_from_format_alone() {
     for line in &lines {
         let v: Value = serde_json::from_str(line).unwrap();
         verify_line(&v, previous_hash.as_deref()).unwrap();
+        let previous = previous_hash.as_deref().map(|h| Hash::from_hex(h).unwrap());
+        let summary = check_line(line, previous.as_ref()).unwrap();
+        assert!(summary.certified && summary.votes == 4);
         previous_hash = Some(v["hash"].as_str().unwrap().to_string());
     }
     // Tampering with a signed field breaks verification.
@@ -140,6 +144,7 @@ fn exported_lines_verify_from_format_alone() {
     msg[last] ^= 1;
     cosig["message"] = Value::String(hex::encode(msg));
     assert!(verify_line(&v, None).is_err());
+    assert!(check_line(&v.to_string(), None).is_err());
     let mut v: Value = serde_json::from_str(&lines[2]).unwrap();
     v["certificate"]["votes"]
         .as_array_mut()
@@ -149,6 +154,13 @@ fn exported_lines_verify_from_format_alone() {
         verify_line(&v, None).is_err(),
         "2 of 4 equal-ish stakes is not a quorum"
     );
+    let err = check_line(&v.to_string(), None).unwrap_err().to_string();
+    assert!(err.contains("not more than 2/3"), "{err}");
+    // A wrong parent link is named.
+    let err = check_line(&lines[2], Some(&Hash([9; 32])))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("parent"), "{err}");
 }
 
 /// The outsider's check of one line, using only docs/FORMAT.md.
@@ -244,4 +256,55 @@ fn verify_line(v: &Value, previous_hash: Option<&str>) -> Result<(), String> {
         return Err("certificate below 2/3".into());
     }
     Ok(())
+}
+
+fn lines_cached() -> &'static [String] {
+    static LINES: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+    LINES.get_or_init(export_chain)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 500,
+        failure_persistence: None,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    // Proves check_line never panics on a damaged line (characters replaced, cut or inserted)
+    // and never accepts one whose hashed or signed bytes changed.
+    #[test]
+    fn damaged_lines_never_panic(which in 0usize..3, pos in proptest::prelude::any::<u32>(), c in 0u8..16, op in 0u8..3) {
+        let line = &lines_cached()[which];
+        let at = pos as usize % line.len();
+        let hexdigit = char::from(b"0123456789abcdef"[c as usize]);
+        let mut damaged: String = line.clone();
+        match op {
+            0 => damaged.replace_range(at..at + 1, &hexdigit.to_string()),
+            1 => damaged.truncate(at),
+            _ => damaged.insert(at, hexdigit),
+        }
+        if check_line(&damaged, None).is_ok() {
+            let v: Value = serde_json::from_str(&damaged).unwrap();
+            assert_eq!(signed_fields(&v), signed_fields(&serde_json::from_str(line).unwrap()));
+        }
+    }
+}
+
+/// Every hashed or signed hex field of a line, in order.
+fn signed_fields(v: &Value) -> Vec<String> {
+    let mut out = vec![v["header_bytes"].to_string()];
+    for tx in v["transactions"].as_array().unwrap() {
+        out.push(tx["bytes"].to_string());
+        for sig in tx["signatures"].as_array().unwrap() {
+            out.push(sig["message"].to_string());
+            out.push(sig["signature"].to_string());
+            out.push(sig["public_key"].to_string());
+        }
+    }
+    for vote in v["certificate"]["votes"].as_array().into_iter().flatten() {
+        out.push(vote["message"].to_string());
+        out.push(vote["signature"].to_string());
+        out.push(vote["public_key"].to_string());
+    }
+    out
 }
