@@ -75,7 +75,9 @@ pub struct Account {
     pub key: PublicKey,
     pub stake: Stake,
     pub next_nonce: u64,
-    pub observation: Option<Observation>,
+    /// Shared between state copies: a block copies the state, and most observations do not
+    /// change in one block.
+    pub observation: Option<Arc<Observation>>,
 }
 
 /// A slashing, kept forever.
@@ -317,7 +319,7 @@ impl State {
     }
 
     pub fn observation(&self, robot: RobotId) -> Option<&Observation> {
-        self.account(robot).and_then(|a| a.observation.as_ref())
+        self.account(robot).and_then(|a| a.observation.as_deref())
     }
 
     pub fn slashes(&self) -> &[SlashRecord] {
@@ -339,30 +341,43 @@ impl State {
     }
 
     /// `N(r_i)` (eq. 3) for every robot, from the latest observations, the genesis
-    /// distinctiveness and alpha, by navchain-core's `fast::score`. Robots without stake are
-    /// left out of the scoring (eq. 1 needs s_i > 0) and get 0.
+    /// distinctiveness and alpha, by navchain-core's `fast::score`. A robot without stake has
+    /// `W = 0` (eq. 1), so `N = 0`; in the scoring input it counts as 1 micro-unit of stake,
+    /// because core needs every stake > 0 (the others' W change by less than one part in the
+    /// total stake in micro-units).
     pub fn navigability(&self) -> Vec<f64> {
-        let n = self.accounts.len();
-        let mut out = vec![0.0; n];
-        let scored: Vec<usize> = (0..n).filter(|&i| self.accounts[i].stake.0 > 0).collect();
-        if scored.is_empty() {
-            return out;
+        let all: Vec<usize> = (0..self.accounts.len()).collect();
+        let mut out = self.score_robots(&all);
+        for (value, account) in out.iter_mut().zip(&self.accounts) {
+            if account.stake.0 == 0 {
+                *value = 0.0;
+            }
         }
-        let mut local = vec![usize::MAX; n];
+        out
+    }
+
+    /// Eq. (3) over the robots `scored` (global ids, ascending) alone: N for each, in order.
+    /// Terms to robots outside `scored` are dropped, and W is relative to the stake of `scored`
+    /// only, which scales every N alike: callers that need only ratios of N among robots whose
+    /// alpha partners are all in `scored` get them exactly.
+    fn score_robots(&self, scored: &[usize]) -> Vec<f64> {
+        let mut local = vec![usize::MAX; self.accounts.len()];
         for (l, &g) in scored.iter().enumerate() {
-            local[g] = l;
+            if let Some(slot) = local.get_mut(g) {
+                *slot = l;
+            }
         }
         let stakes: Vec<f64> = scored
             .iter()
-            .map(|&g| self.accounts[g].stake.0 as f64)
+            .map(|&g| self.accounts.get(g).map_or(1, |a| a.stake.0.max(1)) as f64)
             .collect();
         let distinctiveness: Vec<f64> = self.distinctiveness.iter().map(|d| d.to_f64()).collect();
         let rows: Vec<Vec<navchain_core::Recognition>> = scored
             .iter()
             .map(|&g| {
-                self.accounts[g]
-                    .observation
-                    .as_ref()
+                self.accounts
+                    .get(g)
+                    .and_then(|a| a.observation.as_ref())
                     .map(|o| {
                         o.recognitions
                             .iter()
@@ -375,34 +390,30 @@ impl State {
         let mut alpha_rows: Vec<Vec<(navchain_core::RobotId, f64)>> =
             vec![Vec::new(); scored.len()];
         for &(i, j) in self.alpha_counts.keys() {
-            let (li, lj) = (
-                local.get(i as usize).copied().unwrap_or(usize::MAX),
-                local.get(j as usize).copied().unwrap_or(usize::MAX),
-            );
+            let li = local.get(i as usize).copied().unwrap_or(usize::MAX);
+            let lj = local.get(j as usize).copied().unwrap_or(usize::MAX);
             if li != usize::MAX && lj != usize::MAX && li != lj {
                 alpha_rows[li].push((navchain_core::RobotId(lj as u32), self.alpha(i, j)));
             }
         }
+        let zeros = vec![0.0; scored.len()];
+        // Inputs built from a validated state always pass core's checks; if one ever did not,
+        // every node would fall back alike to N = 0 (stake alone), never to a split decision.
         let Ok(recognitions) = Recognitions::new(scored.len(), self.distinctiveness.len(), rows)
         else {
-            return out;
+            return zeros;
         };
         let Ok(alpha) = Alpha::sparse(alpha_rows, scored.len()) else {
-            return out;
+            return zeros;
         };
         let Ok(input) = ScoreInput::new(&stakes, &distinctiveness, &recognitions, &alpha) else {
-            return out;
+            return zeros;
         };
-        let scores = fast::score(&input, Outputs::NAVIGABILITY);
-        for (l, &g) in scored.iter().enumerate() {
-            let value = scores.navigability.get(l).copied().unwrap_or(0.0);
-            out[g] = if value.is_finite() && value > 0.0 {
-                value
-            } else {
-                0.0
-            };
-        }
-        out
+        fast::score(&input, Outputs::NAVIGABILITY)
+            .navigability
+            .into_iter()
+            .map(|v| if v.is_finite() && v > 0.0 { v } else { 0.0 })
+            .collect()
     }
 
     /// Proof-of-Navigation leader weights over the committee, in committee (id) order:
@@ -410,10 +421,27 @@ impl State {
     /// stake share within the committee. Quantized so every node draws the same leader: the W
     /// part is exact integer arithmetic, `N_i / sum N` is rounded down to units of
     /// 1/[`LEADER_WEIGHT_SCALE`] once, and every member keeps a weight of at least 1.
+    ///
+    /// Only the committee and the robots its members relied on (their alpha partners) are
+    /// scored: that gives every member's N exactly up to one common factor, which the ratio
+    /// `N_i / sum N` cancels, at a cost independent of the team size.
     pub fn leader_weights(&self) -> Vec<(RobotId, u64)> {
-        let navigability = self.navigability();
         let members = &self.committee.members;
-        let n_of = |id: RobotId| navigability.get(id as usize).copied().unwrap_or(0.0);
+        let mut scored: BTreeSet<usize> = members.iter().map(|m| m.id as usize).collect();
+        for m in members {
+            let partners = self.alpha_counts.range((m.id, 0)..=(m.id, RobotId::MAX));
+            scored.extend(partners.map(|(&(_, helper), _)| helper as usize));
+        }
+        let scored: Vec<usize> = scored.into_iter().collect();
+        let values = self.score_robots(&scored);
+        let n_of = |id: RobotId| {
+            scored
+                .binary_search(&(id as usize))
+                .ok()
+                .and_then(|l| values.get(l))
+                .copied()
+                .unwrap_or(0.0)
+        };
         let n_sum: f64 = members.iter().map(|m| n_of(m.id)).sum();
         let beta = u128::from(self.config.beta_bps.min(QUALITY_ONE));
         let one = u128::from(QUALITY_ONE);
@@ -709,11 +737,11 @@ impl State {
         match &tx.body {
             TxBody::Observe(o) => {
                 if let Some(account) = self.accounts.get_mut(o.robot as usize) {
-                    account.observation = Some(Observation {
+                    account.observation = Some(Arc::new(Observation {
                         tick: o.tick,
                         height,
                         recognitions: o.recognitions.clone(),
-                    });
+                    }));
                 }
             }
             TxBody::Assist(a) => pairs.push((a.helped, a.helper)),
@@ -829,7 +857,7 @@ impl State {
             a.key.encode(out);
             a.stake.encode(out);
             put_u64(out, a.next_nonce);
-            let observation = a.observation.as_ref().map(ObservationBytes);
+            let observation = a.observation.as_deref().map(ObservationBytes);
             put_option(out, &observation);
         }
         put_u32(out, self.assist_window.len() as u32);

@@ -419,3 +419,46 @@ fn mempool_bounded_dedup_and_cleanup() {
     pool.remove_stale(&s);
     assert_eq!(pool.take(10), vec![c]);
 }
+
+// Proves the leader weights, which score only the committee and its alpha partners, match the
+// formula applied to the full-team navigability, with partners outside the committee.
+#[test]
+fn leader_weights_subset_matches_full_scoring() {
+    let config = LedgerConfig {
+        committee_size: 3,
+        ..LedgerConfig::default()
+    };
+    // Stakes 10..16 units: the committee is robots 4, 5, 6.
+    let mut s = State::genesis(&genesis(7, 6), &config).unwrap();
+    let mut txs: Vec<SignedTx> = (0..7)
+        .map(|r| {
+            observe(
+                r,
+                0,
+                1,
+                &[(r % 3, 9000), (3, 5000 + 500 * r as u16), (5, 7000)],
+            )
+        })
+        .collect();
+    // Members rely on non-members (0, 1) and on each other; non-members rely on members.
+    txs.push(assist(0, 4, 1, &[3]));
+    txs.push(assist(1, 5, 1, &[3]));
+    txs.push(assist(6, 4, 1, &[5]));
+    txs.push(assist(4, 2, 1, &[3]));
+    commit(&mut s, txs);
+    let ids: Vec<u32> = s.committee().members.iter().map(|m| m.id).collect();
+    assert_eq!(ids, vec![4, 5, 6]);
+    let n = s.navigability();
+    let n_sum: f64 = ids.iter().map(|&i| n[i as usize]).sum();
+    assert!(n_sum > 0.0);
+    let total = s.committee().total_power as u128;
+    let scale = 1u128 << 40;
+    let beta = u128::from(config.beta_bps);
+    for (id, weight) in s.leader_weights() {
+        let w_fixed = u128::from(s.committee().power_of(id)) * scale / total;
+        let n_fixed = (n[id as usize] / n_sum * scale as f64) as u128;
+        let expected = ((10_000 - beta) * w_fixed + beta * n_fixed) / 10_000;
+        let diff = (expected as i128 - i128::from(weight)).abs();
+        assert!(diff <= 2, "robot {id}: {weight} vs {expected}");
+    }
+}
