@@ -238,9 +238,10 @@ pub fn verify(
     verify_prepared(&key, namespace, message, signature)
 }
 
-/// [`verify`] with a key already decoded and checked by [`PublicKey::to_verifying_key`] (the
-/// state decodes each genesis key once).
-pub(crate) fn verify_prepared(
+/// [`verify`] with a key already decoded and checked by [`PublicKey::to_verifying_key`]. Decoding
+/// a key (a square root in the field) costs about a third of a verification, and keys never
+/// change after genesis: `State::verifying_key` hands out each robot's key decoded once.
+pub fn verify_prepared(
     key: &VerifyingKey,
     namespace: Namespace,
     message: &[u8],

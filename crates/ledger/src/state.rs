@@ -708,7 +708,8 @@ impl State {
             .collect()
     }
 
-    fn verifying_key(&self, robot: RobotId) -> Result<&VerifyingKey> {
+    /// The robot's key, decoded and checked once at genesis, for [`crypto::verify_prepared`].
+    pub fn verifying_key(&self, robot: RobotId) -> Result<&VerifyingKey> {
         self.verifying_keys
             .get(robot as usize)
             .ok_or(LedgerError::UnknownRobot {
