@@ -25,6 +25,9 @@ pub const VERSION: u8 = 1;
 /// The maximum element count of a list that has no tighter named bound.
 pub const MAX_LIST_DEFAULT: u32 = 1 << 16;
 
+/// Most list elements reserved before any is decoded.
+pub const MAX_PREALLOCATED_ELEMENTS: usize = 1024;
+
 /// Writes a value in canonical form.
 pub trait Encode {
     fn encode(&self, out: &mut Vec<u8>);
@@ -163,10 +166,12 @@ impl<'a> Reader<'a> {
         Ok(len)
     }
 
-    /// Reads a list of at most `max` elements.
+    /// Reads a list of at most `max` elements. The vector grows as elements decode (each one
+    /// consumes input) instead of trusting the count up front: a count equal to the input size
+    /// times a large element type would otherwise reserve many times the input's size.
     pub fn list<T: Decode>(&mut self, max: u32, what: &'static str) -> Result<Vec<T>, DecodeError> {
         let len = self.len(max, what)?;
-        let mut out = Vec::with_capacity(len);
+        let mut out = Vec::with_capacity(len.min(MAX_PREALLOCATED_ELEMENTS));
         for _ in 0..len {
             out.push(T::decode(self)?);
         }
