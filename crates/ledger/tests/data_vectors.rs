@@ -66,6 +66,22 @@ fn format_md_vectors() {
     assert_eq!(header.split(' ').next().unwrap().len(), 2 * 121);
     let config = navchain_ledger::config::LedgerConfig::default().to_bytes();
     assert_eq!(config.len(), 49);
+    // Vote sizes and the block hash offset in a signed precommit (section 7).
+    let vote = navchain_ledger::messages::Vote {
+        kind: navchain_ledger::messages::VoteKind::Precommit,
+        height: 9,
+        round: 2,
+        block: Some(Hash([0xcd; 32])),
+        voter: 4,
+    };
+    assert_eq!(vote.to_bytes().len(), 51);
+    let nil = navchain_ledger::messages::Vote {
+        block: None,
+        ..vote
+    };
+    assert_eq!(nil.to_bytes().len(), 19);
+    let signed = signed_message(Namespace::Vote, &vote.to_bytes());
+    assert_eq!(&signed[30..62], &[0xcd; 32]);
     for ns in Namespace::ALL {
         let row = format!("`{}` | {}", hex::encode(ns.tag()), ns.tag().len());
         assert!(doc.contains(&row), "docs/FORMAT.md lacks the tag row {row}");
