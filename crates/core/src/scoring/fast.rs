@@ -109,13 +109,6 @@ fn column_sums_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
         .collect()
 }
 
-/// One robot's results on the sparse path.
-struct RowResult {
-    common: Option<Vec<u32>>,
-    consensus: Option<Vec<f64>>,
-    navigability: f64,
-}
-
 /// Per-thread work space for one row of `S`: sums, counts, and which entries were touched.
 struct Scratch {
     sum: Vec<f64>,
@@ -168,76 +161,204 @@ impl Scratch {
     }
 }
 
-/// `sum_{j != i} alpha_ij S_ij` over the touched entries of a filled scratch row.
-fn weighted_row_sum(alpha: &Alpha, i: usize, scratch: &Scratch) -> f64 {
-    match alpha {
-        Alpha::Sparse(rows) => {
-            let mut total = 0.0;
-            for &(j, a) in rows.get(i).map_or(&[][..], Vec::as_slice) {
-                if j.index() != i {
-                    total += a * scratch.sum.get(j.index()).copied().unwrap_or(0.0);
-                }
-            }
-            total
-        }
-        _ => {
-            let mut total = 0.0;
-            for &j in &scratch.touched {
-                let j = j as usize;
-                total += alpha.get(i, j) * scratch.sum.get(j).copied().unwrap_or(0.0);
-            }
-            total
-        }
-    }
+/// One robot's N, consensus row and common-count row, as [`sparse_matrices`] builds them.
+type FullRow = (f64, Option<Vec<f64>>, Option<Vec<u32>>);
+
+/// The viewers of landmark k with a robot index above i (the index is sorted by robot).
+fn viewers_after(index: &[Vec<(RobotId, f64)>], k: usize, i: usize) -> &[(RobotId, f64)] {
+    let all = index.get(k).map_or(&[][..], Vec::as_slice);
+    let start = all.partition_point(|(r, _)| r.index() <= i);
+    all.get(start..).unwrap_or(&[])
 }
 
 fn sparse_score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
-    let n = input.robots();
-    let index = input.recognitions().by_landmark();
-    let rows: Vec<RowResult> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || Scratch::new(n),
-            |scratch, i| {
-                scratch.fill(input, &index, i);
-                let w = input.stake_weight().get(i).copied().unwrap_or(0.0);
-                let navigability = w * weighted_row_sum(input.alpha(), i, scratch);
-                let common = outputs.common_landmarks.then(|| scratch.count.clone());
-                let consensus = outputs
-                    .consensus
-                    .then(|| scratch.sum.iter().map(|s| w * s).collect());
-                scratch.clear();
-                RowResult {
-                    common,
-                    consensus,
-                    navigability,
-                }
-            },
-        )
-        .collect();
-    collect_rows(input, rows, outputs)
+    if outputs.common_landmarks || outputs.consensus {
+        sparse_matrices(input, outputs)
+    } else {
+        Scores {
+            stake_weight: input.stake_weight().to_vec(),
+            common_landmarks: None,
+            consensus: None,
+            navigability: sparse_navigability(input),
+        }
+    }
 }
 
-fn collect_rows(input: &ScoreInput<'_>, rows: Vec<RowResult>, outputs: Outputs) -> Scores {
-    let n = rows.len();
-    let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
-    let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
+/// The pair matrices: first the strict upper triangle of `S` (and the counts), each row by
+/// scattering over the robots after i only (symmetry halves the work), then every full row
+/// read from the triangle, with N summed along it in robot order.
+fn sparse_matrices(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
+    let n = input.robots();
+    let index = input.recognitions().by_landmark();
+    let d = input.distinctiveness();
+    let upper: Vec<(Vec<f64>, Vec<u32>)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut sum = vec![0.0; n];
+            let mut count = vec![0u32; if outputs.common_landmarks { n } else { 0 }];
+            for &(l, qi) in input.recognitions().row(i) {
+                let k = l.index();
+                let dq = d.get(k).copied().unwrap_or(0.0) * qi;
+                for &(j, qj) in viewers_after(&index, k, i) {
+                    if let Some(s) = sum.get_mut(j.index()) {
+                        *s += dq * qj;
+                    }
+                    if let Some(c) = count.get_mut(j.index()) {
+                        *c += 1;
+                    }
+                }
+            }
+            (sum, count)
+        })
+        .collect();
+    let s_ij = |i: usize, j: usize| {
+        let (a, b) = if i < j { (i, j) } else { (j, i) };
+        upper
+            .get(a)
+            .and_then(|(s, _)| s.get(b))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    let w = input.stake_weight();
+    let alpha = input.alpha();
+    let rows: Vec<FullRow> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let wi = w.get(i).copied().unwrap_or(0.0);
+            let mut total = 0.0;
+            let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
+            for j in 0..n {
+                let s = if i == j { 0.0 } else { s_ij(i, j) };
+                if s != 0.0 {
+                    total += alpha.get(i, j) * s;
+                }
+                if let Some(c) = consensus.as_mut() {
+                    c.push(wi * s);
+                }
+            }
+            let common = outputs.common_landmarks.then(|| {
+                (0..n)
+                    .map(|j| {
+                        let (a, b) = if i < j { (i, j) } else { (j, i) };
+                        if a == b {
+                            0
+                        } else {
+                            upper
+                                .get(a)
+                                .and_then(|(_, c)| c.get(b))
+                                .copied()
+                                .unwrap_or(0)
+                        }
+                    })
+                    .collect()
+            });
+            (wi * total, consensus, common)
+        })
+        .collect();
     let mut navigability = Vec::with_capacity(n);
-    for row in rows {
-        if let (Some(all), Some(r)) = (common.as_mut(), row.common) {
-            all.push(r);
+    let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
+    let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
+    for (nav, c, k) in rows {
+        navigability.push(nav);
+        if let (Some(all), Some(row)) = (consensus.as_mut(), c) {
+            all.push(row);
         }
-        if let (Some(all), Some(r)) = (consensus.as_mut(), row.consensus) {
-            all.push(r);
+        if let (Some(all), Some(row)) = (common.as_mut(), k) {
+            all.push(row);
         }
-        navigability.push(row.navigability);
     }
     Scores {
-        stake_weight: input.stake_weight().to_vec(),
+        stake_weight: w.to_vec(),
         common_landmarks: common,
         consensus,
         navigability,
     }
+}
+
+/// Per-thread work space of [`sparse_navigability`].
+struct NavScratch {
+    /// Row i of `S` while scattering.
+    scatter: Scratch,
+    /// `d_k q_ik` by landmark while gathering.
+    marker: Vec<f64>,
+}
+
+/// N for a general alpha without the matrices. Per row, the cheaper of two exact ways:
+/// - gather: for each partner j with `alpha_ij > 0`, `S_ij = sum_{k in row j} (d_k q_ik) q_jk`
+///   against a dense marker of row i; cost `sum_j |row j|` over the partners;
+/// - scatter: row i of `S` through the inverted index; cost `sum_{k in row i} |viewers k|`.
+///
+/// Which one runs depends only on the input, so the result is still deterministic.
+fn sparse_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
+    let n = input.robots();
+    let m = input.landmarks();
+    let rec = input.recognitions();
+    let index = rec.by_landmark();
+    let d = input.distinctiveness();
+    let alpha = input.alpha();
+    let w = input.stake_weight();
+    let partners = |i: usize| -> Vec<(usize, f64)> {
+        match alpha {
+            Alpha::Sparse(rows) => rows
+                .get(i)
+                .map_or(&[][..], Vec::as_slice)
+                .iter()
+                .filter(|(j, a)| j.index() != i && *a > 0.0)
+                .map(|(j, a)| (j.index(), *a))
+                .collect(),
+            _ => (0..n)
+                .filter(|&j| j != i)
+                .map(|j| (j, alpha.get(i, j)))
+                .filter(|(_, a)| *a > 0.0)
+                .collect(),
+        }
+    };
+    (0..n)
+        .into_par_iter()
+        .map_init(
+            || NavScratch {
+                scatter: Scratch::new(n),
+                marker: vec![0.0; m],
+            },
+            |scratch, i| {
+                let row_i = rec.row(i);
+                let partners = partners(i);
+                let gather_cost: usize = partners.iter().map(|&(j, _)| rec.row(j).len()).sum();
+                let scatter_cost: usize = row_i
+                    .iter()
+                    .map(|(l, _)| index.get(l.index()).map_or(0, Vec::len))
+                    .sum();
+                let mut total = 0.0;
+                if gather_cost <= scatter_cost {
+                    for &(l, q) in row_i {
+                        let k = l.index();
+                        if let Some(x) = scratch.marker.get_mut(k) {
+                            *x = d.get(k).copied().unwrap_or(0.0) * q;
+                        }
+                    }
+                    for &(j, a) in &partners {
+                        let mut s = 0.0;
+                        for &(l, qj) in rec.row(j) {
+                            s += scratch.marker.get(l.index()).copied().unwrap_or(0.0) * qj;
+                        }
+                        total += a * s;
+                    }
+                    for &(l, _) in row_i {
+                        if let Some(x) = scratch.marker.get_mut(l.index()) {
+                            *x = 0.0;
+                        }
+                    }
+                } else {
+                    scratch.scatter.fill(input, &index, i);
+                    for &(j, a) in &partners {
+                        total += a * scratch.scatter.sum.get(j).copied().unwrap_or(0.0);
+                    }
+                    scratch.scatter.clear();
+                }
+                w.get(i).copied().unwrap_or(0.0) * total
+            },
+        )
+        .collect()
 }
 
 /// One robot's partners on the common-landmark graph: robot j, the number of common
