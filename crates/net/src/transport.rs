@@ -1,0 +1,787 @@
+//! `Transport`: one robot's Zenoh session, carrying opaque ledger bytes.
+//!
+//! The ledger owns the message encoding (docs/FORMAT.md); this module owns where the bytes go
+//! (keys), how big they may be (limits), what happens to bad ones (dropped and counted) and
+//! telemetry. Inbound handling runs in this order, so a bad peer costs us as little as possible:
+//!
+//! 1. size: above the channel's bound, drop (`dropped_oversize`) before copying the payload;
+//! 2. key: the sender chunk must be a valid robot id (`dropped_bad_key`);
+//! 3. decode: the caller's decoder, guarded against panics (`dropped_malformed`,
+//!    `dropped_wrong_team`, `dropped_bad_signature`);
+//! 4. queue: a bounded queue; when full, the message is dropped (`dropped_queue_full`)
+//!    because Zenoh's receive task must never wait on a slow consumer.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::{Mutex, mpsc};
+use zenoh::Session;
+use zenoh::bytes::{Encoding, ZBytes};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::query::{ConsolidationMode, Query, QueryTarget};
+use zenoh::sample::{Locality, Sample, SampleKind};
+
+use crate::config::{ALIVE_QUERY_TIMEOUT_MS, Limits, NetConfig};
+use crate::error::NetError;
+use crate::keys;
+use crate::stats::{Counters, NetStats, Reject, bump};
+use crate::telemetry::Telemetry;
+
+/// The inbound channels, each with its own key, bound and queue.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    /// `navchain/<team>/consensus/all/*` and `navchain/<team>/consensus/to/<me>/*`.
+    Consensus,
+    /// `navchain/<team>/tx/*`.
+    Tx,
+    /// `navchain/<team>/telemetry/*`.
+    Telemetry,
+}
+
+/// One accepted inbound message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Received<M> {
+    pub channel: Channel,
+    /// The robot chunk of the key it arrived on. Informational: the ledger trusts signatures,
+    /// not key names, for who authored a message.
+    pub from: String,
+    /// The payload size in bytes, as received.
+    pub size_bytes: usize,
+    pub message: M,
+}
+
+/// A bounded queue of decoded inbound messages. Dropping it undeclares its subscribers.
+pub struct Inbound<M> {
+    receiver: mpsc::Receiver<Received<M>>,
+    _subscribers: Vec<Subscriber<()>>,
+}
+
+impl<M> Inbound<M> {
+    /// The next message; `None` once the transport is closed.
+    pub async fn recv(&mut self) -> Option<Received<M>> {
+        self.receiver.recv().await
+    }
+
+    /// The next message if one is queued now.
+    pub fn try_recv(&mut self) -> Option<Received<M>> {
+        self.receiver.try_recv().ok()
+    }
+
+    /// The next message, or `None` after `timeout`.
+    pub async fn recv_timeout(&mut self, timeout: Duration) -> Option<Received<M>> {
+        tokio::time::timeout(timeout, self.receiver.recv())
+            .await
+            .ok()
+            .flatten()
+    }
+}
+
+/// An inclusive range of block heights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HeightRange {
+    pub from: u64,
+    pub to: u64,
+}
+
+impl HeightRange {
+    /// `from..=to`; refuses a reversed range.
+    pub fn new(from: u64, to: u64) -> Result<HeightRange, NetError> {
+        if from > to {
+            return Err(NetError::InvalidSyncRange { from, to });
+        }
+        Ok(HeightRange { from, to })
+    }
+
+    /// Parses the `from=A;to=B` selector parameters of a sync query and clamps the range to
+    /// `range_max` heights. `None` when a parameter is missing, not a number, or reversed.
+    pub fn from_parameters(parameters: &str, range_max: u64) -> Option<HeightRange> {
+        let get = |name: &str| {
+            parameters
+                .split(';')
+                .filter_map(|pair| pair.split_once('='))
+                .find(|(key, _)| *key == name)
+                .and_then(|(_, value)| value.parse::<u64>().ok())
+        };
+        let from = get(keys::SYNC_PARAM_FROM)?;
+        let to = get(keys::SYNC_PARAM_TO)?;
+        if from > to || range_max == 0 {
+            return None;
+        }
+        let last_allowed = from.saturating_add(range_max - 1);
+        Some(HeightRange {
+            from,
+            to: to.min(last_allowed),
+        })
+    }
+}
+
+/// One sync reply: the ledger-encoded block and certificate at one height, from one peer.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SyncReply {
+    pub from: String,
+    pub bytes: Vec<u8>,
+}
+
+/// A liveliness change of one robot of the team.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AliveEvent {
+    pub robot: String,
+    /// `true` when its token appeared, `false` when it went away (closed or lost its link).
+    pub online: bool,
+}
+
+/// A stream of liveliness changes. Dropping it undeclares the liveliness subscriber.
+pub struct AliveWatch {
+    receiver: mpsc::Receiver<AliveEvent>,
+    _subscriber: Subscriber<()>,
+}
+
+impl AliveWatch {
+    /// The next change; `None` once the transport is closed.
+    pub async fn recv(&mut self) -> Option<AliveEvent> {
+        self.receiver.recv().await
+    }
+
+    /// The next change, or `None` after `timeout`.
+    pub async fn recv_timeout(&mut self, timeout: Duration) -> Option<AliveEvent> {
+        tokio::time::timeout(timeout, self.receiver.recv())
+            .await
+            .ok()
+            .flatten()
+    }
+}
+
+/// Serves this robot's sync queryable until dropped.
+pub struct SyncServer {
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl Drop for SyncServer {
+    fn drop(&mut self) {
+        // The queryable lives in the task; aborting the task drops it, which undeclares it.
+        self.task.abort();
+    }
+}
+
+/// What the sync server asks the node: the encoded block+certificate items for a range, in
+/// height order. Items past what the node has are simply not returned.
+pub type SyncHandler = dyn Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static;
+
+/// The inbound pipeline of one channel: bound, decoder, counters, queue.
+struct Filter<M> {
+    channel: Channel,
+    bytes_max: usize,
+    counters: Arc<Counters>,
+    decode: Box<dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync>,
+    sender: mpsc::Sender<Received<M>>,
+}
+
+impl<M> Filter<M> {
+    fn accept(&self, sample: &Sample) {
+        let size_bytes = sample.payload().len();
+        if size_bytes > self.bytes_max {
+            bump(&self.counters.dropped_oversize);
+            return;
+        }
+        let Some(from) = keys::last_chunk(sample.key_expr().as_str()) else {
+            bump(&self.counters.dropped_bad_key);
+            return;
+        };
+        let bytes = sample.payload().to_bytes();
+        // A decoder bug must not take down Zenoh's receive task: treat a panic as malformed.
+        let decoded = catch_unwind(AssertUnwindSafe(|| (self.decode)(from, &bytes)))
+            .unwrap_or(Err(Reject::Malformed));
+        match decoded {
+            Ok(message) => {
+                let received = Received {
+                    channel: self.channel,
+                    from: from.to_string(),
+                    size_bytes,
+                    message,
+                };
+                match self.sender.try_send(received) {
+                    Ok(()) => bump(&self.counters.received),
+                    Err(_) => bump(&self.counters.dropped_queue_full),
+                }
+            }
+            Err(reason) => self.counters.reject(reason),
+        }
+    }
+}
+
+/// One robot's connection to its team.
+pub struct Transport {
+    session: Session,
+    team: String,
+    robot: String,
+    limits: Limits,
+    sync_timeout: Duration,
+    counters: Arc<Counters>,
+    consensus_publisher: Publisher<'static>,
+    tx_publisher: Publisher<'static>,
+    telemetry_publisher: Publisher<'static>,
+    alive_token: Mutex<Option<LivelinessToken>>,
+}
+
+impl Transport {
+    /// Opens the Zenoh session described by `config`. Connect endpoints that are not up yet
+    /// are retried in the background, so peers may start in any order.
+    pub async fn open(config: NetConfig) -> Result<Transport, NetError> {
+        let zenoh_config = config.to_zenoh()?;
+        let session = zenoh::open(zenoh_config)
+            .await
+            .map_err(|e| NetError::Open {
+                listen: config.listen.clone(),
+                reason: e.to_string(),
+            })?;
+        let team = config.team;
+        let robot = config.robot;
+        // Consensus is small, latency-bound and must not be lost: high priority, express
+        // (no batching delay), and block rather than drop when the link is congested.
+        let consensus_publisher = declare_publisher(
+            &session,
+            keys::consensus_broadcast(&team, &robot),
+            Priority::DataHigh,
+            CongestionControl::Block,
+            true,
+        )
+        .await?;
+        // Transactions are throughput-bound: batched by Zenoh, still never dropped locally.
+        let tx_publisher = declare_publisher(
+            &session,
+            keys::tx(&team, &robot),
+            Priority::Data,
+            CongestionControl::Block,
+            false,
+        )
+        .await?;
+        // Telemetry is for watchers; a lost sample is replaced by the next one.
+        let telemetry_publisher = declare_publisher(
+            &session,
+            keys::telemetry(&team, &robot),
+            Priority::DataLow,
+            CongestionControl::Drop,
+            false,
+        )
+        .await?;
+        Ok(Transport {
+            session,
+            team,
+            robot,
+            limits: config.limits,
+            sync_timeout: Duration::from_millis(config.sync_timeout_ms),
+            counters: Arc::new(Counters::default()),
+            consensus_publisher,
+            tx_publisher,
+            telemetry_publisher,
+            alive_token: Mutex::new(None),
+        })
+    }
+
+    pub fn team(&self) -> &str {
+        &self.team
+    }
+
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+
+    /// A snapshot of the counters.
+    pub fn stats(&self) -> NetStats {
+        self.counters.snapshot()
+    }
+
+    /// Counts a message the node refused after the transport handed it over (for example a
+    /// signature that failed batch verification), so all drops show in one place.
+    pub fn record_reject(&self, reason: Reject) {
+        self.counters.reject(reason);
+    }
+
+    /// Sends a consensus message to every robot of the team.
+    pub async fn publish_consensus(&self, bytes: Vec<u8>) -> Result<(), NetError> {
+        self.check_outbound("consensus message", &bytes, self.limits.consensus_bytes_max)?;
+        let key = self.consensus_publisher.key_expr().to_string();
+        self.consensus_publisher
+            .put(bytes)
+            .await
+            .map_err(|e| NetError::Send {
+                key,
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        Ok(())
+    }
+
+    /// Sends a consensus message to one robot only.
+    pub async fn send_consensus_to(&self, robot: &str, bytes: Vec<u8>) -> Result<(), NetError> {
+        keys::check_chunk("robot", robot)?;
+        self.check_outbound("consensus message", &bytes, self.limits.consensus_bytes_max)?;
+        let key = keys::consensus_direct(&self.team, robot, &self.robot);
+        self.session
+            .put(&key, bytes)
+            .priority(Priority::DataHigh)
+            .congestion_control(CongestionControl::Block)
+            .express(true)
+            .await
+            .map_err(|e| NetError::Send {
+                key,
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        Ok(())
+    }
+
+    /// Gossips a transaction message (one encoded transaction or batch) to the team.
+    pub async fn publish_tx(&self, bytes: Vec<u8>) -> Result<(), NetError> {
+        self.check_outbound("transaction message", &bytes, self.limits.tx_bytes_max)?;
+        let key = self.tx_publisher.key_expr().to_string();
+        self.tx_publisher
+            .put(bytes)
+            .await
+            .map_err(|e| NetError::Send {
+                key,
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        Ok(())
+    }
+
+    /// Publishes this robot's telemetry as JSON on `navchain/<team>/telemetry/<robot>`.
+    pub async fn publish_telemetry(&self, telemetry: &Telemetry) -> Result<(), NetError> {
+        let telemetry_error = |reason: String| NetError::Telemetry {
+            robot: telemetry.robot.clone(),
+            reason,
+        };
+        if telemetry.robot != self.robot || telemetry.team != self.team {
+            return Err(telemetry_error(format!(
+                "document is for {}/{} but this transport is {}/{}",
+                telemetry.team, telemetry.robot, self.team, self.robot
+            )));
+        }
+        let bytes = telemetry
+            .to_json()
+            .map_err(|e| telemetry_error(e.to_string()))?;
+        self.check_outbound("telemetry", &bytes, self.limits.telemetry_bytes_max)?;
+        let key = self.telemetry_publisher.key_expr().to_string();
+        self.telemetry_publisher
+            .put(bytes)
+            .encoding(Encoding::APPLICATION_JSON)
+            .await
+            .map_err(|e| NetError::Send {
+                key,
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        Ok(())
+    }
+
+    /// Puts raw bytes on any key. For tests and tools that must send what an honest robot
+    /// never would (malformed, oversize, wrong-team, badly signed messages); no bound applies.
+    pub async fn put_raw(&self, key: &str, bytes: Vec<u8>) -> Result<(), NetError> {
+        self.session
+            .put(key, bytes)
+            .congestion_control(CongestionControl::Block)
+            .await
+            .map_err(|e| NetError::Send {
+                key: key.to_string(),
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        Ok(())
+    }
+
+    /// Receives consensus messages (broadcast and addressed to this robot) through `decode`.
+    pub async fn subscribe_consensus<M, D>(&self, decode: D) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
+        let key_exprs = vec![
+            keys::consensus_broadcast_any(&self.team),
+            keys::consensus_direct_any(&self.team, &self.robot),
+        ];
+        let bytes_max = self.limits.consensus_bytes_max;
+        self.subscribe(Channel::Consensus, key_exprs, bytes_max, move |_, bytes| {
+            decode(bytes)
+        })
+        .await
+    }
+
+    /// Receives the team's transaction messages through `decode`.
+    pub async fn subscribe_tx<M, D>(&self, decode: D) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
+        let key_exprs = vec![keys::tx_any(&self.team)];
+        let bytes_max = self.limits.tx_bytes_max;
+        self.subscribe(Channel::Tx, key_exprs, bytes_max, move |_, bytes| {
+            decode(bytes)
+        })
+        .await
+    }
+
+    /// Receives the other robots' telemetry, parsed and checked ([`Telemetry::from_json`]).
+    pub async fn subscribe_telemetry(&self) -> Result<Inbound<Telemetry>, NetError> {
+        let key_exprs = vec![format!(
+            "{}/{}/*",
+            keys::team_prefix(&self.team),
+            keys::TELEMETRY
+        )];
+        let bytes_max = self.limits.telemetry_bytes_max;
+        self.subscribe(
+            Channel::Telemetry,
+            key_exprs,
+            bytes_max,
+            Telemetry::from_json,
+        )
+        .await
+    }
+
+    async fn subscribe<M, D>(
+        &self,
+        channel: Channel,
+        key_exprs: Vec<String>,
+        bytes_max: usize,
+        decode: D,
+    ) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
+        let (sender, receiver) = mpsc::channel(self.limits.inbound_queue_capacity);
+        let filter = Arc::new(Filter {
+            channel,
+            bytes_max,
+            counters: Arc::clone(&self.counters),
+            decode: Box::new(decode),
+            sender,
+        });
+        let mut subscribers = Vec::with_capacity(key_exprs.len());
+        for key in key_exprs {
+            let filter = Arc::clone(&filter);
+            let subscriber = self
+                .session
+                .declare_subscriber(&key)
+                // Our own messages are handled locally by the node, never looped back.
+                .allowed_origin(Locality::Remote)
+                .callback(move |sample| filter.accept(&sample))
+                .await
+                .map_err(|e| NetError::Declare {
+                    what: "subscriber",
+                    key: key.clone(),
+                    reason: e.to_string(),
+                })?;
+            subscribers.push(subscriber);
+        }
+        Ok(Inbound {
+            receiver,
+            _subscribers: subscribers,
+        })
+    }
+
+    /// Serves `navchain/<team>/sync/<robot>` until the returned server is dropped.
+    ///
+    /// `handler` returns the encoded items for a range (clamped to `limits.sync_range_max`
+    /// heights). It runs on a blocking thread, so it may read the store. Items above
+    /// `limits.sync_item_bytes_max` end the reply there (the peer could not accept them), and
+    /// so does reaching `limits.sync_query_bytes_max` in total: the peer asks again from where
+    /// the reply stopped.
+    pub async fn serve_sync<F>(&self, handler: F) -> Result<SyncServer, NetError>
+    where
+        F: Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static,
+    {
+        let key = keys::sync(&self.team, &self.robot);
+        let queryable = self
+            .session
+            .declare_queryable(&key)
+            .allowed_origin(Locality::Remote)
+            .await
+            .map_err(|e| NetError::Declare {
+                what: "queryable",
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        let handler: Arc<SyncHandler> = Arc::new(handler);
+        let counters = Arc::clone(&self.counters);
+        let limits = self.limits;
+        let task = tokio::spawn(async move {
+            while let Ok(query) = queryable.recv_async().await {
+                answer_sync(&query, &key, &handler, &counters, &limits).await;
+            }
+        });
+        Ok(SyncServer { task })
+    }
+
+    /// Asks one robot (`Some(robot)`) or every robot (`None`) for the blocks in `range`.
+    ///
+    /// Waits until every queried robot has answered or the sync timeout passes. Replies above
+    /// `limits.sync_item_bytes_max`, or beyond `limits.sync_replies_max` replies or
+    /// `limits.sync_query_bytes_max` bytes, are dropped and counted. The caller decodes and
+    /// verifies each reply (block hash chain and certificate).
+    pub async fn query_sync(
+        &self,
+        target: Option<&str>,
+        range: HeightRange,
+    ) -> Result<Vec<SyncReply>, NetError> {
+        let key = match target {
+            Some(robot) => {
+                keys::check_chunk("robot", robot)?;
+                keys::sync(&self.team, robot)
+            }
+            None => keys::sync_any(&self.team),
+        };
+        let selector = format!("{key}?{}", keys::sync_parameters(range.from, range.to));
+        let replies = self
+            .session
+            .get(&selector)
+            // Every reply is a different block on the same key: never merge them.
+            .consolidation(ConsolidationMode::None)
+            .target(QueryTarget::All)
+            .timeout(self.sync_timeout)
+            .await
+            .map_err(|e| NetError::Query {
+                key: selector.clone(),
+                reason: e.to_string(),
+            })?;
+        let mut kept = Vec::new();
+        let mut kept_bytes = 0usize;
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else {
+                bump(&self.counters.sync_replies_dropped);
+                continue;
+            };
+            let size = sample.payload().len();
+            let from = keys::last_chunk(sample.key_expr().as_str());
+            let fits = size <= self.limits.sync_item_bytes_max
+                && kept.len() < self.limits.sync_replies_max
+                && kept_bytes.saturating_add(size) <= self.limits.sync_query_bytes_max;
+            match from {
+                Some(from) if fits => {
+                    kept_bytes += size;
+                    kept.push(SyncReply {
+                        from: from.to_string(),
+                        bytes: sample.payload().to_bytes().into_owned(),
+                    });
+                    bump(&self.counters.sync_replies_received);
+                }
+                _ => bump(&self.counters.sync_replies_dropped),
+            }
+        }
+        Ok(kept)
+    }
+
+    /// Declares this robot's liveliness token `navchain/<team>/alive/<robot>` (idempotent).
+    /// The token disappears when the transport closes or the process dies.
+    pub async fn declare_alive(&self) -> Result<(), NetError> {
+        let mut token = self.alive_token.lock().await;
+        if token.is_none() {
+            let key = keys::alive(&self.team, &self.robot);
+            let declared = self
+                .session
+                .liveliness()
+                .declare_token(&key)
+                .await
+                .map_err(|e| NetError::Declare {
+                    what: "liveliness token",
+                    key,
+                    reason: e.to_string(),
+                })?;
+            *token = Some(declared);
+        }
+        Ok(())
+    }
+
+    /// Watches the team's liveliness tokens. Robots already online are reported first.
+    pub async fn watch_alive(&self) -> Result<AliveWatch, NetError> {
+        let key = keys::alive_any(&self.team);
+        let (sender, receiver) = mpsc::channel(self.limits.inbound_queue_capacity);
+        let counters = Arc::clone(&self.counters);
+        let subscriber = self
+            .session
+            .liveliness()
+            .declare_subscriber(&key)
+            .history(true)
+            .callback(move |sample| {
+                let Some(robot) = keys::last_chunk(sample.key_expr().as_str()) else {
+                    bump(&counters.dropped_bad_key);
+                    return;
+                };
+                let event = AliveEvent {
+                    robot: robot.to_string(),
+                    online: sample.kind() == SampleKind::Put,
+                };
+                if sender.try_send(event).is_err() {
+                    bump(&counters.dropped_queue_full);
+                }
+            })
+            .await
+            .map_err(|e| NetError::Declare {
+                what: "liveliness subscriber",
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        Ok(AliveWatch {
+            receiver,
+            _subscriber: subscriber,
+        })
+    }
+
+    /// The robots of the team online now (this one included once it declared its token),
+    /// sorted.
+    pub async fn alive_robots(&self) -> Result<Vec<String>, NetError> {
+        let key = keys::alive_any(&self.team);
+        let replies = self
+            .session
+            .liveliness()
+            .get(&key)
+            .timeout(Duration::from_millis(ALIVE_QUERY_TIMEOUT_MS))
+            .await
+            .map_err(|e| NetError::Query {
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        let mut robots = Vec::new();
+        while let Ok(reply) = replies.recv_async().await {
+            if let Ok(sample) = reply.result()
+                && let Some(robot) = keys::last_chunk(sample.key_expr().as_str())
+            {
+                robots.push(robot.to_string());
+            }
+        }
+        robots.sort();
+        robots.dedup();
+        Ok(robots)
+    }
+
+    /// Closes the session: peers see this robot's token go away at once.
+    pub async fn close(self) -> Result<(), NetError> {
+        if let Some(token) = self.alive_token.lock().await.take() {
+            // Undeclaring first tells peers right away; a failure here is harmless because
+            // closing the session removes the token too.
+            let _ = token.undeclare().await;
+        }
+        self.session.close().await.map_err(|e| NetError::Close {
+            reason: e.to_string(),
+        })
+    }
+
+    fn check_outbound(
+        &self,
+        what: &'static str,
+        bytes: &[u8],
+        bytes_max: usize,
+    ) -> Result<(), NetError> {
+        if bytes.len() > bytes_max {
+            return Err(NetError::OutboundTooLarge {
+                what,
+                key: keys::team_prefix(&self.team),
+                size_bytes: bytes.len(),
+                bytes_max,
+            });
+        }
+        Ok(())
+    }
+}
+
+async fn declare_publisher(
+    session: &Session,
+    key: String,
+    priority: Priority,
+    congestion_control: CongestionControl,
+    express: bool,
+) -> Result<Publisher<'static>, NetError> {
+    session
+        .declare_publisher(key.clone())
+        .priority(priority)
+        .congestion_control(congestion_control)
+        .express(express)
+        .await
+        .map_err(|e| NetError::Declare {
+            what: "publisher",
+            key,
+            reason: e.to_string(),
+        })
+}
+
+/// Answers one sync query: parse the range, ask the node, reply item by item within bounds.
+async fn answer_sync(
+    query: &Query,
+    key: &str,
+    handler: &Arc<SyncHandler>,
+    counters: &Counters,
+    limits: &Limits,
+) {
+    let Some(range) =
+        HeightRange::from_parameters(query.parameters().as_str(), limits.sync_range_max)
+    else {
+        bump(&counters.sync_queries_malformed);
+        let reason = format!(
+            "expected selector parameters {}=<height>;{}=<height> with from <= to",
+            keys::SYNC_PARAM_FROM,
+            keys::SYNC_PARAM_TO
+        );
+        let _ = query.reply_err(ZBytes::from(reason)).await;
+        return;
+    };
+    bump(&counters.sync_queries_served);
+    let handler = Arc::clone(handler);
+    let items = tokio::task::spawn_blocking(move || handler(range))
+        .await
+        .unwrap_or_default();
+    let mut sent_bytes = 0usize;
+    for item in items {
+        let too_big = item.len() > limits.sync_item_bytes_max
+            || sent_bytes.saturating_add(item.len()) > limits.sync_query_bytes_max;
+        if too_big {
+            break;
+        }
+        sent_bytes += item.len();
+        if query.reply(key, item).await.is_err() {
+            // The querier went away or the link broke; the rest would be lost too.
+            break;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sync_parameters_parse_and_clamp() {
+        // Proves that sync selector parameters parse, clamp to the range bound, and refuse junk.
+        let parse = |p: &str| HeightRange::from_parameters(p, 256);
+        assert_eq!(parse("from=3;to=9"), Some(HeightRange { from: 3, to: 9 }));
+        assert_eq!(parse("to=9;from=3"), Some(HeightRange { from: 3, to: 9 }));
+        assert_eq!(
+            parse("from=0;to=100000"),
+            Some(HeightRange { from: 0, to: 255 })
+        );
+        assert_eq!(
+            parse(&format!("from={};to={}", u64::MAX, u64::MAX)),
+            Some(HeightRange {
+                from: u64::MAX,
+                to: u64::MAX
+            })
+        );
+        for bad in [
+            "",
+            "from=3",
+            "to=3",
+            "from=9;to=3",
+            "from=-1;to=3",
+            "from=a;to=b",
+        ] {
+            assert_eq!(parse(bad), None, "{bad:?} accepted");
+        }
+        assert_eq!(keys::sync_parameters(3, 9), "from=3;to=9");
+    }
+}

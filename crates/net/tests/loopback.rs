@@ -1,0 +1,283 @@
+//! Two or three real Zenoh sessions on 127.0.0.1, explicit TCP endpoints, scouting off.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::*;
+use navchain_net::{
+    HeightRange, LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry, Transport, keys,
+};
+
+const GRACE: Duration = Duration::from_millis(300);
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn consensus_and_tx_reach_the_other_peer_in_order() {
+    // Proves broadcast, direct and tx delivery between two sessions, in order, without echo.
+    let (a, b) = pair().await;
+    let mut b_consensus = b.subscribe_consensus(toy_decode).await.unwrap();
+    let mut a_consensus = a.subscribe_consensus(toy_decode).await.unwrap();
+    let mut a_tx = a.subscribe_tx(toy_decode).await.unwrap();
+
+    let first = send_until_received(&mut b_consensus, || async {
+        a.publish_consensus(toy_encode(b"hello")).await.unwrap();
+    })
+    .await;
+    assert_eq!(first.from, "ra");
+    assert_eq!(first.message, b"hello");
+    drain(&mut b_consensus, GRACE).await;
+
+    for i in 0u32..100 {
+        a.publish_consensus(toy_encode(&i.to_le_bytes()))
+            .await
+            .unwrap();
+    }
+    let mut got = Vec::new();
+    while got.len() < 100 {
+        let received = b_consensus
+            .recv_timeout(Duration::from_secs(5))
+            .await
+            .expect("a broadcast was lost");
+        got.push(u32::from_le_bytes(received.message.try_into().unwrap()));
+    }
+    assert_eq!(got, (0..100).collect::<Vec<_>>());
+
+    // A direct message reaches its addressee only.
+    a.send_consensus_to("rb", toy_encode(b"for rb"))
+        .await
+        .unwrap();
+    a.send_consensus_to("rc", toy_encode(b"for rc"))
+        .await
+        .unwrap();
+    let direct = b_consensus
+        .recv_timeout(Duration::from_secs(5))
+        .await
+        .unwrap();
+    assert_eq!(direct.message, b"for rb");
+    assert!(drain(&mut b_consensus, GRACE).await.is_empty());
+
+    let tx = send_until_received(&mut a_tx, || async {
+        b.publish_tx(toy_encode(b"tx1")).await.unwrap();
+    })
+    .await;
+    assert_eq!(
+        (tx.from.as_str(), tx.message.as_slice()),
+        ("rb", &b"tx1"[..])
+    );
+
+    // a never hears its own broadcasts.
+    assert!(drain(&mut a_consensus, GRACE).await.is_empty());
+    assert!(b.stats().received >= 102);
+    assert_eq!(b.stats().dropped_total(), 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn oversize_malformed_wrong_team_and_bad_keys_are_dropped_and_counted() {
+    // Proves that each kind of bad inbound message is dropped, counted once, and does not stop
+    // the next good message.
+    let port_a = free_port();
+    let port_b = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let mut b_config = loopback_config("rb", port_b, &[port_a]);
+    b_config.limits.consensus_bytes_max = 1024;
+    let b = Transport::open(b_config).await.unwrap();
+    let mut inbound = b.subscribe_consensus(toy_decode).await.unwrap();
+    let key = keys::consensus_broadcast(TEAM, "ra");
+    send_until_received(&mut inbound, || async {
+        a.put_raw(&key, toy_encode(b"settle")).await.unwrap();
+    })
+    .await;
+    drain(&mut inbound, GRACE).await;
+    let before = b.stats();
+
+    let at_bound = toy_encode(&vec![7u8; 1024 - 4]);
+    let over_bound = toy_encode(&vec![7u8; 1024 - 3]);
+    a.put_raw(&key, over_bound).await.unwrap();
+    a.put_raw(&key, b"garbage".to_vec()).await.unwrap();
+    a.put_raw(&key, Vec::new()).await.unwrap();
+    a.put_raw(&key, vec![b'N', b'V', 1, b'X', 1, 2])
+        .await
+        .unwrap();
+    let bad_robot_key = format!("{}/consensus/all/r+b", keys::team_prefix(TEAM));
+    a.put_raw(&bad_robot_key, toy_encode(b"x")).await.unwrap();
+    a.put_raw(&key, at_bound.clone()).await.unwrap();
+
+    let good = inbound.recv_timeout(Duration::from_secs(5)).await.unwrap();
+    assert_eq!(good.size_bytes, 1024);
+    assert_eq!(good.message, at_bound[4..]);
+    assert!(drain(&mut inbound, GRACE).await.is_empty());
+    let after = b.stats();
+    assert_eq!(after.dropped_oversize - before.dropped_oversize, 1);
+    assert_eq!(after.dropped_malformed - before.dropped_malformed, 2);
+    assert_eq!(after.dropped_wrong_team - before.dropped_wrong_team, 1);
+    assert_eq!(after.dropped_bad_key - before.dropped_bad_key, 1);
+    assert_eq!(after.received - before.received, 1);
+
+    // An outbound message above the bound is refused at the sender.
+    let err = b.publish_consensus(vec![0; 1025]).await.unwrap_err();
+    assert!(err.to_string().contains("1025"), "{err}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_panicking_decoder_counts_as_malformed() {
+    // Proves that a decoder bug on hostile input neither crashes the transport nor stops delivery.
+    let (a, b) = pair().await;
+    let mut inbound = b
+        .subscribe_tx(|bytes: &[u8]| {
+            if bytes == b"boom" {
+                panic!("decoder bug on purpose");
+            }
+            toy_decode(bytes)
+        })
+        .await
+        .unwrap();
+    send_until_received(&mut inbound, || async {
+        a.publish_tx(toy_encode(b"settle")).await.unwrap();
+    })
+    .await;
+    drain(&mut inbound, GRACE).await;
+    let before = b.stats();
+    a.publish_tx(b"boom".to_vec()).await.unwrap();
+    a.publish_tx(toy_encode(b"after")).await.unwrap();
+    let after_boom = inbound.recv_timeout(Duration::from_secs(5)).await.unwrap();
+    assert_eq!(after_boom.message, b"after");
+    assert_eq!(b.stats().dropped_malformed - before.dropped_malformed, 1);
+}
+
+/// The blocks a test node has: heights 1..=10, item = "block<h>", height 5 padded to 100 bytes.
+fn test_chain(range: HeightRange) -> Vec<Vec<u8>> {
+    (range.from..=range.to.min(10))
+        .filter(|h| *h >= 1)
+        .map(|h| {
+            let mut item = format!("block{h}").into_bytes();
+            if h == 5 {
+                item.resize(100, b'.');
+            }
+            item
+        })
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sync_queries_return_the_requested_heights_within_bounds() {
+    // Proves the sync queryable: a range comes back in order from the right robot, a range
+    // past the tip stops at the tip, and an item above the querier's bound is dropped.
+    let port_a = free_port();
+    let port_b = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let mut b_config = loopback_config("rb", port_b, &[port_a]);
+    b_config.limits.sync_item_bytes_max = 16;
+    let b = Transport::open(b_config).await.unwrap();
+    let _server = a.serve_sync(test_chain).await.unwrap();
+
+    let start = Instant::now();
+    let mut replies = Vec::new();
+    while replies.is_empty() && start.elapsed() < SETTLE_TIMEOUT {
+        replies = b
+            .query_sync(Some("ra"), HeightRange::new(1, 3).unwrap())
+            .await
+            .unwrap();
+    }
+    let bodies = |replies: &[navchain_net::SyncReply]| {
+        replies
+            .iter()
+            .map(|r| String::from_utf8(r.bytes.clone()).unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bodies(&replies), ["block1", "block2", "block3"]);
+    assert!(replies.iter().all(|r| r.from == "ra"));
+
+    let past_tip = b
+        .query_sync(None, HeightRange::new(8, 20).unwrap())
+        .await
+        .unwrap();
+    assert_eq!(bodies(&past_tip), ["block8", "block9", "block10"]);
+
+    let dropped_before = b.stats().sync_replies_dropped;
+    let with_big = b
+        .query_sync(Some("ra"), HeightRange::new(4, 6).unwrap())
+        .await
+        .unwrap();
+    assert_eq!(bodies(&with_big), ["block4", "block6"]);
+    assert_eq!(b.stats().sync_replies_dropped - dropped_before, 1);
+    assert!(a.stats().sync_queries_served >= 3);
+
+    // Nobody serves robot "rz": the query ends empty after the timeout, without error.
+    let none = b
+        .query_sync(Some("rz"), HeightRange::new(1, 2).unwrap())
+        .await
+        .unwrap();
+    assert!(none.is_empty());
+    assert!(HeightRange::new(5, 4).is_err());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn liveliness_reports_robots_coming_and_going() {
+    // Proves that a declared token shows up in watch and in alive_robots, and that closing the
+    // session reports the robot offline.
+    let (a, b) = pair().await;
+    let mut watch = b.watch_alive().await.unwrap();
+    a.declare_alive().await.unwrap();
+    a.declare_alive().await.unwrap(); // idempotent
+    let online = watch.recv_timeout(SETTLE_TIMEOUT).await.unwrap();
+    assert_eq!((online.robot.as_str(), online.online), ("ra", true));
+    let start = Instant::now();
+    let mut alive = Vec::new();
+    while !alive.contains(&"ra".to_string()) && start.elapsed() < SETTLE_TIMEOUT {
+        alive = b.alive_robots().await.unwrap();
+    }
+    assert_eq!(alive, ["ra"]);
+
+    a.close().await.unwrap();
+    let offline = watch.recv_timeout(SETTLE_TIMEOUT).await.unwrap();
+    assert_eq!((offline.robot.as_str(), offline.online), ("ra", false));
+}
+
+fn telemetry_of(robot: &str) -> Telemetry {
+    Telemetry {
+        schema: TELEMETRY_SCHEMA_VERSION,
+        team: TEAM.to_string(),
+        robot: robot.to_string(),
+        public_key: "0f".repeat(32),
+        position: Some(Position { x_m: 1.5, y_m: 2.0 }),
+        landmarks: vec![LandmarkSeen {
+            id: 3,
+            quality: 0.75,
+        }],
+        finalized_height: 42,
+        stake: 10.0,
+        navigability: 0.5,
+        timestamp_ms: 1,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn telemetry_arrives_as_checked_json() {
+    // Proves that telemetry round-trips between robots and that a robot cannot publish
+    // telemetry under another robot's key.
+    let (a, b) = pair().await;
+    let mut inbound = b.subscribe_telemetry().await.unwrap();
+    let sent = telemetry_of("ra");
+    let got = send_until_received(&mut inbound, || async {
+        a.publish_telemetry(&sent).await.unwrap();
+    })
+    .await;
+    assert_eq!(got.message, sent);
+    drain(&mut inbound, GRACE).await;
+
+    let malformed_before = b.stats().dropped_malformed;
+    let spoof = telemetry_of("ra").to_json().unwrap();
+    a.put_raw(&keys::telemetry(TEAM, "rx"), spoof)
+        .await
+        .unwrap();
+    assert!(drain(&mut inbound, GRACE).await.is_empty());
+    assert_eq!(b.stats().dropped_malformed - malformed_before, 1);
+
+    // The transport refuses to publish a document for another robot.
+    assert!(a.publish_telemetry(&telemetry_of("rb")).await.is_err());
+}
