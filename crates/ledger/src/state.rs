@@ -212,6 +212,8 @@ pub struct State {
     /// Each robot's key decoded once at genesis (keys never change), shared by every copy of
     /// the state: decoding a point costs as much as a third of a batch verification.
     verifying_keys: Arc<Vec<VerifyingKey>>,
+    /// The state root in the last applied header (not part of the encoding it hashes).
+    committed_root: Hash,
 }
 
 impl State {
@@ -238,7 +240,7 @@ impl State {
             .map(|k| genesis.distinctiveness(k))
             .collect();
         let hash = genesis_hash(genesis, config);
-        Ok(State {
+        let mut state = State {
             config: config.clone(),
             genesis_hash: hash,
             landmark_count: genesis.landmark_count,
@@ -253,7 +255,10 @@ impl State {
             slashed: BTreeSet::new(),
             committee,
             verifying_keys: Arc::new(verifying_keys),
-        })
+            committed_root: Hash::ZERO,
+        };
+        state.committed_root = state.compute_state_root();
+        Ok(state)
     }
 
     // ------------------------------------------------------------ accessors
@@ -838,10 +843,16 @@ impl State {
         self.assist_window.push_back(AssistBlock { height, pairs });
     }
 
-    /// The state root: blake3 of the canonical state encoding (docs/FORMAT.md, "State root").
-    /// For a block at height h it is taken after the block's transactions, with height h and
-    /// the parent hash (the block's own hash cannot be inside its own header).
+    /// The state root committed by the last applied header (at height 0: the root of the
+    /// genesis state). Equal on every node at one height; the store keeps it as a digest.
     pub fn state_root(&self) -> Hash {
+        self.committed_root
+    }
+
+    /// blake3 of the canonical state encoding (docs/FORMAT.md, "State root"). For a block at
+    /// height h it is taken after the block's transactions, with height h and the parent hash
+    /// (the block's own hash cannot be inside its own header).
+    fn compute_state_root(&self) -> Hash {
         let mut out = Vec::with_capacity(64 + self.accounts.len() * 64);
         self.encode_state(&mut out);
         Hash::of(&out)
@@ -1018,7 +1029,7 @@ impl State {
         next.height = height;
         next.last_timestamp = header.timestamp;
         // state_root commits to the parent hash: last_hash still holds it here.
-        let computed = next.state_root();
+        let computed = next.compute_state_root();
         if computed != header.state_root {
             return Err(LedgerError::StateRootMismatch {
                 header: header.state_root,
@@ -1026,6 +1037,7 @@ impl State {
             });
         }
         next.last_hash = header.hash();
+        next.committed_root = computed;
         next.committee = Committee::from_accounts(&next.accounts, next.config.committee_size);
         Ok(next)
     }
@@ -1082,7 +1094,7 @@ impl State {
                 round,
                 proposer,
                 tx_root: merkle_root(&ids),
-                state_root: next.state_root(),
+                state_root: next.compute_state_root(),
                 timestamp,
             },
             txs: keep,

@@ -462,3 +462,16 @@ fn leader_weights_subset_matches_full_scoring() {
         assert!(diff <= 2, "robot {id}: {weight} vs {expected}");
     }
 }
+
+// Proves state_root() is the root committed by the last applied header, on every node.
+#[test]
+fn state_root_is_the_last_headers() {
+    let mut s = state(3, 5);
+    let genesis_root = s.state_root();
+    assert_ne!(genesis_root, Hash::ZERO);
+    let block = commit(&mut s, vec![observe(0, 0, 1, &[(1, 10)])]);
+    assert_eq!(s.state_root(), block.header.state_root);
+    assert_ne!(s.state_root(), genesis_root);
+    let block = commit(&mut s, vec![]);
+    assert_eq!(s.state_root(), block.header.state_root);
+}
