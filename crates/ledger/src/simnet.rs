@@ -145,6 +145,11 @@ pub trait Node {
     fn is_honest(&self) -> bool {
         true
     }
+    /// How many conflicting pairs of signed messages this node sent (Byzantine mocks count
+    /// theirs; honest nodes send none).
+    fn equivocations_sent(&self) -> u64 {
+        0
+    }
     /// A short name of the behaviour, for reports.
     fn behaviour(&self) -> &'static str {
         "honest"
@@ -366,6 +371,14 @@ impl Simnet {
         self.slots
             .get(index)
             .is_some_and(|s| s.node.as_ref().is_none_or(|n| n.is_honest()))
+    }
+
+    /// Conflicting message pairs node `index` sent (see [`Node::equivocations_sent`]).
+    pub fn equivocations_sent(&self, index: usize) -> u64 {
+        self.slots
+            .get(index)
+            .and_then(|s| s.node.as_ref())
+            .map_or(0, |n| n.equivocations_sent())
     }
 
     pub fn behaviour(&self, index: usize) -> &'static str {

@@ -1,34 +1,61 @@
-//! Seeded fault campaigns over the simulated network (see `consensus::campaign`).
+//! Seeded fault campaigns over the simulated network (see `consensus::campaign`): 1000 seeds by
+//! default (`NAVCHAIN_SEEDS` overrides), split over two threads.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use navchain_ledger::consensus::campaign::{CampaignConfig, CampaignSummary, run_seed};
+use navchain_ledger::consensus::campaign::{CampaignConfig, CampaignSummary, SeedReport, run_seed};
 
-fn campaign(seeds: std::ops::Range<u64>, config: &CampaignConfig) -> CampaignSummary {
+const SEEDS_DEFAULT: u64 = 1000;
+const THREADS: u64 = 2;
+
+fn campaign(seeds: u64, config: &CampaignConfig) -> (CampaignSummary, Vec<SeedReport>) {
+    let reports: Vec<SeedReport> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..THREADS)
+            .map(|worker| {
+                scope.spawn(move || {
+                    (0..seeds)
+                        .filter(|seed| seed % THREADS == worker)
+                        .map(|seed| run_seed(seed, config).unwrap())
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
     let mut summary = CampaignSummary::default();
-    for seed in seeds {
-        let report = run_seed(seed, config).unwrap();
+    for report in &reports {
         if !report.ok() {
             println!("{report:#?}");
         }
-        summary.add(&report);
+        summary.add(report);
     }
     println!("{summary:?}");
-    summary
+    (summary, reports)
 }
 
-// Over many seeds with up to 1/3 Byzantine stake, 30% loss and healing partitions, honest
-// nodes never disagree, finality resumes after the heal, and detected equivocations are slashed.
-#[test]
-fn seeded_faults_keep_safety_liveness_and_accountability() {
-    let seeds: u64 = std::env::var("NAVCHAIN_SEEDS")
+fn seeds() -> u64 {
+    std::env::var("NAVCHAIN_SEEDS")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(20);
-    let summary = campaign(0..seeds, &CampaignConfig::default());
+        .unwrap_or(SEEDS_DEFAULT)
+}
+
+// Over 1000 seeds (4 to 10 nodes, Byzantine stake below 1/3, up to 30% loss, partitions that
+// heal), honest nodes never finalize different blocks at one height, finality resumes within
+// the bounded rounds after the heal, and every detected equivocation ends slashed on chain.
+#[test]
+fn seeded_faults_keep_safety_liveness_and_accountability() {
+    let (summary, reports) = campaign(seeds(), &CampaignConfig::default());
     assert_eq!(summary.safety_violations, 0);
     assert!(
         summary.failed.is_empty(),
         "failed seeds: {:?}",
         summary.failed
     );
+    // The campaign must exercise what it claims: faults, partitions, and slashing.
+    assert!(summary.byzantine_nodes > 0 && summary.offenders_slashed > 0);
+    assert!(reports.iter().any(|r| r.healed_at > 0));
+    assert!(reports.iter().any(|r| r.loss_ppm > 250_000));
 }

@@ -73,6 +73,8 @@ pub struct SeedReport {
     /// Rounds the first height after the heal took (its certificate round).
     pub rounds_after_heal: Option<u32>,
     pub safety_violations: usize,
+    /// Byzantine robots that sent conflicting signed messages (mocks count them).
+    pub offenders_equivocated: Vec<RobotId>,
     /// Offenders whose equivocation an honest node detected.
     pub offenders_detected: Vec<RobotId>,
     /// Offenders with an Evidence transaction in the chain and a lower stake than at genesis.
@@ -132,10 +134,10 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         for index in 0..n {
             groups[rng.range(0, 1) as usize].push(index);
         }
-        if groups[1].is_empty() {
-            if let Some(moved) = groups[0].pop() {
-                groups[1].push(moved);
-            }
+        if groups[1].is_empty()
+            && let Some(moved) = groups[0].pop()
+        {
+            groups[1].push(moved);
         }
         partitions.push(Partition {
             from_tick,
@@ -204,10 +206,11 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         if now >= healed_at && heights_at_heal.is_none() {
             heights_at_heal = Some(min_height);
         }
-        if let Some(at_heal) = heights_at_heal {
-            if healed_height_tick.is_none() && min_height > at_heal {
-                healed_height_tick = Some(now);
-            }
+        if let Some(at_heal) = heights_at_heal
+            && healed_height_tick.is_none()
+            && min_height > at_heal
+        {
+            healed_height_tick = Some(now);
         }
         let detected = offenders_detected(&simnet);
         let slashed = offenders_slashed(&simnet, &genesis_state);
@@ -224,22 +227,6 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         }
     }
 
-    if std::env::var("NAVCHAIN_DEBUG").is_ok() {
-        for i in 0..simnet.node_count() {
-            if let Some(e) = simnet.engine(i) {
-                eprintln!(
-                    "node {i} {} h={} r={} step={:?} locked={:?} member={} pending={}",
-                    simnet.behaviour(i),
-                    e.height(),
-                    e.round(),
-                    e.step(),
-                    e.locked(),
-                    e.is_member(),
-                    crate::consensus::App::pending_txs(e.app())
-                );
-            }
-        }
-    }
     let stats = simnet.block_stats();
     let round_max = stats.iter().map(|s| s.round).max().unwrap_or(0);
     let rounds_after_heal = heights_at_heal
@@ -247,6 +234,11 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         .map(|s| s.round);
     let offenders_detected = offenders_detected(&simnet);
     let offenders_slashed = offenders_slashed(&simnet, &genesis_state);
+    let mut offenders_equivocated: Vec<RobotId> = (0..simnet.node_count())
+        .filter(|i| simnet.equivocations_sent(*i) > 0)
+        .filter_map(|i| simnet.robot_of(i))
+        .collect();
+    offenders_equivocated.dedup();
     let duplicate_txs = duplicate_txs(&simnet);
     let height = simnet.min_honest_height();
     let mut failures = Vec::new();
@@ -294,6 +286,7 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         round_max,
         rounds_after_heal,
         safety_violations: simnet.safety_violations().len(),
+        offenders_equivocated,
         offenders_detected,
         offenders_slashed,
         duplicate_txs,
@@ -355,6 +348,9 @@ pub struct CampaignSummary {
     pub heights: u64,
     pub round_max: u32,
     pub rounds_after_heal_max: u32,
+    pub offenders_equivocated: usize,
+    /// Offenders that sent conflicting messages no honest node detected.
+    pub offenders_undetected: usize,
     pub offenders_detected: usize,
     pub offenders_slashed: usize,
     pub byzantine_nodes: usize,
@@ -372,6 +368,12 @@ impl CampaignSummary {
         self.rounds_after_heal_max = self
             .rounds_after_heal_max
             .max(report.rounds_after_heal.unwrap_or(0));
+        self.offenders_equivocated += report.offenders_equivocated.len();
+        self.offenders_undetected += report
+            .offenders_equivocated
+            .iter()
+            .filter(|o| !report.offenders_detected.contains(o))
+            .count();
         self.offenders_detected += report.offenders_detected.len();
         self.offenders_slashed += report.offenders_slashed.len();
         self.byzantine_nodes += report.byzantine.len();

@@ -229,6 +229,7 @@ pub struct Engine<A: App> {
     evidence_order: VecDeque<Hash>,
     last_sync_request: Option<u64>,
     last_sync_answer: BTreeMap<RobotId, u64>,
+    last_round_help: BTreeMap<RobotId, u64>,
     gossip_turn: u64,
 }
 
@@ -264,6 +265,7 @@ impl<A: App> Engine<A> {
             evidence_order: VecDeque::new(),
             last_sync_request: None,
             last_sync_answer: BTreeMap::new(),
+            last_round_help: BTreeMap::new(),
             gossip_turn: 0,
         };
         engine.enter_height();
@@ -354,6 +356,21 @@ impl<A: App> Engine<A> {
     /// Whether this node votes at the current height.
     pub fn is_member(&self) -> bool {
         self.committee.contains(self.me)
+    }
+
+    /// Hands the engine finalized blocks it did not finalize itself (a host that restarts from
+    /// its store), so that it can answer sync requests for them. Only the last
+    /// [`SYNC_CACHE_BLOCKS`] are kept; blocks above our finalized height are ignored.
+    pub fn preload_recent(&mut self, blocks: impl IntoIterator<Item = CertifiedBlock>) {
+        for certified in blocks {
+            if certified.block.header.height >= self.height {
+                continue;
+            }
+            if self.recent.len() >= SYNC_CACHE_BLOCKS {
+                self.recent.pop_front();
+            }
+            self.recent.push_back(certified);
+        }
     }
 
     /// The finalized blocks still held in memory (the last [`SYNC_CACHE_BLOCKS`]).
@@ -525,8 +542,16 @@ impl<A: App> Engine<A> {
             }
         }
         match message {
-            Message::Proposal(signed) => self.on_proposal(from, signed, out),
-            Message::Vote(signed) => self.on_vote(signed, out),
+            Message::Proposal(signed) => {
+                self.help_lagging_round(from, signed.proposal.round, out);
+                self.on_proposal(from, signed, out);
+            }
+            Message::Vote(signed) => {
+                if signed.vote.voter == from {
+                    self.help_lagging_round(from, signed.vote.round, out);
+                }
+                self.on_vote(signed, out);
+            }
             Message::Gossip(gossip) => self.on_gossip(from, gossip, out),
             Message::SyncRequest(request) => self.on_sync_request(from, request, out),
             Message::SyncResponse(response) => self.on_sync_response(response, out),
@@ -577,19 +602,20 @@ impl<A: App> Engine<A> {
                     check_vote(finished, signed);
                 }
                 for id in gossip.proposals {
-                    if let Some(first) = finished.proposals.get(&id.id.round) {
-                        if first.id != id.id && finished.committee.contains(id.id.proposer) {
-                            found.push(Equivocation::proposals(*first, id));
-                        }
+                    if let Some(first) = finished.proposals.get(&id.id.round)
+                        && first.id != id.id
+                        && finished.committee.contains(id.id.proposer)
+                    {
+                        found.push(Equivocation::proposals(*first, id));
                     }
                 }
             }
             Message::Proposal(signed) => {
                 let id = signed.signed_id();
-                if let Some(first) = finished.proposals.get(&id.id.round) {
-                    if first.id != id.id {
-                        found.push(Equivocation::proposals(*first, id));
-                    }
+                if let Some(first) = finished.proposals.get(&id.id.round)
+                    && first.id != id.id
+                {
+                    found.push(Equivocation::proposals(*first, id));
                 }
             }
             _ => {}
@@ -959,16 +985,16 @@ impl<A: App> Engine<A> {
             return;
         }
         self.evidence_order.push_back(id);
-        if self.evidence_order.len() > MAX_EVIDENCE_SEEN {
-            if let Some(old) = self.evidence_order.pop_front() {
-                self.evidence_seen.remove(&old);
-            }
+        if self.evidence_order.len() > MAX_EVIDENCE_SEEN
+            && let Some(old) = self.evidence_order.pop_front()
+        {
+            self.evidence_seen.remove(&old);
         }
         out.push(Effect::EvidenceFound(evidence));
-        if let Some(tx) = self.app.evidence_tx(&evidence, self.me, &self.keypair) {
-            if self.app.submit_tx(tx.clone()).is_ok() {
-                out.push(Effect::Broadcast(Message::Tx(tx)));
-            }
+        if let Some(tx) = self.app.evidence_tx(&evidence, self.me, &self.keypair)
+            && self.app.submit_tx(tx.clone()).is_ok()
+        {
+            out.push(Effect::Broadcast(Message::Tx(tx)));
         }
     }
 
@@ -980,10 +1006,11 @@ impl<A: App> Engine<A> {
         if !self.is_member() {
             return;
         }
-        if let Some(own) = &self.own_proposal {
-            if own.proposal.round == self.round && own.proposal.height == self.height {
-                out.push(Effect::Broadcast(Message::Proposal(own.clone())));
-            }
+        if let Some(own) = &self.own_proposal
+            && own.proposal.round == self.round
+            && own.proposal.height == self.height
+        {
+            out.push(Effect::Broadcast(Message::Proposal(own.clone())));
         }
         for kind in [VoteKind::Prevote, VoteKind::Precommit] {
             if let Some(vote) = self.own_votes.get(&(self.round, kind)) {
@@ -1003,6 +1030,47 @@ impl<A: App> Engine<A> {
                 });
             }
         }
+    }
+
+    /// A peer at our height sends messages of an earlier round: it lacks what moved us on (a
+    /// precommit quorum, or the messages of a later round). Send it every vote we hold from its
+    /// round to ours, at most once per `sync_retry_ticks`.
+    fn help_lagging_round(&mut self, peer: RobotId, peer_round: u32, out: &mut Vec<Effect>) {
+        if peer_round >= self.round || peer == self.me || !self.committee.contains(peer) {
+            return;
+        }
+        let last = self.last_round_help.get(&peer).copied();
+        if last.is_some_and(|t| self.now < t + self.config.sync_retry_ticks) {
+            return;
+        }
+        self.last_round_help.insert(peer, self.now);
+        let mut votes = Vec::new();
+        for (round, tally) in self.votes.rounds() {
+            if *round < peer_round || *round > self.round {
+                continue;
+            }
+            votes.extend(tally.prevotes.all_votes());
+            votes.extend(tally.precommits.all_votes());
+        }
+        // The newest rounds matter most (they can pull the peer forward): keep those.
+        if votes.len() > MAX_GOSSIP_VOTES as usize {
+            votes.drain(..votes.len() - MAX_GOSSIP_VOTES as usize);
+        }
+        let proposals = self
+            .proposals
+            .range(peer_round..)
+            .map(|(_, p)| *p)
+            .take(MAX_GOSSIP_PROPOSALS as usize)
+            .collect();
+        let gossip = Gossip {
+            height: self.height,
+            proposals,
+            votes,
+        };
+        out.push(Effect::Send {
+            to: peer,
+            message: Message::Gossip(gossip),
+        });
     }
 
     /// The prevotes of the polka behind our valid block (Tendermint's proof-of-lock), if any.

@@ -10,14 +10,15 @@ use crate::simnet::Node;
 /// the committee, and a conflicting one (nil for a block, a made-up block for nil) to the other.
 pub struct DoubleVoter {
     engine: Engine<LedgerApp>,
+    sent: u64,
 }
 
 impl DoubleVoter {
     pub fn new(engine: Engine<LedgerApp>) -> DoubleVoter {
-        DoubleVoter { engine }
+        DoubleVoter { engine, sent: 0 }
     }
 
-    fn rewrite(&self, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {
@@ -33,6 +34,7 @@ impl DoubleVoter {
                         ..signed.vote
                     }
                     .sign(self.engine.keypair());
+                    self.sent += 1;
                     split_send(
                         &self.engine,
                         Message::Vote(signed),
@@ -64,6 +66,10 @@ impl Node for DoubleVoter {
 
     fn is_honest(&self) -> bool {
         false
+    }
+
+    fn equivocations_sent(&self) -> u64 {
+        self.sent
     }
 
     fn behaviour(&self) -> &'static str {

@@ -9,14 +9,15 @@ use crate::simnet::Node;
 /// half of the committee, and a second valid block (same height, one tick later) to the other.
 pub struct Equivocator {
     engine: Engine<LedgerApp>,
+    sent: u64,
 }
 
 impl Equivocator {
     pub fn new(engine: Engine<LedgerApp>) -> Equivocator {
-        Equivocator { engine }
+        Equivocator { engine, sent: 0 }
     }
 
-    fn rewrite(&self, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {
@@ -36,6 +37,7 @@ impl Equivocator {
                         ..p.clone()
                     }
                     .sign(self.engine.keypair());
+                    self.sent += 1;
                     split_send(
                         &self.engine,
                         Message::Proposal(signed),
@@ -67,6 +69,10 @@ impl Node for Equivocator {
 
     fn is_honest(&self) -> bool {
         false
+    }
+
+    fn equivocations_sent(&self) -> u64 {
+        self.sent
     }
 
     fn behaviour(&self) -> &'static str {
