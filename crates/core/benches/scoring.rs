@@ -1,7 +1,14 @@
 //! Scoring benchmarks at the sizes of issue #2, printed as a table of medians.
 //!
 //! `cargo bench -p navchain-core --bench scoring` (release profile). Optional arguments:
-//! `--quick` (fewer repetitions) and a size filter such as `1000x10000`.
+//! `--quick` (fewer repetitions) and a filter: a size prefix such as `1000x10000`, or
+//! `crossover`.
+//!
+//! Every case is timed twice: wall time on the default rayon pool (2 threads here), and CPU
+//! time of the one worker of a 1-thread pool, read from `/proc/thread-self/schedstat`. The
+//! machine is shared by a team building at the same time, so wall times carry the load
+//! (printed); CPU time does not, and the parallel paths split rows evenly, so on an idle
+//! 2-core machine their wall time is about CPU / 2.
 //!
 //! Worlds: robots and landmarks uniform in 200 x 200, recognition by range, quality U[0.5, 1],
 //! distinctiveness 1, stakes U[1, 10]. For each size it measures
@@ -9,8 +16,7 @@
 //! - `reference`: the literal loops of eqs. (2)-(3); run in full at the smallest size, and at
 //!   the larger ones a sampled estimate: `navigability_of` for a few robots, times n / sample;
 //! - `fast N, alpha=1`: navigability with alpha 1 off the diagonal (column sums, O(nnz));
-//! - `fast N, ledger alpha`: navigability with a sparse alpha of 32 partners per robot, which
-//!   forms every pair sum (sparse path);
+//! - `fast N, ledger alpha`: navigability with a sparse alpha of 32 partners per robot;
 //! - `fast all pairs`: the n x n matrices of common counts and consensus (sparse path; the
 //!   dense path is also timed where it fits), or at 10000 robots the sparse pair list
 //!   (`shared_pairs`), since the matrices would take 1.2 GB;
@@ -41,21 +47,61 @@ const ALPHA_PARTNERS: usize = 32;
 /// Robots sampled for the reference estimate at the larger sizes.
 const REFERENCE_SAMPLE: usize = 2;
 
+#[derive(Clone, Copy)]
+struct Timing {
+    wall: Duration,
+    cpu: Duration,
+}
+
+impl Timing {
+    fn scale(self, f: f64) -> Timing {
+        Timing {
+            wall: self.wall.mul_f64(f),
+            cpu: self.cpu.mul_f64(f),
+        }
+    }
+}
+
 fn median(mut v: Vec<Duration>) -> Duration {
     v.sort();
     v[v.len() / 2]
 }
 
-/// Median wall time of `f` over `reps` runs (at least one).
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> Duration {
-    let runs = (0..reps.max(1))
-        .map(|_| {
-            let start = Instant::now();
-            std::hint::black_box(f());
-            start.elapsed()
-        })
-        .collect();
-    median(runs)
+/// CPU time this thread has run, in ns (Linux schedstat).
+fn thread_cpu() -> Duration {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap_or_default();
+    let ns = text
+        .split_whitespace()
+        .next()
+        .and_then(|x| x.parse().ok())
+        .unwrap_or(0);
+    Duration::from_nanos(ns)
+}
+
+/// Median wall time (default pool) and median CPU time (1-thread pool) of `f`.
+fn time<T>(single: &rayon::ThreadPool, reps: usize, mut f: impl FnMut() -> T + Send) -> Timing {
+    let reps = reps.max(1);
+    let wall = median(
+        (0..reps)
+            .map(|_| {
+                let start = Instant::now();
+                std::hint::black_box(f());
+                start.elapsed()
+            })
+            .collect(),
+    );
+    let cpu = median(
+        (0..reps)
+            .map(|_| {
+                single.install(|| {
+                    let start = thread_cpu();
+                    std::hint::black_box(f());
+                    thread_cpu() - start
+                })
+            })
+            .collect(),
+    );
+    Timing { wall, cpu }
 }
 
 fn ms(d: Duration) -> String {
@@ -106,17 +152,59 @@ fn ledger_alpha(n: usize, rng: &mut ChaCha8Rng) -> Alpha {
 struct Row {
     size: String,
     case: &'static str,
-    median: Duration,
+    timing: Timing,
     note: String,
+}
+
+/// The rows that 1% of robots get after moving (teleport or a step), keeping the quality of
+/// landmarks they still see.
+fn moved_rows(
+    scorer: &IncrementalScorer,
+    positions: &mut [Point],
+    landmarks: &[Point],
+    range: f64,
+    step: Option<f64>,
+    rng: &mut ChaCha8Rng,
+) -> Vec<(RobotId, Vec<(LandmarkId, f64)>)> {
+    let n = positions.len();
+    let who: Vec<usize> = (0..(n / 100).max(1)).map(|_| rng.gen_range(0..n)).collect();
+    let moved: Vec<Point> = who
+        .iter()
+        .map(|&i| match step {
+            None => point(rng),
+            Some(s) => {
+                let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+                let p = positions[i];
+                Point::new(
+                    (p.x + s * a.cos()).clamp(0.0, 200.0),
+                    (p.y + s * a.sin()).clamp(0.0, 200.0),
+                )
+            }
+        })
+        .collect();
+    let seen = Recognitions::by_range(&moved, landmarks, &[], range);
+    who.iter()
+        .enumerate()
+        .map(|(r, &i)| {
+            positions[i] = moved[r];
+            let old = scorer.row(i);
+            let row = seen
+                .row(r)
+                .iter()
+                .map(|&(l, _)| match old.binary_search_by_key(&l, |e| e.0) {
+                    Ok(p) => old[p],
+                    Err(_) => (l, rng.gen_range(0.5..=1.0)),
+                })
+                .collect();
+            (RobotId(i as u32), row)
+        })
+        .collect()
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
-    let filter = args
-        .iter()
-        .find(|a| a.contains('x') && !a.starts_with('-'))
-        .cloned();
+    let filter = args.iter().find(|a| !a.starts_with('-')).cloned();
     let reps = |big: bool| {
         if quick {
             3
@@ -126,8 +214,22 @@ fn main() {
             21
         }
     };
+    let single = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let mut table: Vec<Row> = Vec::new();
-    println!("threads: {}", rayon::current_num_threads());
+    let load = || {
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .trim()
+            .to_string()
+    };
+    println!(
+        "threads: {}, load average at start: {}",
+        rayon::current_num_threads(),
+        load()
+    );
     for (n, m, range) in SIZES {
         let size = format!("{n}x{m} r{range}");
         if filter
@@ -140,7 +242,7 @@ fn main() {
         let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
         let robots: Vec<Point> = (0..n).map(|_| point(&mut rng)).collect();
         let landmarks: Vec<Point> = (0..m).map(|_| point(&mut rng)).collect();
-        let by_range = time(reps(big), || {
+        let by_range = time(&single, reps(big), || {
             Recognitions::by_range(&robots, &landmarks, &[], range)
         });
         let q0 = Recognitions::by_range(&robots, &landmarks, &[], range);
@@ -151,11 +253,11 @@ fn main() {
         let ledger = ledger_alpha(n, &mut rng);
         let input_ones = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
         let input = ScoreInput::new(&stakes, &d, &q, &ledger).unwrap();
-        let mut push = |case, median, note: String| {
+        let mut push = |case, timing, note: String| {
             table.push(Row {
                 size: size.clone(),
                 case,
-                median,
+                timing,
                 note,
             })
         };
@@ -167,33 +269,36 @@ fn main() {
 
         // Reference: full at the small size, else a sampled estimate.
         if n <= 200 {
-            let t = time(if quick { 1 } else { 3 }, || reference::score(&input_ones));
+            let t = time(&single, if quick { 1 } else { 3 }, || {
+                reference::score(&input_ones)
+            });
             push("reference (all outputs)", t, "measured, full".to_string());
         } else {
-            let t = time(1, || {
+            let t = time(&single, 1, || {
                 (0..REFERENCE_SAMPLE)
                     .map(|i| reference::navigability_of(&input_ones, i))
                     .sum::<f64>()
             });
-            let est = t.mul_f64(n as f64 / REFERENCE_SAMPLE as f64);
             push(
                 "reference (N only)",
-                est,
+                t.scale(n as f64 / REFERENCE_SAMPLE as f64),
                 format!("estimate: {REFERENCE_SAMPLE} robots measured, x n/{REFERENCE_SAMPLE}"),
             );
         }
-        let t_cols = time(reps(big) * 4, || {
+        let t = time(&single, reps(big) * 4, || {
             fast::score(&input_ones, Outputs::NAVIGABILITY)
         });
-        push("fast N, alpha=1", t_cols, "column sums, O(nnz)".to_string());
-        let t_full = time(reps(big), || fast::score(&input, Outputs::NAVIGABILITY));
+        push("fast N, alpha=1", t, "column sums, O(nnz)".to_string());
+        let t_full = time(&single, reps(big), || {
+            fast::score(&input, Outputs::NAVIGABILITY)
+        });
         push(
             "fast N, ledger alpha",
             t_full,
             format!("{:?} path", fast::choose(&input, Outputs::NAVIGABILITY)),
         );
         if n <= 2000 {
-            let t = time(reps(big), || {
+            let t = time(&single, reps(big), || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Sparse)
             });
             push(
@@ -202,7 +307,7 @@ fn main() {
                 "n x n common + consensus".to_string(),
             );
             if n <= 1000 {
-                let t = time(if quick { 1 } else { 3 }, || {
+                let t = time(&single, if quick { 1 } else { 3 }, || {
                     fast::score_with(&input_ones, Outputs::ALL, Strategy::Dense)
                 });
                 push(
@@ -212,7 +317,7 @@ fn main() {
                 );
             }
         } else {
-            let t = time(reps(big), || fast::shared_pairs(&input_ones));
+            let t = time(&single, reps(big), || fast::shared_pairs(&input_ones));
             let pairs: usize = fast::shared_pairs(&input_ones).iter().map(Vec::len).sum();
             push(
                 "fast all pairs (shared_pairs)",
@@ -221,72 +326,87 @@ fn main() {
             );
         }
 
-        // Incremental: 1% of robots change.
-        let changed = (n / 100).max(1);
+        // Incremental: 1% of robots change (sequential code: wall and CPU from one run each).
         for (case, step) in [
             ("incremental 1% teleport", None),
             ("incremental 1% step 1", Some(1.0)),
         ] {
             let mut scorer = IncrementalScorer::new(&input);
-            let mut runs = Vec::new();
             let mut positions = robots.clone();
-            for _ in 0..reps(big).max(5) {
-                let who: Vec<usize> = (0..changed).map(|_| rng.gen_range(0..n)).collect();
-                let moved: Vec<Point> = who
-                    .iter()
-                    .map(|&i| match step {
-                        None => point(&mut rng),
-                        Some(s) => {
-                            let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
-                            let p = positions[i];
-                            Point::new(
-                                (p.x + s * a.cos()).clamp(0.0, 200.0),
-                                (p.y + s * a.sin()).clamp(0.0, 200.0),
-                            )
-                        }
-                    })
-                    .collect();
-                let seen = Recognitions::by_range(&moved, &landmarks, &[], range);
-                // Landmarks still seen keep their quality; new ones draw a fresh one.
-                let updates: Vec<(RobotId, Vec<(LandmarkId, f64)>)> = who
-                    .iter()
-                    .enumerate()
-                    .map(|(r, &i)| {
-                        let old = scorer.row(i);
-                        let row = seen
-                            .row(r)
-                            .iter()
-                            .map(|&(l, _)| match old.binary_search_by_key(&l, |e| e.0) {
-                                Ok(p) => old[p],
-                                Err(_) => (l, rng.gen_range(0.5..=1.0)),
-                            })
-                            .collect();
-                        (RobotId(i as u32), row)
-                    })
-                    .collect();
-                for (r, &i) in who.iter().enumerate() {
-                    positions[i] = moved[r];
-                }
-                let start = Instant::now();
+            let (mut walls, mut cpus) = (Vec::new(), Vec::new());
+            for _ in 0..reps(big).max(7) {
+                let updates =
+                    moved_rows(&scorer, &mut positions, &landmarks, range, step, &mut rng);
+                let (start, cpu) = (Instant::now(), thread_cpu());
                 scorer.update(&updates).unwrap();
-                runs.push(start.elapsed());
+                cpus.push(thread_cpu() - cpu);
+                walls.push(start.elapsed());
             }
-            let t = median(runs);
-            let ratio = t_full.as_secs_f64() / t.as_secs_f64();
+            let t = Timing {
+                wall: median(walls),
+                cpu: median(cpus),
+            };
+            let ratio = t_full.cpu.as_secs_f64() / t.cpu.as_secs_f64().max(1e-9);
             push(
                 case,
                 t,
-                format!("{changed} robots; {ratio:.0}x faster than fast N, ledger alpha"),
+                format!(
+                    "{} robots; {ratio:.0}x less CPU than fast N, ledger alpha",
+                    (n / 100).max(1)
+                ),
             );
         }
     }
-    println!("{:<22} {:<30} {:>10}  note", "size", "case", "median");
+    // Where the dense path overtakes the sparse one (sets fast::DENSE_DENSITY_MIN).
+    if filter.is_none() || filter.as_deref() == Some("crossover") {
+        for range in [50.0, 70.0, 90.0, 120.0, 300.0] {
+            let (n, m) = (300, 3000);
+            let mut rng = ChaCha8Rng::seed_from_u64(range as u64);
+            let robots: Vec<Point> = (0..n).map(|_| point(&mut rng)).collect();
+            let landmarks: Vec<Point> = (0..m).map(|_| point(&mut rng)).collect();
+            let q0 = Recognitions::by_range(&robots, &landmarks, &[], range);
+            let q = Recognitions::new(n, m, with_quality(&q0, &mut rng)).unwrap();
+            let (stakes, d, ones) = (vec![1.0; n], vec![1.0; m], Alpha::OffDiagonalOnes);
+            let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
+            let reps = if quick { 1 } else { 5 };
+            let sparse = time(&single, reps, || {
+                fast::score_with(&input, Outputs::ALL, Strategy::Sparse)
+            });
+            let dense = time(&single, reps, || {
+                fast::score_with(&input, Outputs::ALL, Strategy::Dense)
+            });
+            let size = format!("{n}x{m} r{range}");
+            let note = format!(
+                "density {:.3}; dense/sparse CPU {:.2}",
+                q.density(),
+                dense.cpu.as_secs_f64() / sparse.cpu.as_secs_f64()
+            );
+            table.push(Row {
+                size: size.clone(),
+                case: "crossover: sparse all",
+                timing: sparse,
+                note: note.clone(),
+            });
+            table.push(Row {
+                size,
+                case: "crossover: dense all",
+                timing: dense,
+                note,
+            });
+        }
+    }
+    println!("load average at end: {}", load());
+    println!(
+        "{:<20} {:<30} {:>10} {:>10}  note",
+        "size", "case", "CPU 1 thr", "wall"
+    );
     for r in &table {
         println!(
-            "{:<22} {:<30} {:>10}  {}",
+            "{:<20} {:<30} {:>10} {:>10}  {}",
             r.size,
             r.case,
-            ms(r.median),
+            ms(r.timing.cpu),
+            ms(r.timing.wall),
             r.note
         );
     }

@@ -504,10 +504,24 @@ mod dense {
         let mut k0 = 0;
         while k0 < stride {
             let k1 = (k0 + K_BLOCK).min(stride);
+            let rows: Vec<&[f64]> = (lo..hi)
+                .map(|i| qd.get(i * stride + k0..i * stride + k1).unwrap_or(&[]))
+                .collect();
             for j in lo + 1..n {
                 let qj = q.get(j * stride + k0..j * stride + k1).unwrap_or(&[]);
+                if let ([a0, a1, a2, a3], true) = (rows.as_slice(), j >= hi) {
+                    // All four rows are above the diagonal here: one pass over q_j.
+                    let d4 = dot4([a0, a1, a2, a3], qj);
+                    for (r, v) in d4.into_iter().enumerate() {
+                        let i = lo + r;
+                        if let Some(slot) = out.get_mut(r).and_then(|row| row.get_mut(j - i - 1)) {
+                            *slot += v;
+                        }
+                    }
+                    continue;
+                }
                 for (r, i) in (lo..hi.min(j)).enumerate() {
-                    let a = qd.get(i * stride + k0..i * stride + k1).unwrap_or(&[]);
+                    let a = rows.get(r).copied().unwrap_or(&[]);
                     if let Some(slot) = out.get_mut(r).and_then(|row| row.get_mut(j - i - 1)) {
                         *slot += dot(a, qj);
                     }
@@ -527,6 +541,28 @@ mod dense {
             }
         }
         (acc[0] + acc[1]) + (acc[2] + acc[3])
+    }
+
+    /// Four dot products against one row `b`, each lane by lane exactly as [`dot`] does, so
+    /// the result is bit-identical to four calls of `dot`; `b` is loaded once.
+    fn dot4(a: [&[f64]; 4], b: &[f64]) -> [f64; 4] {
+        let mut acc = [[0.0; LANES]; 4];
+        let [a0, a1, a2, a3] = a;
+        let chunks = a0
+            .chunks_exact(LANES)
+            .zip(a1.chunks_exact(LANES))
+            .zip(a2.chunks_exact(LANES))
+            .zip(a3.chunks_exact(LANES))
+            .zip(b.chunks_exact(LANES));
+        for ((((c0, c1), c2), c3), cb) in chunks {
+            for l in 0..LANES {
+                acc[0][l] += c0[l] * cb[l];
+                acc[1][l] += c1[l] * cb[l];
+                acc[2][l] += c2[l] * cb[l];
+                acc[3][l] += c3[l] * cb[l];
+            }
+        }
+        acc.map(|x| (x[0] + x[1]) + (x[2] + x[3]))
     }
 
     /// Common-landmark counts from row bitsets: popcount of the AND of two rows.
