@@ -7,9 +7,17 @@
 
 pub mod error;
 pub mod events;
+pub mod figures;
+pub mod hooks;
+pub mod ledger_host;
+pub mod mcap_out;
 pub mod nav;
+pub mod output;
+pub mod plot;
 pub mod recognition;
+pub mod report;
 pub mod rng;
+pub mod run;
 pub mod scenario;
 pub mod team;
 pub mod world;

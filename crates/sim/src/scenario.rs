@@ -223,12 +223,24 @@ pub struct LedgerConfig {
     /// Window of recent blocks over which alpha counts transactions between two robots.
     #[serde(default = "default_alpha_window")]
     pub alpha_window: u32,
-    /// Ticks a round may take before the host fires its timeout.
-    #[serde(default = "default_round_timeout")]
-    pub round_timeout_ticks: u32,
+    /// Round-0 wait for a proposal before prevoting nil (it grows with the round).
+    #[serde(default = "default_timeout_propose")]
+    pub timeout_propose_ticks: u32,
+    /// Wait after mixed prevotes or precommits before moving on.
+    #[serde(default = "default_timeout_vote")]
+    pub timeout_vote_ticks: u32,
     /// Submit an `Assist` for a pair only when they share at least this many landmarks.
     #[serde(default = "default_one_u32")]
     pub assist_min_common: u32,
+    /// Stake (units) each helper on a successful navigation chain gains.
+    #[serde(default = "default_reward_helper")]
+    pub reward_helper: f64,
+    /// Stake (units) a robot loses when a navigator found its claimed landmark absent.
+    #[serde(default = "default_penalty_contradicted")]
+    pub penalty_contradicted: f64,
+    /// Fraction of its stake an equivocator loses per piece of evidence, in [0, 1].
+    #[serde(default = "default_slash_fraction")]
+    pub slash_fraction: f64,
 }
 
 impl Default for LedgerConfig {
@@ -240,37 +252,46 @@ impl Default for LedgerConfig {
             committee: default_committee(),
             beta: default_beta(),
             alpha_window: default_alpha_window(),
-            round_timeout_ticks: default_round_timeout(),
+            timeout_propose_ticks: default_timeout_propose(),
+            timeout_vote_ticks: default_timeout_vote(),
             assist_min_common: 1,
+            reward_helper: default_reward_helper(),
+            penalty_contradicted: default_penalty_contradicted(),
+            slash_fraction: default_slash_fraction(),
         }
     }
 }
 
-/// The simulated network between the robots' ledger nodes.
+/// The simulated network between the robots' ledger nodes (the ledger's `simnet`). Its clock
+/// is the simulation tick.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NetworkConfig {
-    /// Smallest message latency, in network steps (a tick holds `steps_per_tick` steps).
-    #[serde(default)]
+    /// Smallest message latency, in ticks (at least 1).
+    #[serde(default = "default_one_u32")]
     pub latency_min: u32,
-    /// Largest message latency, in network steps.
+    /// Largest message latency, in ticks.
     #[serde(default = "default_one_u32")]
     pub latency_max: u32,
     /// Probability that a message is lost, in [0, 1).
     #[serde(default)]
     pub loss: f64,
-    /// Network steps per simulation tick.
-    #[serde(default = "default_steps_per_tick")]
-    pub steps_per_tick: u32,
+    /// Probability that a message is delivered twice, in [0, 1).
+    #[serde(default)]
+    pub duplicate: f64,
+    /// Round-trip every message through its wire encoding (slower; tests the codec).
+    #[serde(default)]
+    pub encode_messages: bool,
 }
 
 impl Default for NetworkConfig {
     fn default() -> Self {
         NetworkConfig {
-            latency_min: 0,
+            latency_min: 1,
             latency_max: 1,
             loss: 0.0,
-            steps_per_tick: default_steps_per_tick(),
+            duplicate: 0.0,
+            encode_messages: false,
         }
     }
 }
@@ -394,11 +415,20 @@ fn default_beta() -> f64 {
 fn default_alpha_window() -> u32 {
     50
 }
-fn default_round_timeout() -> u32 {
+fn default_timeout_propose() -> u32 {
+    8
+}
+fn default_timeout_vote() -> u32 {
     4
 }
-fn default_steps_per_tick() -> u32 {
-    10
+fn default_reward_helper() -> f64 {
+    0.01
+}
+fn default_penalty_contradicted() -> f64 {
+    0.05
+}
+fn default_slash_fraction() -> f64 {
+    0.5
 }
 fn default_fake_landmarks() -> u32 {
     3
@@ -738,10 +768,26 @@ impl Scenario {
             "must be >= 1",
         )?;
         check(
-            ledger.round_timeout_ticks >= 1,
-            "ledger.round_timeout_ticks",
+            ledger.timeout_propose_ticks >= 1,
+            "ledger.timeout_propose_ticks",
             "must be >= 1",
         )?;
+        check(
+            ledger.timeout_vote_ticks >= 1,
+            "ledger.timeout_vote_ticks",
+            "must be >= 1",
+        )?;
+        check(
+            ledger.reward_helper.is_finite() && ledger.reward_helper >= 0.0,
+            "ledger.reward_helper",
+            format!("must be >= 0, got {}", ledger.reward_helper),
+        )?;
+        check(
+            ledger.penalty_contradicted.is_finite() && ledger.penalty_contradicted >= 0.0,
+            "ledger.penalty_contradicted",
+            format!("must be >= 0, got {}", ledger.penalty_contradicted),
+        )?;
+        check_unit(ledger.slash_fraction, "ledger.slash_fraction")?;
         let network = &self.network;
         check(
             network.latency_max >= network.latency_min,
@@ -757,9 +803,14 @@ impl Scenario {
             format!("must be in [0, 1), got {}", network.loss),
         )?;
         check(
-            network.steps_per_tick >= 1,
-            "network.steps_per_tick",
-            "must be >= 1",
+            network.latency_min >= 1,
+            "network.latency_min",
+            "must be >= 1 (a message arrives no earlier than the next tick)",
+        )?;
+        check(
+            network.duplicate.is_finite() && (0.0..1.0).contains(&network.duplicate),
+            "network.duplicate",
+            format!("must be in [0, 1), got {}", network.duplicate),
         )?;
         Ok(())
     }

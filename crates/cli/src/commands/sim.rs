@@ -1,10 +1,115 @@
-//! `navchain sim`. Owned by the issue that builds it; replace this placeholder.
+//! `navchain sim`: run a robot team on the ledger (default: the paper's experiment) and write
+//! report.json, metrics.csv, chain.jsonl, run.mcap and the plots into the out folder.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use navchain_sim::report::Report;
+use navchain_sim::run::Progress;
+use navchain_sim::scenario::{self, BUILTINS, DEFAULT_SCENARIO};
+use navchain_sim::{SimError, output, run};
 
 use crate::CliError;
 
 #[derive(clap::Args)]
-pub struct SimArgs {}
+pub struct SimArgs {
+    /// A built-in scenario (paper, large, byzantine, walls) or a scenario TOML file.
+    #[arg(long, default_value = DEFAULT_SCENARIO, value_name = "NAME|FILE")]
+    pub scenario: String,
+    /// Seed of every random draw (default: the scenario's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Folder for report.json, metrics.csv, chain.jsonl, run.mcap and the plots.
+    #[arg(long, default_value = "navchain-out", value_name = "DIR")]
+    pub out: PathBuf,
+    /// No progress bar and no closing table; errors only.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the built-in scenario names and exit.
+    #[arg(long)]
+    pub list: bool,
+}
 
-pub fn run(_args: SimArgs) -> Result<(), CliError> {
-    Err(CliError::run("'navchain sim' is not built yet"))
+fn cli_error(error: SimError) -> CliError {
+    if error.is_input() {
+        CliError::input(error)
+    } else {
+        CliError::run(error)
+    }
+}
+
+pub fn run(args: SimArgs) -> Result<(), CliError> {
+    if args.list {
+        for (name, text) in BUILTINS {
+            let description = scenario::parse(text, name)
+                .map(|s| s.description)
+                .unwrap_or_default();
+            println!("{name:<10} {description}");
+        }
+        return Ok(());
+    }
+    let started = Instant::now();
+    let (scenario, source) = scenario::load(&args.scenario).map_err(cli_error)?;
+    let seed = args.seed.unwrap_or(scenario.seed);
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let bar =
+            ProgressBar::with_draw_target(Some(scenario.ticks()), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} {prefix} [{bar:40}] tick {pos}/{len} {msg} ({elapsed})",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(format!("{} seed {seed}", scenario.name));
+        bar
+    };
+    let mut on_progress = |p: Progress| {
+        bar.set_position(p.tick.min(p.ticks));
+        bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
+    };
+    let result =
+        run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?;
+    bar.finish_and_clear();
+    let report = Report::from_run(&result);
+    let written = output::write_all(&result, &report, &args.out).map_err(cli_error)?;
+    if !args.quiet {
+        let t = &result.timings;
+        println!(
+            "navchain sim: scenario {} seed {}: {} robots, {} landmarks, {} loops, {} blocks, {} transactions",
+            report.scenario,
+            report.seed,
+            report.robots,
+            report.landmarks,
+            report.loops,
+            report.blocks,
+            report.transactions
+        );
+        println!(
+            "safety violations {}, honest chains agree: {}",
+            report.safety_violations, report.honest_chains_agree
+        );
+        println!(
+            "time: setup {:.2}s, recognition {:.2}s, scoring {:.2}s, ledger {:.2}s, hooks {:.2}s, plots {:.2}s, other I/O {:.2}s, total {:.2}s",
+            t.setup.as_secs_f64(),
+            t.recognition.as_secs_f64(),
+            t.scoring.as_secs_f64(),
+            t.ledger.as_secs_f64(),
+            t.hooks.as_secs_f64(),
+            written.plots.as_secs_f64(),
+            written.io.as_secs_f64(),
+            started.elapsed().as_secs_f64()
+        );
+        println!(
+            "wrote {} files to {}",
+            written.files.len(),
+            args.out.display()
+        );
+        println!();
+        print!("{}", report.comparison_table());
+    }
+    Ok(())
 }

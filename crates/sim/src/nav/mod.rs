@@ -1,1 +1,19 @@
-//! Navigation tasks executed in the simulator: planning, visual homing, outcomes (to be written).
+//! Navigation in the simulator (DESIGN.md section 3): a robot that cannot see its goal plans a
+//! route through teammates on the ledger's common-landmark graph and executes it by visual
+//! homing; each outcome goes on the ledger as a `NavOutcome`, so stakes follow navigation.
+//!
+//! - [`exec`]: executing a route against the ground truth (absent and blocked landmarks,
+//!   robust fallbacks, homing radius), pure and testable alone;
+//! - [`ledger_view`]: the planners' inputs from the ledger state (latest observations, stakes,
+//!   alpha, ledger order);
+//! - [`hook`]: the navigation tasks of a run, as a `LoopHook`;
+//! - [`experiment`]: the liars sweep behind `navchain experiment liars`.
+
+pub mod exec;
+pub mod experiment;
+pub mod hook;
+pub mod ledger_view;
+
+pub use exec::{ExecConfig, ExecResult, Execution, HOMING_RADIUS, execute};
+pub use hook::{NavConfig, NavHook, TaskRecord};
+pub use ledger_view::LedgerView;

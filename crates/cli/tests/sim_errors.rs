@@ -1,0 +1,121 @@
+//! Bad scenario input makes `navchain sim` exit 2 with one line naming the file, key and problem.
+
+use std::process::Command;
+
+fn sim(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .arg("sim")
+        .args(args)
+        .output()
+        .expect("run navchain");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    (out.status.code().unwrap_or(-1), stderr)
+}
+
+fn paper_with(replace: &str, with: &str) -> String {
+    let text = include_str!("../../../scenarios/paper.toml");
+    assert!(text.contains(replace), "paper.toml has no `{replace}`");
+    text.replacen(replace, with, 1)
+}
+
+fn write_scenario(dir: &tempfile::TempDir, text: &str) -> String {
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).expect("write scenario");
+    path.display().to_string()
+}
+
+fn assert_one_line(stderr: &str) {
+    assert_eq!(
+        stderr.trim_end().lines().count(),
+        1,
+        "not one line: {stderr}"
+    );
+    assert!(stderr.starts_with("navchain: "), "{stderr}");
+}
+
+// An unknown field in a table exits 2 and names the file, the dotted key and the line.
+#[test]
+fn unknown_field_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = write_scenario(&dir, &paper_with("[world]\n", "[world]\nwidht = 200.0\n"));
+    let (code, stderr) = sim(&[
+        "--scenario",
+        &file,
+        "--quiet",
+        "--out",
+        dir.path().to_str().expect("utf8"),
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("bad.toml"), "{stderr}");
+    assert!(stderr.contains("world.widht"), "{stderr}");
+    assert!(stderr.contains("unknown field"), "{stderr}");
+    assert!(stderr.contains("line "), "{stderr}");
+}
+
+// A value out of range exits 2 and names the key with what is allowed.
+#[test]
+fn bad_value_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = write_scenario(
+        &dir,
+        &paper_with(
+            "recognition_probability = 0.9",
+            "recognition_probability = 1.7",
+        ),
+    );
+    let (code, stderr) = sim(&["--scenario", &file, "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(
+        stderr.contains("robot_types[0].recognition_probability"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("[0, 1]"), "{stderr}");
+}
+
+// A value of the wrong type exits 2 and names the key.
+#[test]
+fn wrong_type_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = write_scenario(&dir, &paper_with("loops = 10", "loops = \"ten\""));
+    let (code, stderr) = sim(&["--scenario", &file, "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("`loops`"), "{stderr}");
+}
+
+// A missing scenario file exits 2 and names the file.
+#[test]
+fn missing_file_exits_2() {
+    let (code, stderr) = sim(&["--scenario", "/nonexistent/dir/s.toml", "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("/nonexistent/dir/s.toml"), "{stderr}");
+}
+
+// An unknown built-in name exits 2 and lists the built-ins.
+#[test]
+fn unknown_builtin_exits_2() {
+    let (code, stderr) = sim(&["--scenario", "papr", "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(
+        stderr.contains("papr") && stderr.contains("paper"),
+        "{stderr}"
+    );
+}
+
+// A scenario whose world file is missing exits 2 and names the world file.
+#[test]
+fn missing_world_file_exits_2() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = write_scenario(
+        &dir,
+        &paper_with("# file = \"world.json\"", "file = \"no-such-world.json\""),
+    );
+    let (code, stderr) = sim(&["--scenario", &file, "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("no-such-world.json"), "{stderr}");
+}

@@ -1,0 +1,364 @@
+//! The team's ledger: one node per robot on the ledger's deterministic simulated network
+//! (`navchain_ledger::simnet`). Committee members run full consensus engines; the other robots
+//! are light followers of the finalized chain (see the simnet module docs). Byzantine robots
+//! run the ledger's mocks (`navchain_ledger::mocks`).
+//!
+//! The simulator holds every robot's key, so it signs what a robot submits: `Observe` and
+//! `Assist` (co-signed by the helped robot) each loop, and whatever a [`crate::hooks::LoopHook`]
+//! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here, and
+//! raised to what the robot's own engine expects when an engine may have used one for an
+//! `Evidence` transaction.
+
+use std::collections::BTreeSet;
+
+use navchain_ledger::block::Block;
+use navchain_ledger::config::LedgerConfig;
+use navchain_ledger::consensus::ConsensusConfig;
+use navchain_ledger::crypto::{Hash, Keypair};
+use navchain_ledger::fixed::{QUALITY_ONE, Quality, Stake};
+use navchain_ledger::genesis::{Genesis, GenesisRobot};
+use navchain_ledger::messages::CertifiedBlock;
+use navchain_ledger::mocks;
+use navchain_ledger::simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
+use navchain_ledger::state::State;
+use navchain_ledger::tx::{
+    Assist, MAX_ASSIST_LANDMARKS, MAX_RECOGNITIONS, NavOutcome, Observe, Recognition, Transaction,
+    TxBody,
+};
+use rand::RngCore;
+
+use crate::error::SimError;
+use crate::recognition::{QUALITY_UNITS, Seen};
+use crate::rng::{Purpose, stream};
+use crate::scenario::{Behaviour, Scenario};
+use crate::team::Team;
+use crate::world::SimWorld;
+
+/// Parts per million, the simnet's unit for loss and duplication.
+const PPM: f64 = 1_000_000.0;
+
+/// The hosted ledger of the whole team.
+pub struct LedgerHost {
+    net: Simnet,
+    keys: Vec<Keypair>,
+    /// The nonce each robot's next transaction carries.
+    nonces: Vec<u64>,
+    /// Ids of every transaction submitted, to tell when all are final.
+    submitted: BTreeSet<Hash>,
+    /// How many of `submitted` a finalized block holds so far.
+    included: usize,
+    /// Final blocks already handed out by [`LedgerHost::new_blocks`].
+    seen_height: usize,
+    /// Raise nonces to the engine's view (only needed when evidence can be filed).
+    evidence_possible: bool,
+    honest_nodes: Vec<usize>,
+    config: LedgerConfig,
+}
+
+impl LedgerHost {
+    /// Genesis from the team's keys and stakes, the rules from the scenario, and the mocks for
+    /// Byzantine robots.
+    pub fn new(
+        scenario: &Scenario,
+        team: &Team,
+        world: &SimWorld,
+        seed: u64,
+    ) -> Result<LedgerHost, SimError> {
+        let keys: Vec<Keypair> = team
+            .robots
+            .iter()
+            .map(|robot| {
+                let mut bytes = [0u8; 32];
+                stream(seed, Purpose::Keys, 0, u64::from(robot.id)).fill_bytes(&mut bytes);
+                Keypair::from_seed(bytes)
+            })
+            .collect();
+        let robots = keys
+            .iter()
+            .zip(team.stakes())
+            .map(|(key, stake)| GenesisRobot {
+                key: key.public(),
+                stake: Stake::from_units(stake),
+            })
+            .collect();
+        let distinctiveness_bps = if world.distinctiveness.iter().all(|d| *d == 1.0) {
+            Vec::new()
+        } else {
+            world
+                .distinctiveness
+                .iter()
+                .map(|d| ((d * QUALITY_UNITS).round() as u16).clamp(1, QUALITY_ONE))
+                .collect()
+        };
+        let genesis = Genesis {
+            robots,
+            landmark_count: world.landmarks.len() as u32,
+            distinctiveness_bps,
+        };
+        let rules = &scenario.ledger;
+        let config = LedgerConfig {
+            committee_size: rules.committee,
+            beta_bps: (rules.beta * QUALITY_UNITS).round() as u16,
+            mempool_capacity: rules.mempool_capacity,
+            block_max_txs: rules.block_txs,
+            block_interval_ticks: u64::from(rules.block_ticks),
+            alpha_window_blocks: u64::from(rules.alpha_window),
+            reward_helper_micro: (rules.reward_helper * navchain_ledger::fixed::STAKE_UNIT as f64)
+                .round() as u64,
+            penalty_contradicted_micro: (rules.penalty_contradicted
+                * navchain_ledger::fixed::STAKE_UNIT as f64)
+                .round() as u64,
+            slash_bps: (rules.slash_fraction * QUALITY_UNITS).round() as u16,
+        };
+        let consensus = ConsensusConfig {
+            timeout_propose_ticks: u64::from(rules.timeout_propose_ticks),
+            timeout_prevote_ticks: u64::from(rules.timeout_vote_ticks),
+            timeout_precommit_ticks: u64::from(rules.timeout_vote_ticks),
+            ..ConsensusConfig::default()
+        }
+        .with_cadence(&config);
+        let network = &scenario.network;
+        let net = NetConfig {
+            seed: stream(seed, Purpose::Network, 0, 0).next_u64(),
+            latency_min_ticks: u64::from(network.latency_min),
+            latency_max_ticks: u64::from(network.latency_max),
+            loss_ppm: (network.loss * PPM).round() as u32,
+            duplicate_ppm: (network.duplicate * PPM).round() as u32,
+            partitions: Vec::new(),
+            encode_messages: network.encode_messages,
+            light_followers: true,
+        };
+        let setup = SimnetSetup {
+            genesis,
+            ledger: config.clone(),
+            consensus,
+            keys: keys.clone(),
+            net,
+        };
+        let mut net = Simnet::new(setup).map_err(|error| SimError::Ledger {
+            context: "genesis".to_string(),
+            reason: error.to_string(),
+        })?;
+        let genesis_state = net.genesis_state().map_err(|error| SimError::Ledger {
+            context: "genesis state".to_string(),
+            reason: error.to_string(),
+        })?;
+        let mut evidence_possible = false;
+        for robot in &team.robots {
+            let name = match robot.behaviour {
+                Some(Behaviour::Equivocator) => "equivocator",
+                Some(Behaviour::Silent) => "silent",
+                _ => continue,
+            };
+            evidence_possible |= robot.behaviour == Some(Behaviour::Equivocator);
+            let engine = net.honest_engine(robot.id, genesis_state.clone());
+            if let Some(node) = mocks::by_name(name, engine) {
+                net.replace_node(robot.id as usize, node);
+            }
+        }
+        let honest_nodes = (0..net.node_count())
+            .filter(|&index| net.is_honest(index))
+            .collect();
+        Ok(LedgerHost {
+            net,
+            nonces: vec![0; keys.len()],
+            keys,
+            submitted: BTreeSet::new(),
+            included: 0,
+            seen_height: 0,
+            evidence_possible,
+            honest_nodes,
+            config,
+        })
+    }
+
+    /// The ledger rules in force.
+    pub fn config(&self) -> &LedgerConfig {
+        &self.config
+    }
+
+    /// Robot `robot` observes `recognitions` at `tick`.
+    pub fn submit_observe(&mut self, robot: u32, tick: u64, recognitions: &[Seen]) {
+        let recognitions = recognitions
+            .iter()
+            .take(MAX_RECOGNITIONS as usize)
+            .map(|&(landmark, quality)| Recognition {
+                landmark,
+                quality: Quality((quality * QUALITY_UNITS).round() as u16),
+            })
+            .collect();
+        let body = TxBody::Observe(Observe {
+            robot,
+            tick,
+            recognitions,
+        });
+        self.submit(robot, body);
+    }
+
+    /// `helper` shares its view of the common `landmarks` with `helped`; both sign.
+    pub fn submit_assist(&mut self, helper: u32, helped: u32, tick: u64, landmarks: &[u32]) {
+        let landmarks: Vec<u32> = landmarks
+            .iter()
+            .copied()
+            .take(MAX_ASSIST_LANDMARKS as usize)
+            .collect();
+        if landmarks.is_empty() {
+            return;
+        }
+        let body = TxBody::Assist(Assist {
+            helper,
+            helped,
+            landmarks,
+            tick,
+        });
+        self.submit(helper, body);
+    }
+
+    /// A navigation outcome, signed by its navigator (for the navigation module).
+    pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) {
+        let robot = outcome.robot;
+        self.submit(robot, TxBody::NavOutcome(outcome));
+    }
+
+    /// Sign `body` as `author` (and the helped robot for an Assist) and hand it to the
+    /// author's node.
+    fn submit(&mut self, author: u32, body: TxBody) {
+        let index = author as usize;
+        let (Some(key), Some(next)) = (self.keys.get(index), self.nonces.get(index).copied())
+        else {
+            return;
+        };
+        let nonce = if self.evidence_possible {
+            next.max(self.engine_nonce(author))
+        } else {
+            next
+        };
+        let tx = Transaction { nonce, body };
+        let cosigner = match &tx.body {
+            TxBody::Assist(assist) => self.keys.get(assist.helped as usize),
+            _ => None,
+        };
+        let signed = tx.sign(key, cosigner);
+        if let Some(slot) = self.nonces.get_mut(index) {
+            *slot = nonce + 1;
+        }
+        self.submitted.insert(signed.id());
+        self.net.submit(index, signed);
+    }
+
+    /// The next nonce the robot's own engine would accept: past its on-chain nonce and past
+    /// anything of its in the engine's mempool (an engine files `Evidence` under its robot's
+    /// nonce).
+    fn engine_nonce(&self, robot: u32) -> u64 {
+        let Some(engine) = self.net.engine(robot as usize) else {
+            return self.net.follower_state().next_nonce(robot);
+        };
+        let app = engine.app();
+        let pool = app.mempool();
+        let pending = pool
+            .take(pool.len())
+            .iter()
+            .filter(|tx| tx.tx.author() == robot)
+            .map(|tx| tx.tx.nonce + 1)
+            .max()
+            .unwrap_or(0);
+        app.state().next_nonce(robot).max(pending)
+    }
+
+    /// Run the network through `tick` (inclusive).
+    pub fn run_until(&mut self, tick: u64) {
+        self.net.run_until_tick(tick);
+    }
+
+    /// The finalized blocks not handed out yet, in height order.
+    pub fn new_blocks(&mut self) -> Vec<CertifiedBlock> {
+        let chain = self.net.follower_chain();
+        let fresh: Vec<CertifiedBlock> = chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
+        self.seen_height = chain.len();
+        for certified in &fresh {
+            self.included += certified
+                .block
+                .txs
+                .iter()
+                .filter(|tx| self.submitted.contains(&tx.id()))
+                .count();
+        }
+        fresh
+    }
+
+    /// Transactions submitted and not yet in a final block.
+    pub fn unfinalized(&self) -> usize {
+        self.submitted.len().saturating_sub(self.included)
+    }
+
+    pub fn submitted(&self) -> usize {
+        self.submitted.len()
+    }
+
+    /// The state after the last finalized block (what every honest robot agrees on).
+    pub fn state(&self) -> &State {
+        self.net.follower_state()
+    }
+
+    /// Every finalized block, in order.
+    pub fn chain(&self) -> &[CertifiedBlock] {
+        self.net.follower_chain()
+    }
+
+    pub fn blocks(&self) -> impl Iterator<Item = &Block> {
+        self.chain().iter().map(|c| &c.block)
+    }
+
+    pub fn block_stats(&self) -> Vec<BlockStat> {
+        self.net.block_stats()
+    }
+
+    pub fn safety_violations(&self) -> &[SafetyViolation] {
+        self.net.safety_violations()
+    }
+
+    /// Equivocations found by engines.
+    pub fn evidence_count(&self) -> usize {
+        self.net.evidence_found().len()
+    }
+
+    /// (messages sent, messages dropped).
+    pub fn message_counts(&self) -> (u64, u64) {
+        self.net.message_counts()
+    }
+
+    /// True when every honest engine's chain is a prefix of the longest honest chain: no two
+    /// honest nodes hold different blocks at one height.
+    pub fn honest_chains_agree(&self) -> bool {
+        let chains: Vec<&[CertifiedBlock]> = self
+            .honest_nodes
+            .iter()
+            .filter(|&&index| self.net.runs_engine(index))
+            .map(|&index| self.net.chain(index))
+            .chain(std::iter::once(self.net.follower_chain()))
+            .collect();
+        let Some(longest) = chains.iter().max_by_key(|c| c.len()) else {
+            return true;
+        };
+        chains.iter().all(|chain| {
+            chain
+                .iter()
+                .zip(longest.iter())
+                .all(|(a, b)| a.block.hash() == b.block.hash())
+        })
+    }
+
+    /// Lowest and highest finalized height over honest engines.
+    pub fn honest_heights(&self) -> (u64, u64) {
+        let heights: Vec<u64> = self
+            .honest_nodes
+            .iter()
+            .filter(|&&index| self.net.runs_engine(index))
+            .map(|&index| self.net.height(index))
+            .collect();
+        (
+            heights.iter().copied().min().unwrap_or(0),
+            heights.iter().copied().max().unwrap_or(0),
+        )
+    }
+}

@@ -1,0 +1,300 @@
+//! Navigation tasks during a run, as a [`LoopHook`].
+//!
+//! Each loop, after recognition, `tasks_per_loop` honest robots that have no route under way
+//! each pick a goal: a landmark they do not see but some other robot really does (a place that
+//! exists and that the team could show them). The navigator plans on the ledger's latest
+//! finalized state ([`LedgerView`]), executes the route against this loop's ground truth
+//! ([`execute`]), and submits the outcome as a `NavOutcome` transaction signed with its key, so
+//! the stakes move by the ledger's rules: helpers of a route that worked gain, and a helper
+//! whose claimed landmark was absent loses. With `drive` the navigator then follows the homed
+//! legs as its route, so the motion shows in the trajectories.
+//!
+//! The outcome is decided against the truth of the loop in which the route was planned (robots
+//! and landmarks do not move during one execution): a simplification that keeps a task's
+//! result independent of the motion model.
+
+use std::time::Instant;
+
+use navchain_core::{LandmarkId, RobotId};
+use navchain_ledger::tx::{ContradictedClaim, MAX_CHAIN_LEN, NavOutcome, NavResult};
+use navchain_plan::{Chain, Planner, PlannerKind, RscParams};
+use rand::Rng;
+
+use crate::error::SimError;
+use crate::hooks::{LoopContext, LoopHook};
+use crate::nav::exec::{ExecConfig, ExecResult, execute, truly_sees};
+use crate::nav::ledger_view::LedgerView;
+use crate::rng::{Purpose, stream};
+use crate::scenario::Behaviour;
+
+/// Most navigation tasks started in one loop.
+pub const TASKS_PER_LOOP_MAX: u32 = 10_000;
+/// Goal draws per task before the task is skipped (no suitable goal for this navigator).
+const GOAL_DRAWS_MAX: u32 = 64;
+
+/// How the hook navigates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NavConfig {
+    pub planner: PlannerKind,
+    pub robust: bool,
+    pub tasks_per_loop: u32,
+    pub exec: ExecConfig,
+    pub rsc: RscParams,
+    /// Make the navigator follow its homed legs.
+    pub drive: bool,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        NavConfig {
+            planner: PlannerKind::Pos,
+            robust: true,
+            tasks_per_loop: 2,
+            exec: ExecConfig::default(),
+            rsc: RscParams::default(),
+            drive: true,
+        }
+    }
+}
+
+/// One navigation task and how it went.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskRecord {
+    pub loop_index: u32,
+    pub tick: u64,
+    pub navigator: u32,
+    pub goal: u32,
+    /// The planner found a route on the ledger's graph.
+    pub found: bool,
+    pub reached: bool,
+    pub hops: usize,
+    pub distance: f64,
+    /// Failed hop and contradicted claimant, when it failed.
+    pub failed_hop: Option<usize>,
+    pub contradicted: Option<u32>,
+    /// Helpers on the route that are liars.
+    pub liars_on_route: usize,
+}
+
+/// The navigation hook. See the module docs.
+#[derive(Debug)]
+pub struct NavHook {
+    pub config: NavConfig,
+    pub tasks: Vec<TaskRecord>,
+    /// Wall-clock planning time per task, microseconds (not deterministic: not in the report).
+    pub plan_us: Vec<f64>,
+    planner: Planner,
+}
+
+impl NavHook {
+    pub fn new(config: NavConfig) -> NavHook {
+        NavHook {
+            config,
+            tasks: Vec::new(),
+            plan_us: Vec::new(),
+            planner: Planner::default(),
+        }
+    }
+
+    /// Share of tasks that reached their goal (0 when there were none).
+    pub fn success_rate(&self) -> f64 {
+        let reached = self.tasks.iter().filter(|t| t.reached).count();
+        if self.tasks.is_empty() {
+            0.0
+        } else {
+            reached as f64 / self.tasks.len() as f64
+        }
+    }
+
+    fn pick_task(ctx: &LoopContext<'_>, task: u32) -> Option<(u32, u32)> {
+        let n = ctx.team.len() as u32;
+        let m = ctx.world.landmarks.len() as u32;
+        if n < 2 || m == 0 {
+            return None;
+        }
+        let mut rng = stream(
+            ctx.seed,
+            Purpose::Navigation,
+            u64::from(ctx.loop_index),
+            u64::from(task),
+        );
+        let truth = &ctx.view.truth;
+        for _ in 0..GOAL_DRAWS_MAX {
+            let navigator = rng.gen_range(0..n);
+            let idle = ctx
+                .team
+                .robots
+                .get(navigator as usize)
+                .is_some_and(|r| r.route.is_empty());
+            if !idle
+                || ctx.team.is(navigator, Behaviour::Liar)
+                || !ctx.team.runs_honest_node(navigator)
+            {
+                continue;
+            }
+            let goal = rng.gen_range(0..m);
+            let someone_sees = (0..n).any(|r| r != navigator && truly_sees(truth, r, goal));
+            if !truly_sees(truth, navigator, goal) && someone_sees {
+                return Some((navigator, goal));
+            }
+        }
+        None
+    }
+
+    fn outcome(
+        navigator: u32,
+        goal: u32,
+        chain: &Chain,
+        used: &[u32],
+        result: ExecResult,
+        tick: u64,
+    ) -> NavOutcome {
+        let helpers: Vec<u32> = chain.robots.iter().skip(1).map(|r| r.0).collect();
+        // The landmark actually homed to at each completed hop; the planned one beyond.
+        let landmarks: Vec<u32> = (0..helpers.len())
+            .map(|h| {
+                used.get(h)
+                    .copied()
+                    .unwrap_or_else(|| chain.landmarks.get(h).map_or(goal, |l| l.0))
+            })
+            .collect();
+        let result = match result {
+            ExecResult::Reached => NavResult::Reached,
+            ExecResult::Failed { hop, contradicted } => NavResult::Failed {
+                hop: hop as u32,
+                contradicted: contradicted.map(|c| ContradictedClaim {
+                    claimant: c.claimant,
+                    landmark: c.landmark,
+                }),
+            },
+        };
+        NavOutcome {
+            robot: navigator,
+            goal,
+            chain: helpers,
+            landmarks,
+            result,
+            tick,
+        }
+    }
+}
+
+impl LoopHook for NavHook {
+    fn name(&self) -> &str {
+        "nav"
+    }
+
+    fn on_loop(&mut self, ctx: &mut LoopContext<'_>) -> Result<(), SimError> {
+        let tasks = self.config.tasks_per_loop.min(TASKS_PER_LOOP_MAX);
+        if tasks == 0 {
+            return Ok(());
+        }
+        let loop_index = ctx.loop_index;
+        let bad = move |e: navchain_plan::PlanError| SimError::Scoring {
+            loop_index,
+            reason: format!("navigation: {e}"),
+        };
+        let view = LedgerView::from_state(ctx.state()).map_err(bad)?;
+        let (graph, inputs) = view.planning(self.config.rsc).map_err(bad)?;
+        for task in 0..tasks {
+            let Some((navigator, goal)) = Self::pick_task(ctx, task) else {
+                continue;
+            };
+            let clock = Instant::now();
+            let chain = self
+                .planner
+                .plan(
+                    &graph,
+                    &inputs,
+                    self.config.planner,
+                    self.config.robust,
+                    RobotId(navigator),
+                    LandmarkId(goal),
+                )
+                .map_err(bad)?;
+            self.plan_us.push(clock.elapsed().as_secs_f64() * 1e6);
+            let mut record = TaskRecord {
+                loop_index: ctx.loop_index,
+                tick: ctx.tick,
+                navigator,
+                goal,
+                found: chain.is_some(),
+                reached: false,
+                hops: 0,
+                distance: 0.0,
+                failed_hop: None,
+                contradicted: None,
+                liars_on_route: 0,
+            };
+            // A route longer than a NavOutcome may carry is treated as not found.
+            let Some(chain) = chain.filter(|c| c.hops() <= MAX_CHAIN_LEN as usize) else {
+                record.found = false;
+                self.tasks.push(record);
+                continue;
+            };
+            let start = ctx
+                .team
+                .robots
+                .get(navigator as usize)
+                .map(|r| r.position)
+                .unwrap_or_default();
+            let mut rng = stream(
+                ctx.seed,
+                Purpose::Navigation,
+                u64::from(ctx.loop_index),
+                u64::from(task) | 1 << 20,
+            );
+            let exec = execute(
+                &chain,
+                &ctx.view.truth,
+                &ctx.world.landmarks,
+                start,
+                self.config.exec,
+                &mut rng,
+            );
+            record.reached = exec.reached();
+            record.hops = chain.hops();
+            record.distance = exec.distance;
+            record.liars_on_route = chain
+                .robots
+                .iter()
+                .skip(1)
+                .filter(|r| ctx.team.is(r.0, Behaviour::Liar))
+                .count();
+            if let ExecResult::Failed { hop, contradicted } = exec.result {
+                record.failed_hop = Some(hop);
+                record.contradicted = contradicted.map(|c| c.claimant);
+            }
+            if chain.hops() > 0 {
+                ctx.submit_nav_outcome(Self::outcome(
+                    navigator,
+                    goal,
+                    &chain,
+                    &exec.used,
+                    exec.result,
+                    ctx.tick,
+                ));
+            }
+            if self.config.drive
+                && let Some(robot) = ctx.team.robots.get_mut(navigator as usize)
+            {
+                robot.route = exec.path.clone();
+            }
+            self.tasks.push(record);
+        }
+        Ok(())
+    }
+
+    fn report(&self) -> Option<serde_json::Value> {
+        let reached = self.tasks.iter().filter(|t| t.reached).count();
+        let found = self.tasks.iter().filter(|t| t.found).count();
+        Some(serde_json::json!({
+            "planner": self.config.planner.name(),
+            "robust": self.config.robust,
+            "tasks": self.tasks.len(),
+            "found": found,
+            "reached": reached,
+            "success_rate": self.success_rate(),
+        }))
+    }
+}

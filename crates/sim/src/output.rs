@@ -1,0 +1,42 @@
+//! Everything a run writes into its out folder.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use crate::error::SimError;
+use crate::report::{self, Report};
+use crate::run::RunResult;
+
+/// The files written, and how long writing took.
+pub struct Written {
+    pub files: Vec<PathBuf>,
+    pub io: Duration,
+    pub plots: Duration,
+}
+
+/// Write report.json, metrics.csv, chain.jsonl, run.mcap, the plots and timings.json.
+pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
+    let started = Instant::now();
+    std::fs::create_dir_all(dir).map_err(|error| SimError::output(dir, error))?;
+    let mut files = Vec::new();
+    report::write(dir, "report.json", &report.to_json())?;
+    files.push(dir.join("report.json"));
+    report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
+    files.push(dir.join("metrics.csv"));
+    if run.scenario.output.mcap {
+        let path = dir.join("run.mcap");
+        crate::mcap_out::write_mcap(run, &path)?;
+        files.push(path);
+    }
+    let mut plots = Duration::ZERO;
+    if run.scenario.output.plots {
+        let clock = Instant::now();
+        files.extend(crate::figures::draw_all(run, dir)?);
+        plots = clock.elapsed();
+    }
+    Ok(Written {
+        files,
+        io: started.elapsed().saturating_sub(plots),
+        plots,
+    })
+}

@@ -1,0 +1,465 @@
+//! One run of a scenario, loop by loop and tick by tick (docs/SIMULATION.md, "A loop").
+//!
+//! Loop L covers ticks `L * ticks_per_loop ..` `(L + 1) * ticks_per_loop - 1`. At its first
+//! tick every robot draws a waypoint, recognizes landmarks where it stands, hooks run, and each
+//! robot that is not silent or offline submits its `Observe`. At the second tick every pair that
+//! shares at least `assist_min_common` claimed landmarks submits one `Assist`. Every tick the
+//! ledger's network runs up to that tick (blocks follow the ledger's cadence: B transactions or T
+//! ticks), new final blocks are measured, and the robots step toward their waypoints. After the
+//! last loop the ledger runs on (robots still) until every submitted transaction is final, or
+//! for at most [`drain_ticks`] ticks.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use navchain_ledger::messages::CertifiedBlock;
+use navchain_ledger::state::State;
+use navchain_ledger::tx::TxKind;
+
+use crate::error::SimError;
+use crate::events::Events;
+use crate::hooks::{LoopContext, LoopHook};
+use crate::ledger_host::LedgerHost;
+use crate::recognition::{self, Seen};
+use crate::scenario::{Behaviour, Scenario, ScenarioSource};
+use crate::team::Team;
+use crate::world::SimWorld;
+
+/// Hard bound on the ticks run after the last loop to let transactions finalize.
+pub const DRAIN_TICKS_MAX: u64 = 10_000;
+
+/// Ticks run after the last loop at most: enough for several rounds with timeouts.
+pub fn drain_ticks(scenario: &Scenario) -> u64 {
+    let ledger = &scenario.ledger;
+    let round = u64::from(ledger.block_ticks)
+        + u64::from(ledger.timeout_propose_ticks)
+        + 2 * u64::from(ledger.timeout_vote_ticks);
+    (8 * round).min(DRAIN_TICKS_MAX)
+}
+
+/// A pair of robots (a < b) and the landmarks both claim.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SharedPair {
+    pub a: u32,
+    pub b: u32,
+    pub landmarks: Vec<u32>,
+}
+
+/// What one loop looked like.
+#[derive(Clone, Debug)]
+pub struct LoopRecord {
+    pub loop_index: u32,
+    pub tick: u64,
+    /// Where the robots stood when they observed.
+    pub positions: Vec<navchain_core::Point>,
+    /// Claimed recognitions (what went into the `Observe`s).
+    pub claimed: Vec<Vec<Seen>>,
+    /// Pairs that share at least one claimed landmark.
+    pub pairs: Vec<SharedPair>,
+    /// Fewest and most common landmarks over all pairs of robots.
+    pub common_min: u32,
+    pub common_max: u32,
+    pub observes: u32,
+    pub assists: u32,
+}
+
+/// What one finalized block looked like.
+#[derive(Clone, Debug)]
+pub struct BlockRecord {
+    pub height: u64,
+    pub hash: String,
+    pub proposer: u32,
+    pub round: u32,
+    /// The block's logical timestamp (the tick its leader built it).
+    pub tick: u64,
+    /// The tick the simulator saw it final.
+    pub final_tick: u64,
+    pub txs: u32,
+    pub observe: u32,
+    pub assist: u32,
+    pub nav_outcome: u32,
+    pub evidence: u32,
+    /// Mean of the navigability matrix `N_ij = alpha_ij C(r_i, r_j)` over the n(n-1) pairs
+    /// i != j, from the state after this block: `sum_i N(r_i) / (n (n - 1))` (eq. 3).
+    pub navigability_mean: f64,
+    /// Every robot's stake after this block, in stake units.
+    pub stakes: Vec<f64>,
+}
+
+/// Wall-clock time per phase (not part of report.json: it is not deterministic).
+#[derive(Clone, Debug, Default)]
+pub struct Timings {
+    pub setup: Duration,
+    pub recognition: Duration,
+    pub scoring: Duration,
+    pub ledger: Duration,
+    pub hooks: Duration,
+}
+
+/// How far a run is, for a progress bar.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub tick: u64,
+    pub ticks: u64,
+    pub loop_index: u32,
+    pub blocks: u64,
+}
+
+/// Everything a run produced.
+pub struct RunResult {
+    pub scenario: Scenario,
+    pub source: ScenarioSource,
+    pub seed: u64,
+    pub world: SimWorld,
+    pub team: Team,
+    pub loops: Vec<LoopRecord>,
+    pub blocks: Vec<BlockRecord>,
+    pub ledger: LedgerHost,
+    pub end_tick: u64,
+    pub timings: Timings,
+    pub hook_reports: BTreeMap<String, serde_json::Value>,
+}
+
+/// Run a scenario with hooks, reporting progress.
+pub fn run(
+    scenario: &Scenario,
+    source: &ScenarioSource,
+    seed: u64,
+    hooks: &mut [&mut dyn LoopHook],
+    progress: &mut dyn FnMut(Progress),
+) -> Result<RunResult, SimError> {
+    let started = Instant::now();
+    let world = SimWorld::build(scenario, source, seed)?;
+    let mut team = Team::new(scenario, &world);
+    let events = Events::new(scenario);
+    let mut ledger = LedgerHost::new(scenario, &team, &world, seed)?;
+    let mut timings = Timings {
+        setup: started.elapsed(),
+        ..Timings::default()
+    };
+    let mut meter = BlockMeter::new(&ledger);
+    let mut loops = Vec::with_capacity(scenario.loops as usize);
+    let ticks_per_loop = u64::from(scenario.ticks_per_loop);
+    let ticks = scenario.ticks();
+    for loop_index in 0..scenario.loops {
+        let tick0 = u64::from(loop_index) * ticks_per_loop;
+        team.pick_waypoints(seed, loop_index);
+
+        let clock = Instant::now();
+        let view = recognition::observe(scenario, &world, &team, &events, seed, loop_index);
+        let positions = team.positions();
+        timings.recognition += clock.elapsed();
+
+        let clock = Instant::now();
+        let pairs = shared_pairs(&view.claimed, 1);
+        let (common_min, common_max) = common_range(team.len(), &pairs);
+        timings.scoring += clock.elapsed();
+
+        let clock = Instant::now();
+        for hook in hooks.iter_mut() {
+            let mut ctx = LoopContext {
+                scenario,
+                seed,
+                loop_index,
+                tick: tick0,
+                world: &world,
+                team: &mut team,
+                view: &view,
+                ledger: &mut ledger,
+            };
+            hook.on_loop(&mut ctx)?;
+        }
+        timings.hooks += clock.elapsed();
+
+        let active: Vec<bool> = team
+            .robots
+            .iter()
+            .map(|r| r.behaviour != Some(Behaviour::Silent) && !events.offline(loop_index, r.id))
+            .collect();
+        let clock = Instant::now();
+        let mut observes = 0;
+        for (robot, claim) in view.claimed.iter().enumerate() {
+            if active.get(robot).copied().unwrap_or(false) {
+                ledger.submit_observe(robot as u32, tick0, claim);
+                observes += 1;
+            }
+        }
+        timings.ledger += clock.elapsed();
+
+        let mut assists = 0;
+        for step in 0..ticks_per_loop {
+            let tick = tick0 + step;
+            let clock = Instant::now();
+            if step == 1 || ticks_per_loop == 1 {
+                assists = submit_assists(
+                    &mut ledger,
+                    &pairs,
+                    &active,
+                    scenario.ledger.assist_min_common,
+                    loop_index,
+                    tick,
+                );
+            }
+            ledger.run_until(tick);
+            timings.ledger += clock.elapsed();
+            let clock = Instant::now();
+            meter.measure(&mut ledger, tick, &mut timings)?;
+            timings.scoring += clock.elapsed();
+            team.step();
+            let clock = Instant::now();
+            for hook in hooks.iter_mut() {
+                let mut ctx = LoopContext {
+                    scenario,
+                    seed,
+                    loop_index,
+                    tick,
+                    world: &world,
+                    team: &mut team,
+                    view: &view,
+                    ledger: &mut ledger,
+                };
+                hook.on_tick(&mut ctx)?;
+            }
+            timings.hooks += clock.elapsed();
+            progress(Progress {
+                tick: tick + 1,
+                ticks,
+                loop_index,
+                blocks: meter.records.len() as u64,
+            });
+        }
+        loops.push(LoopRecord {
+            loop_index,
+            tick: tick0,
+            positions,
+            claimed: view.claimed.clone(),
+            pairs,
+            common_min,
+            common_max,
+            observes,
+            assists,
+        });
+        drop(view);
+    }
+    let mut tick = ticks;
+    let drain_end = ticks + drain_ticks(scenario);
+    while ledger.unfinalized() > 0 && tick < drain_end {
+        let clock = Instant::now();
+        ledger.run_until(tick);
+        timings.ledger += clock.elapsed();
+        meter.measure(&mut ledger, tick, &mut timings)?;
+        tick += 1;
+    }
+    let hook_reports = hooks
+        .iter()
+        .filter_map(|hook| hook.report().map(|value| (hook.name().to_string(), value)))
+        .collect();
+    Ok(RunResult {
+        scenario: scenario.clone(),
+        source: source.clone(),
+        seed,
+        world,
+        team,
+        loops,
+        blocks: meter.records,
+        ledger,
+        end_tick: tick,
+        timings,
+        hook_reports,
+    })
+}
+
+/// One `Assist` per pair that shares enough landmarks. The direction alternates by loop and
+/// pair, so over loops each robot of a pair helps the other about equally often (alpha is
+/// directional: `alpha(helped, helper)`).
+fn submit_assists(
+    ledger: &mut LedgerHost,
+    pairs: &[SharedPair],
+    active: &[bool],
+    min_common: u32,
+    loop_index: u32,
+    tick: u64,
+) -> u32 {
+    let mut count = 0;
+    for pair in pairs {
+        let both_active = active.get(pair.a as usize).copied().unwrap_or(false)
+            && active.get(pair.b as usize).copied().unwrap_or(false);
+        if !both_active || (pair.landmarks.len() as u32) < min_common.max(1) {
+            continue;
+        }
+        let (helper, helped) =
+            if (u64::from(loop_index) + u64::from(pair.a) + u64::from(pair.b)).is_multiple_of(2) {
+                (pair.b, pair.a)
+            } else {
+                (pair.a, pair.b)
+            };
+        ledger.submit_assist(helper, helped, tick, &pair.landmarks);
+        count += 1;
+    }
+    count
+}
+
+/// Pairs (a < b) that claim at least `min_common` (>= 1) common landmarks, by an inverted index
+/// landmark -> robots; sorted by (a, b), landmarks sorted.
+pub fn shared_pairs(claimed: &[Vec<Seen>], min_common: u32) -> Vec<SharedPair> {
+    let mut by_landmark: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+    for (robot, row) in claimed.iter().enumerate() {
+        for &(landmark, _) in row {
+            by_landmark.entry(landmark).or_default().push(robot as u32);
+        }
+    }
+    let mut pairs: BTreeMap<(u32, u32), Vec<u32>> = BTreeMap::new();
+    for (landmark, robots) in &by_landmark {
+        for (i, &a) in robots.iter().enumerate() {
+            for &b in robots.get(i + 1..).unwrap_or(&[]) {
+                pairs.entry((a, b)).or_default().push(*landmark);
+            }
+        }
+    }
+    pairs
+        .into_iter()
+        .filter(|(_, landmarks)| landmarks.len() as u32 >= min_common.max(1))
+        .map(|((a, b), landmarks)| SharedPair { a, b, landmarks })
+        .collect()
+}
+
+/// Fewest and most common landmarks over every pair of `n` robots (pairs not listed share 0).
+pub fn common_range(n: usize, pairs: &[SharedPair]) -> (u32, u32) {
+    let total_pairs = n * n.saturating_sub(1) / 2;
+    let max = pairs
+        .iter()
+        .map(|p| p.landmarks.len() as u32)
+        .max()
+        .unwrap_or(0);
+    let min = if pairs.len() < total_pairs {
+        0
+    } else {
+        pairs
+            .iter()
+            .map(|p| p.landmarks.len() as u32)
+            .min()
+            .unwrap_or(0)
+    };
+    (min, max)
+}
+
+/// Turns newly final blocks into [`BlockRecord`]s, with the state after each block.
+struct BlockMeter {
+    records: Vec<BlockRecord>,
+    /// The state after the last measured block, for when several blocks become final at once.
+    last_state: State,
+}
+
+impl BlockMeter {
+    fn new(ledger: &LedgerHost) -> BlockMeter {
+        BlockMeter {
+            records: Vec::new(),
+            last_state: ledger.state().clone(),
+        }
+    }
+
+    fn measure(
+        &mut self,
+        ledger: &mut LedgerHost,
+        tick: u64,
+        timings: &mut Timings,
+    ) -> Result<(), SimError> {
+        let fresh = ledger.new_blocks();
+        let Some((last, earlier)) = fresh.split_last() else {
+            return Ok(());
+        };
+        let stats: BTreeMap<u64, (u32, u64)> = ledger
+            .block_stats()
+            .into_iter()
+            .map(|s| (s.height, (s.round, s.first_final_tick)))
+            .collect();
+        let mut state = self.last_state.clone();
+        for certified in earlier {
+            // Rare: two blocks final within one tick. Replay the earlier one on a copy to
+            // measure the state right after it.
+            let clock = Instant::now();
+            state
+                .apply_block(&certified.block)
+                .map_err(|error| SimError::Ledger {
+                    context: format!("replaying block {}", certified.block.height()),
+                    reason: error.to_string(),
+                })?;
+            timings.ledger += clock.elapsed();
+            self.records.push(record(certified, &state, &stats, tick));
+        }
+        let state = ledger.state();
+        self.records.push(record(last, state, &stats, tick));
+        self.last_state = state.clone();
+        Ok(())
+    }
+}
+
+fn record(
+    certified: &CertifiedBlock,
+    state: &State,
+    stats: &BTreeMap<u64, (u32, u64)>,
+    tick: u64,
+) -> BlockRecord {
+    let block = &certified.block;
+    let header = &block.header;
+    let count = |kind: TxKind| block.txs.iter().filter(|tx| tx.tx.kind() == kind).count() as u32;
+    let navigability = state.navigability();
+    let n = navigability.len() as f64;
+    let pairs = n * (n - 1.0);
+    let navigability_mean = if pairs > 0.0 {
+        navigability.iter().sum::<f64>() / pairs
+    } else {
+        0.0
+    };
+    let stakes = (0..state.robot_count())
+        .map(|robot| state.stake_of(robot).to_f64())
+        .collect();
+    let (round, final_tick) = stats
+        .get(&header.height)
+        .copied()
+        .unwrap_or((certified.certificate.round, tick));
+    BlockRecord {
+        height: header.height,
+        hash: block.hash().to_hex(),
+        proposer: header.proposer,
+        round,
+        tick: header.timestamp,
+        final_tick,
+        txs: block.txs.len() as u32,
+        observe: count(TxKind::Observe),
+        assist: count(TxKind::Assist),
+        nav_outcome: count(TxKind::NavOutcome),
+        evidence: count(TxKind::Evidence),
+        navigability_mean,
+        stakes,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Shared pairs come from an inverted index and match a direct intersection of the rows.
+    #[test]
+    fn shared_pairs_match_intersection() {
+        let claimed = vec![
+            vec![(1, 0.5), (2, 0.5), (3, 0.5)],
+            vec![(2, 0.5), (3, 0.5)],
+            vec![(9, 0.5)],
+            vec![(1, 0.5), (3, 0.5)],
+        ];
+        let pairs = shared_pairs(&claimed, 1);
+        for a in 0..claimed.len() {
+            for b in a + 1..claimed.len() {
+                let direct = recognition::common(&claimed[a], &claimed[b]);
+                let found = pairs.iter().find(|p| p.a == a as u32 && p.b == b as u32);
+                match found {
+                    Some(p) => assert_eq!(p.landmarks, direct),
+                    None => assert!(direct.is_empty()),
+                }
+            }
+        }
+        assert_eq!(common_range(4, &pairs), (0, 2));
+        assert_eq!(shared_pairs(&claimed, 2).len(), 2);
+    }
+}
