@@ -20,7 +20,7 @@ use crate::block::Block;
 use crate::config::LedgerConfig;
 use crate::consensus::app::App;
 use crate::consensus::engine::{ConsensusConfig, Effect, Engine, Input, Timer};
-use crate::consensus::ledger_app::LedgerApp;
+use crate::consensus::ledger_app::{LedgerApp, SharedVerdicts};
 use crate::crypto::{Hash, Keypair};
 use crate::error::Result;
 use crate::genesis::Genesis;
@@ -108,6 +108,9 @@ pub struct NetConfig {
     pub encode_messages: bool,
     /// Robots outside the committee follow the shared light chain instead of running engines.
     pub light_followers: bool,
+    /// Engines share block verdicts (one validation per block for the whole network, see
+    /// `SharedVerdicts`), and a follower's transaction is checked once, not by every member.
+    pub share_verification: bool,
 }
 
 impl Default for NetConfig {
@@ -121,6 +124,7 @@ impl Default for NetConfig {
             partitions: Vec::new(),
             encode_messages: false,
             light_followers: true,
+            share_verification: true,
         }
     }
 }
@@ -141,6 +145,7 @@ pub trait Node {
     fn start(&mut self, now: u64) -> Vec<Effect>;
     fn handle(&mut self, input: Input) -> Vec<Effect>;
     fn engine(&self) -> &Engine<LedgerApp>;
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp>;
     /// Honest nodes are the ones the safety check holds to agreement.
     fn is_honest(&self) -> bool {
         true
@@ -166,6 +171,10 @@ impl Node for Engine<LedgerApp> {
     }
 
     fn engine(&self) -> &Engine<LedgerApp> {
+        self
+    }
+
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
         self
     }
 }
@@ -226,6 +235,11 @@ enum Event {
         node: usize,
         timer: Timer,
     },
+    /// A follower's transaction, checked once at submission, reaches a member's mempool.
+    InsertTx {
+        to: usize,
+        tx: Arc<SignedTx>,
+    },
 }
 
 struct Slot {
@@ -249,6 +263,7 @@ pub struct Simnet {
     robot_nodes: BTreeMap<RobotId, Vec<usize>>,
     engine_nodes: Vec<usize>,
     follower: LedgerApp,
+    verdicts: SharedVerdicts,
     follower_chain: Vec<CertifiedBlock>,
     stats: BTreeMap<u64, BlockStat>,
     violations: Vec<SafetyViolation>,
@@ -264,8 +279,13 @@ impl Simnet {
     pub fn new(setup: SimnetSetup) -> Result<Simnet> {
         let state = State::genesis(&setup.genesis, &setup.ledger)?;
         let team = state.genesis_hash();
-        let follower = LedgerApp::new(state.clone());
+        let verdicts = SharedVerdicts::default();
+        let mut follower = LedgerApp::new(state.clone());
+        if setup.net.share_verification {
+            follower = follower.with_shared_verdicts(verdicts.clone());
+        }
         let mut net = Simnet {
+            verdicts,
             rng: SplitMix64::new(setup.net.seed),
             team,
             now: 0,
@@ -321,7 +341,11 @@ impl Simnet {
             .cloned()
             .unwrap_or_else(|| Keypair::from_seed([0; 32]));
         let config = self.setup.consensus.clone();
-        Engine::new(LedgerApp::new(state), key, robot, config)
+        let mut app = LedgerApp::new(state);
+        if self.setup.net.share_verification {
+            app = app.with_shared_verdicts(self.verdicts.clone());
+        }
+        Engine::new(app, key, robot, config)
     }
 
     /// The genesis state, for building nodes.
@@ -477,7 +501,8 @@ impl Simnet {
     }
 
     /// The local robot of node `index` submits a transaction: an engine takes it (and gossips
-    /// it); a follower sends it to every engine over the simulated network.
+    /// it); a follower sends it to every engine over the simulated network (checked once, at
+    /// submission, against the follower state when `share_verification` is on).
     pub fn submit(&mut self, index: usize, tx: SignedTx) {
         self.start();
         let Some(slot) = self.slots.get(index) else {
@@ -485,6 +510,16 @@ impl Simnet {
         };
         if slot.node.is_some() {
             self.deliver_input(index, Input::SubmitTx(tx));
+        } else if self.setup.net.share_verification {
+            if self.follower.check(&tx).is_err() {
+                return;
+            }
+            let tx = Arc::new(tx);
+            for to in self.engine_nodes.clone() {
+                if let Some(at) = self.transit(index, to) {
+                    self.schedule(at, Event::InsertTx { to, tx: tx.clone() });
+                }
+            }
         } else {
             let robot = slot.robot;
             let message = Arc::new(Message::Tx(tx));
@@ -515,6 +550,14 @@ impl Simnet {
                     self.deliver_input(to, Input::Message { from, message });
                 }
                 Event::Timer { node, timer } => self.deliver_input(node, Input::Timeout(timer)),
+                Event::InsertTx { to, tx } => {
+                    if let Some(node) = self.slots.get_mut(to).and_then(|s| s.node.as_mut()) {
+                        let _ = node
+                            .engine_mut()
+                            .app_mut()
+                            .insert_checked(SignedTx::clone(&tx));
+                    }
+                }
             }
         }
         self.now = self.now.max(tick);
@@ -635,6 +678,31 @@ impl Simnet {
                 },
             );
         }
+    }
+
+    /// When a message sent now from `from` reaches `to`, or `None` when the network drops it
+    /// (loss, partition, congestion). Duplicates are not drawn here.
+    fn transit(&mut self, from: usize, to: usize) -> Option<u64> {
+        self.messages_sent += 1;
+        let now = self.now;
+        let cut = self
+            .setup
+            .net
+            .partitions
+            .iter()
+            .any(|p| p.separates(now, from, to));
+        if cut
+            || self.rng.chance_ppm(self.setup.net.loss_ppm)
+            || self.events.len() >= MAX_PENDING_EVENTS
+        {
+            self.messages_dropped += 1;
+            return None;
+        }
+        let latency = self.rng.range(
+            self.setup.net.latency_min_ticks,
+            self.setup.net.latency_max_ticks,
+        );
+        Some(now.saturating_add(latency.max(1)))
     }
 
     fn schedule(&mut self, at: u64, event: Event) {

@@ -13,6 +13,7 @@ use navchain_ledger::messages::{
 use navchain_ledger::mocks;
 use navchain_ledger::simnet::{NetConfig, Partition, Simnet, team_key, team_setup};
 use navchain_ledger::state::State;
+use navchain_ledger::tx::{Observe, Transaction, TxBody};
 
 const N: usize = 4;
 
@@ -466,14 +467,30 @@ fn followers_finalize_the_committee_chain() {
     }
 }
 
-// Light followers share one verified chain equal to the committee's, at 40 robots / 10 voting.
+// Light followers share one verified chain equal to the committee's (40 robots, 10 voting),
+// and a follower's transaction gets into it.
 #[test]
 fn light_followers_share_the_chain() {
     let mut setup = team_setup(&[10; 40], NetConfig::default());
     setup.ledger.committee_size = 10;
     let mut net = Simnet::new(setup).unwrap();
+    // A follower's transaction reaches the committee and is finalized.
+    let body = TxBody::Observe(Observe {
+        robot: 30,
+        tick: 0,
+        recognitions: Vec::new(),
+    });
+    let tx = Transaction { nonce: 0, body }.sign(&team_key(30), None);
+    let id = tx.id();
+    net.submit(30, tx);
     assert!(net.run_until_height(3, 2_000));
     assert!(!net.runs_engine(30));
+    assert!(
+        net.follower_chain()
+            .iter()
+            .any(|c| c.block.txs.iter().any(|t| t.id() == id))
+    );
+    assert_eq!(net.state(0).next_nonce(30), 1);
     let committee: Vec<Hash> = net
         .chain(0)
         .iter()

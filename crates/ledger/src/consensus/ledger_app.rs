@@ -1,5 +1,8 @@
 //! The engine's [`App`] over the ledger's [`State`] and [`Mempool`].
 
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+
 use crate::block::Block;
 use crate::consensus::app::App;
 use crate::crypto::{self, Hash, Keypair, PublicKey};
@@ -13,6 +16,40 @@ use crate::tx::{Evidence, SignedTx, Transaction, TxBody};
 /// (a robot may submit several transactions per block; the block builder orders them).
 pub const MAX_NONCE_AHEAD: u64 = 64;
 
+/// Blocks kept in a [`SharedVerdicts`] cache.
+pub const SHARED_VERDICTS_MAX: usize = 16;
+
+/// The states after blocks that some node validated, shared by the nodes of one process (the
+/// simulated network): a block hash commits to its parent hash, hence to the parent state, and
+/// validation is a pure function of (parent state, block), so one validation serves every node
+/// on the same parent. A real node never shares this with anyone.
+#[derive(Debug, Clone, Default)]
+pub struct SharedVerdicts {
+    states: Arc<Mutex<VecDeque<(Hash, State)>>>,
+}
+
+impl SharedVerdicts {
+    fn get(&self, hash: &Hash) -> Option<State> {
+        let states = self.states.lock().ok()?;
+        states
+            .iter()
+            .find(|(h, _)| h == hash)
+            .map(|(_, s)| s.clone())
+    }
+
+    fn put(&self, hash: Hash, state: &State) {
+        if let Ok(mut states) = self.states.lock() {
+            if states.iter().any(|(h, _)| *h == hash) {
+                return;
+            }
+            if states.len() >= SHARED_VERDICTS_MAX {
+                states.pop_front();
+            }
+            states.push_back((hash, state.clone()));
+        }
+    }
+}
+
 /// The ledger state of the last finalized block, the mempool, and the one block validated last
 /// (so that finalizing it does not execute it a second time).
 #[derive(Debug, Clone)]
@@ -20,6 +57,7 @@ pub struct LedgerApp {
     state: State,
     mempool: Mempool,
     validated: Option<(Hash, State)>,
+    shared: Option<SharedVerdicts>,
 }
 
 impl LedgerApp {
@@ -29,7 +67,33 @@ impl LedgerApp {
             state,
             mempool: Mempool::new(capacity),
             validated: None,
+            shared: None,
         }
+    }
+
+    /// Shares block verdicts with the other nodes of this process (see [`SharedVerdicts`]).
+    pub fn with_shared_verdicts(mut self, shared: SharedVerdicts) -> LedgerApp {
+        self.shared = Some(shared);
+        self
+    }
+
+    /// The checks `submit_tx` makes (state rules and signatures; a nonce up to
+    /// [`MAX_NONCE_AHEAD`] ahead is allowed), without queueing.
+    pub fn check(&self, tx: &SignedTx) -> Result<()> {
+        match self.state.check_tx(tx) {
+            Ok(()) => Ok(()),
+            Err(LedgerError::FutureNonce {
+                nonce, expected, ..
+            }) if nonce.saturating_sub(expected) <= MAX_NONCE_AHEAD => self.check_signatures(tx),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Queues a transaction that the host already checked (with [`LedgerApp::check`]) against
+    /// an equal state: the simulated network checks a follower's transaction once and hands it
+    /// to every committee member. Block building re-checks it against the state anyway.
+    pub fn insert_checked(&mut self, tx: SignedTx) -> Result<()> {
+        self.mempool.insert(tx).map(|_| ())
     }
 
     pub fn state(&self) -> &State {
@@ -130,8 +194,18 @@ impl App for LedgerApp {
         if self.validated.as_ref().is_some_and(|(h, _)| *h == hash) {
             return Ok(());
         }
+        if let Some(next) = self.shared.as_ref().and_then(|shared| shared.get(&hash))
+            && next.height() == self.state.height() + 1
+            && block.header.parent == self.state.last_hash()
+        {
+            self.validated = Some((hash, next));
+            return Ok(());
+        }
         let mut next = self.state.clone();
         next.apply_block(block)?;
+        if let Some(shared) = &self.shared {
+            shared.put(hash, &next);
+        }
         self.validated = Some((hash, next));
         Ok(())
     }
@@ -148,15 +222,7 @@ impl App for LedgerApp {
     }
 
     fn submit_tx(&mut self, tx: SignedTx) -> Result<()> {
-        match self.state.check_tx(&tx) {
-            Ok(()) => {}
-            Err(LedgerError::FutureNonce {
-                nonce, expected, ..
-            }) if nonce.saturating_sub(expected) <= MAX_NONCE_AHEAD => {
-                self.check_signatures(&tx)?;
-            }
-            Err(e) => return Err(e),
-        }
+        self.check(&tx)?;
         self.mempool.insert(tx).map(|_| ())
     }
 

@@ -66,6 +66,10 @@ impl Node for BadSignature {
         &self.engine
     }
 
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
     fn is_honest(&self) -> bool {
         false
     }

@@ -64,6 +64,10 @@ impl Node for DoubleVoter {
         &self.engine
     }
 
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
     fn is_honest(&self) -> bool {
         false
     }

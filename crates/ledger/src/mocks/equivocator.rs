@@ -67,6 +67,10 @@ impl Node for Equivocator {
         &self.engine
     }
 
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
     fn is_honest(&self) -> bool {
         false
     }

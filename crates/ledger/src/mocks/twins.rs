@@ -28,6 +28,10 @@ impl Node for Twin {
         &self.engine
     }
 
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
     fn is_honest(&self) -> bool {
         false
     }

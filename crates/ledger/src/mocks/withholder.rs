@@ -52,6 +52,10 @@ impl Node for Withholder {
         &self.engine
     }
 
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
     fn is_honest(&self) -> bool {
         false
     }
