@@ -32,6 +32,12 @@ use crate::tx::SignedTx;
 /// congested network would).
 pub const MAX_PENDING_EVENTS: usize = 4_000_000;
 
+/// Engines share block verdicts (one validation per block for the whole network, see
+/// `SharedVerdicts`), and a follower's transaction is checked once, not by every member. Sound
+/// because every engine here runs the same deterministic state machine; a constant so that the
+/// slow path (every node checks everything itself) stays one edit away for a comparison.
+const SHARE_VERIFICATION: bool = true;
+
 /// A deterministic PRNG (splitmix64): small, fast, and the same on every platform.
 #[derive(Debug, Clone)]
 pub struct SplitMix64 {
@@ -108,9 +114,6 @@ pub struct NetConfig {
     pub encode_messages: bool,
     /// Robots outside the committee follow the shared light chain instead of running engines.
     pub light_followers: bool,
-    /// Engines share block verdicts (one validation per block for the whole network, see
-    /// `SharedVerdicts`), and a follower's transaction is checked once, not by every member.
-    pub share_verification: bool,
 }
 
 impl Default for NetConfig {
@@ -124,7 +127,6 @@ impl Default for NetConfig {
             partitions: Vec::new(),
             encode_messages: false,
             light_followers: true,
-            share_verification: true,
         }
     }
 }
@@ -281,7 +283,7 @@ impl Simnet {
         let team = state.genesis_hash();
         let verdicts = SharedVerdicts::default();
         let mut follower = LedgerApp::new(state.clone());
-        if setup.net.share_verification {
+        if SHARE_VERIFICATION {
             follower = follower.with_shared_verdicts(verdicts.clone());
         }
         let mut net = Simnet {
@@ -342,7 +344,7 @@ impl Simnet {
             .unwrap_or_else(|| Keypair::from_seed([0; 32]));
         let config = self.setup.consensus.clone();
         let mut app = LedgerApp::new(state);
-        if self.setup.net.share_verification {
+        if SHARE_VERIFICATION {
             app = app.with_shared_verdicts(self.verdicts.clone());
         }
         Engine::new(app, key, robot, config)
@@ -502,7 +504,7 @@ impl Simnet {
 
     /// The local robot of node `index` submits a transaction: an engine takes it (and gossips
     /// it); a follower sends it to every engine over the simulated network (checked once, at
-    /// submission, against the follower state when `share_verification` is on).
+    /// submission, against the follower state).
     pub fn submit(&mut self, index: usize, tx: SignedTx) {
         self.start();
         let Some(slot) = self.slots.get(index) else {
@@ -510,7 +512,7 @@ impl Simnet {
         };
         if slot.node.is_some() {
             self.deliver_input(index, Input::SubmitTx(tx));
-        } else if self.setup.net.share_verification {
+        } else if SHARE_VERIFICATION {
             if self.follower.check(&tx).is_err() {
                 return;
             }

@@ -154,7 +154,6 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         partitions,
         encode_messages: config.encode_messages,
         light_followers: true,
-        share_verification: true,
     };
     let healed_at = net.healed_at();
     let setup = team_setup(&stakes, net);
