@@ -170,12 +170,15 @@ impl Drop for SyncServer {
 /// height order. Items past what the node has are simply not returned.
 pub type SyncHandler = dyn Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static;
 
+/// A channel's decoder: (sender chunk of the key, payload) to message or reason to drop.
+type KeyedDecoder<M> = dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync;
+
 /// The inbound pipeline of one channel: bound, decoder, counters, queue.
 struct Filter<M> {
     channel: Channel,
     bytes_max: usize,
     counters: Arc<Counters>,
-    decode: Box<dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync>,
+    decode: Box<KeyedDecoder<M>>,
     sender: mpsc::Sender<Received<M>>,
 }
 

@@ -281,3 +281,44 @@ async fn telemetry_arrives_as_checked_json() {
     // The transport refuses to publish a document for another robot.
     assert!(a.publish_telemetry(&telemetry_of("rb")).await.is_err());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn gossip_scouting_meshes_peers_that_share_only_a_seed() {
+    // Proves that with gossip scouting on (the default) and multicast off, two robots that
+    // were each told only a seed's endpoint still hear each other directly.
+    let seed_port = free_port();
+    let with_gossip = |robot: &str, port: u16, connect: &[u16]| {
+        let mut config = loopback_config(robot, port, connect);
+        config.gossip_scouting = true;
+        config
+    };
+    let seed = Transport::open(with_gossip("seed", seed_port, &[]))
+        .await
+        .unwrap();
+    let b = Transport::open(with_gossip("rb", free_port(), &[seed_port]))
+        .await
+        .unwrap();
+    let c = Transport::open(with_gossip("rc", free_port(), &[seed_port]))
+        .await
+        .unwrap();
+    let mut c_inbound = c.subscribe_consensus(toy_decode).await.unwrap();
+    let got = send_until_received(&mut c_inbound, || async {
+        b.publish_consensus(toy_encode(b"via gossip"))
+            .await
+            .unwrap();
+    })
+    .await;
+    assert_eq!(
+        (got.from.as_str(), got.message.as_slice()),
+        ("rb", &b"via gossip"[..])
+    );
+    // The first message may have been relayed by the seed; with the seed gone, delivery
+    // shows that b and c opened a direct link from the endpoints gossip told them.
+    seed.close().await.unwrap();
+    drain(&mut c_inbound, GRACE).await;
+    let direct = send_until_received(&mut c_inbound, || async {
+        b.publish_consensus(toy_encode(b"direct")).await.unwrap();
+    })
+    .await;
+    assert_eq!(direct.message, b"direct");
+}
