@@ -21,6 +21,7 @@ import queue
 import re
 import sys
 import time
+from importlib import metadata
 
 import zenoh
 
@@ -141,7 +142,7 @@ def watch(endpoint, team, robots, timeout_s, mode="client"):
         "robots": sorted(seen),
         "finalized_height": {r: d["finalized_height"] for r, d in sorted(seen.items())},
         "encodings": sorted(encodings),
-        "zenoh": getattr(zenoh, "__version__", "unknown"),
+        "zenoh": metadata.version("eclipse-zenoh"),
     }
 
 

@@ -127,9 +127,13 @@ async fn run() -> Result<(), String> {
         a.publish_consensus(payload.clone())
             .await
             .map_err(|e| e.to_string())?;
-        a_in.recv_timeout(STEP_TIMEOUT)
+        let echoed = a_in
+            .recv_timeout(STEP_TIMEOUT)
             .await
             .ok_or("a round trip was lost")?;
+        if echoed.message != payload {
+            return Err("the echo is not the message sent".to_string());
+        }
         rtts.push(start.elapsed());
     }
     rtts.sort();

@@ -232,6 +232,15 @@ async fn liveliness_reports_robots_coming_and_going() {
         alive = b.alive_robots().await.unwrap();
     }
     assert_eq!(alive, ["ra"]);
+    // A robot's own token counts too, as alive_robots documents.
+    b.declare_alive().await.unwrap();
+    let start = Instant::now();
+    while alive.len() < 2 && start.elapsed() < SETTLE_TIMEOUT {
+        alive = b.alive_robots().await.unwrap();
+    }
+    assert_eq!(alive, ["ra", "rb"]);
+    let own = watch.recv_timeout(SETTLE_TIMEOUT).await.unwrap();
+    assert_eq!((own.robot.as_str(), own.online), ("rb", true));
 
     a.close().await.unwrap();
     let offline = watch.recv_timeout(SETTLE_TIMEOUT).await.unwrap();

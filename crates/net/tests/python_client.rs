@@ -19,14 +19,20 @@ use navchain_net::{LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry, 
 const PYTHON_TIMEOUT: Duration = Duration::from_secs(90);
 
 fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    root.canonicalize().unwrap_or(root)
 }
 
-fn python() -> Option<PathBuf> {
+/// The interpreter to use, or the path where it was looked for.
+fn python() -> Result<PathBuf, PathBuf> {
     let candidate = std::env::var_os("NAVCHAIN_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| repo_root().join(".venv/bin/python"));
-    candidate.exists().then_some(candidate)
+    if candidate.exists() {
+        Ok(candidate)
+    } else {
+        Err(candidate)
+    }
 }
 
 fn telemetry_of(robot: &str, tick: u64) -> Telemetry {
@@ -51,21 +57,29 @@ fn telemetry_of(robot: &str, tick: u64) -> Telemetry {
     }
 }
 
+/// Without an interpreter: print why and pass, or fail when CI requires Python.
+fn skip_or_fail(looked_at: &std::path::Path) {
+    let message = format!(
+        "no Python interpreter at {} (run scripts/python_env.sh, or set NAVCHAIN_PYTHON)",
+        looked_at.display()
+    );
+    assert!(
+        std::env::var("NAVCHAIN_REQUIRE_PYTHON").as_deref() != Ok("1"),
+        "NAVCHAIN_REQUIRE_PYTHON=1 but {message}"
+    );
+    println!("skipping python_client_decodes_rust_telemetry: {message}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn python_client_decodes_rust_telemetry() {
     // Proves that a Python eclipse-zenoh client, connecting to one robot's endpoint, receives
     // and validates the telemetry of that robot and of a robot behind it.
-    let Some(python) = python() else {
-        let message = format!(
-            "no Python venv at {} (run scripts/python_env.sh or set NAVCHAIN_PYTHON)",
-            repo_root().join(".venv").display()
-        );
-        assert!(
-            std::env::var("NAVCHAIN_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "{message}"
-        );
-        println!("skipping python_client_decodes_rust_telemetry: {message}");
-        return;
+    let python = match python() {
+        Ok(python) => python,
+        Err(looked_at) => {
+            skip_or_fail(&looked_at);
+            return;
+        }
     };
     let port_r0 = free_port();
     let r0 = Arc::new(
