@@ -331,3 +331,55 @@ async fn gossip_scouting_meshes_peers_that_share_only_a_seed() {
     .await;
     assert_eq!(direct.message, b"direct");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_plain_zenoh_client_can_sync_and_bad_parameters_get_an_error_reply() {
+    // Proves the sync selector documented in NETWORK.md works for a client without navchain
+    // code, and that a query with bad parameters gets an error reply and is counted.
+    let port_a = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let _server = a.serve_sync(test_chain).await.unwrap();
+    let mut config = zenoh::Config::default();
+    config.insert_json5("mode", "\"client\"").unwrap();
+    let connect = format!("[\"{}\"]", endpoint(port_a));
+    config.insert_json5("connect/endpoints", &connect).unwrap();
+    config
+        .insert_json5("scouting/multicast/enabled", "false")
+        .unwrap();
+    let client = zenoh::open(config).await.unwrap();
+    let get_all = |selector: String| {
+        let client = client.clone();
+        async move {
+            let replies = client
+                .get(&selector)
+                .consolidation(zenoh::query::ConsolidationMode::None)
+                .target(zenoh::query::QueryTarget::All)
+                .timeout(Duration::from_secs(2))
+                .await
+                .unwrap();
+            let mut out = Vec::new();
+            while let Ok(reply) = replies.recv_async().await {
+                out.push(match reply.result() {
+                    Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+                    Err(err) => Err(err.payload().to_bytes().into_owned()),
+                });
+            }
+            out
+        }
+    };
+    let start = Instant::now();
+    let mut good = Vec::new();
+    while good.is_empty() && start.elapsed() < SETTLE_TIMEOUT {
+        good = get_all(format!("{}?from=2;to=3", keys::sync(TEAM, "ra"))).await;
+    }
+    assert_eq!(good, [Ok(b"block2".to_vec()), Ok(b"block3".to_vec())]);
+
+    let bad = get_all(format!("{}?from=9;to=3", keys::sync_any(TEAM))).await;
+    assert_eq!(bad.len(), 1);
+    let reason = String::from_utf8(bad[0].clone().unwrap_err()).unwrap();
+    assert!(reason.contains("from=<height>"), "{reason}");
+    assert_eq!(a.stats().sync_queries_malformed, 1);
+    client.close().await.unwrap();
+}
