@@ -201,6 +201,24 @@ fn moved_rows(
         .collect()
 }
 
+fn print_row(r: &Row) {
+    println!(
+        "{:<20} {:<30} {:>10} {:>10}  {}",
+        r.size,
+        r.case,
+        ms(r.timing.cpu),
+        ms(r.timing.wall),
+        r.note
+    );
+}
+
+/// Prints a row as soon as it is measured (long runs show progress) and keeps it for the
+/// summary table at the end.
+fn record(table: &mut Vec<Row>, row: Row) {
+    print_row(&row);
+    table.push(row);
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
@@ -254,12 +272,15 @@ fn main() {
         let input_ones = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
         let input = ScoreInput::new(&stakes, &d, &q, &ledger).unwrap();
         let mut push = |case, timing, note: String| {
-            table.push(Row {
-                size: size.clone(),
-                case,
-                timing,
-                note,
-            })
+            record(
+                &mut table,
+                Row {
+                    size: size.clone(),
+                    case,
+                    timing,
+                    note,
+                },
+            )
         };
         push(
             "by_range (build Q)",
@@ -381,18 +402,24 @@ fn main() {
                 q.density(),
                 dense.cpu.as_secs_f64() / sparse.cpu.as_secs_f64()
             );
-            table.push(Row {
-                size: size.clone(),
-                case: "crossover: sparse all",
-                timing: sparse,
-                note: note.clone(),
-            });
-            table.push(Row {
-                size,
-                case: "crossover: dense all",
-                timing: dense,
-                note,
-            });
+            record(
+                &mut table,
+                Row {
+                    size: size.clone(),
+                    case: "crossover: sparse all",
+                    timing: sparse,
+                    note: note.clone(),
+                },
+            );
+            record(
+                &mut table,
+                Row {
+                    size,
+                    case: "crossover: dense all",
+                    timing: dense,
+                    note,
+                },
+            );
         }
     }
     println!("load average at end: {}", load());
@@ -400,14 +427,5 @@ fn main() {
         "{:<20} {:<30} {:>10} {:>10}  note",
         "size", "case", "CPU 1 thr", "wall"
     );
-    for r in &table {
-        println!(
-            "{:<20} {:<30} {:>10} {:>10}  {}",
-            r.size,
-            r.case,
-            ms(r.timing.cpu),
-            ms(r.timing.wall),
-            r.note
-        );
-    }
+    table.iter().for_each(print_row);
 }

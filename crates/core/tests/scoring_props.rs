@@ -204,6 +204,12 @@ proptest! {
         let input2 = ScoreInput::new(&stakes, &p.distinctiveness, &q2, &p.alpha).unwrap();
         let full = reference::navigability(&input2);
         assert_close_vec("incremental", scorer.navigability(), &full);
+        for i in 0..n {
+            for j in 0..n {
+                let want = if i == j { 0.0 } else { reference::consensus_score_pair(&input2, i, j) };
+                prop_assert!(close(scorer.consensus(i, j), want), "consensus({}, {})", i, j);
+            }
+        }
         let fresh = IncrementalScorer::new(&input2);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         prop_assert_eq!(bits(scorer.navigability()), bits(fresh.navigability()));

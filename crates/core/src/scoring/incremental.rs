@@ -99,6 +99,29 @@ impl IncrementalScorer {
         self.rows.get(robot).map_or(&[], Vec::as_slice)
     }
 
+    /// Eq. (2) for one pair at the current rows, `C(r_i, r_j) = W_i sum_k d_k q_ik q_jk`, by
+    /// merging the two sorted rows: O(|row i| + |row j|), so pair scores are available
+    /// without keeping an n x n matrix up to date. 0 on the diagonal.
+    pub fn consensus(&self, i: usize, j: usize) -> f64 {
+        if i == j {
+            return 0.0;
+        }
+        let (a, b) = (self.row(i), self.row(j));
+        let (mut x, mut y, mut sum) = (0, 0, 0.0);
+        while let (Some(&(la, qa)), Some(&(lb, qb))) = (a.get(x), b.get(y)) {
+            match la.cmp(&lb) {
+                std::cmp::Ordering::Less => x += 1,
+                std::cmp::Ordering::Greater => y += 1,
+                std::cmp::Ordering::Equal => {
+                    sum += self.distinctiveness.get(la.index()).copied().unwrap_or(0.0) * qa * qb;
+                    x += 1;
+                    y += 1;
+                }
+            }
+        }
+        self.stake_weight.get(i).copied().unwrap_or(0.0) * sum
+    }
+
     /// New stakes: W changes for everyone, so N is rescaled in O(n).
     pub fn set_stakes(&mut self, stakes: &[f64]) -> Result<()> {
         if stakes.len() != self.rows.len() {
