@@ -1,1 +1,20 @@
-//! navchain-node: see DESIGN.md section 4.
+//! navchain-node: the daemon one robot runs (DESIGN.md section 4): the ledger's consensus engine
+//! with a real clock and timers, the redb store, and the Zenoh transport.
+//!
+//! - [`files`]: key file, team genesis file, node config (TOML);
+//! - [`chain`]: the typed chain on the store (persist, restore by verified replay);
+//! - [`host`]: the node's event loop around the pure engine;
+//! - [`testnet`]: a local multi-process testnet on loopback;
+//! - [`faults`]: malformed and hostile messages, to check that a node drops them.
+
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
+
+pub mod chain;
+pub mod error;
+pub mod faults;
+pub mod files;
+pub mod host;
+pub mod testnet;
+
+pub use error::NodeError;
+pub use files::{NodeConfig, TeamGenesis};

@@ -178,9 +178,16 @@ fn corrupt_byte_is_reported_and_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("chain.redb");
     store_with(&path, 10);
+    // redb copies pages on write, so stale copies of the record may exist: flip every copy.
     let mut bytes = std::fs::read(&path).unwrap();
     let at = find(&bytes, b"NAVCHAIN-TEST-BLOCK-000007-").expect("block 7 is in the file");
-    bytes[at + 3] ^= 0x20;
+    let needle = b"NAVCHAIN-TEST-BLOCK-000007-";
+    let hits: Vec<usize> = (0..bytes.len() - needle.len())
+        .filter(|&i| &bytes[i..i + needle.len()] == needle)
+        .collect();
+    for i in hits {
+        bytes[i + 3] ^= 0x20;
+    }
     std::fs::write(&path, &bytes).unwrap();
     for _ in 0..2 {
         // Twice: the failed open left the corruption in place rather than "fixing" it.

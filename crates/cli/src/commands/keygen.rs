@@ -1,10 +1,22 @@
-//! `navchain keygen`. Owned by the issue that builds it; replace this placeholder.
+//! `navchain keygen`: writes a new ed25519 key file for a robot (mode 0600) and prints its public
+//! key. The seed comes from the operating system's random source.
+
+use std::path::PathBuf;
+
+use navchain_node::files;
 
 use crate::CliError;
 
 #[derive(clap::Args)]
-pub struct KeygenArgs {}
+pub struct KeygenArgs {
+    /// Where to write the key file; it must not exist yet.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn run(_args: KeygenArgs) -> Result<(), CliError> {
-    Err(CliError::run("'navchain keygen' is not built yet"))
+pub fn run(args: KeygenArgs) -> Result<(), CliError> {
+    let keypair = files::generate_keypair();
+    files::write_key_file(&args.out, &keypair).map_err(|e| CliError::input(e))?;
+    println!("{}", keypair.public());
+    Ok(())
 }

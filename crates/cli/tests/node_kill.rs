@@ -1,0 +1,78 @@
+//! A node SIGKILLed again and again while it writes blocks: no block it reported final is lost,
+//! and its store always reopens.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod node_support;
+
+use std::process::Command;
+
+use navchain_ledger::crypto::Hash;
+use navchain_node::host::parse_finalized_line;
+use navchain_store::Store;
+use node_support::navchain;
+
+// Node 0 of a 4-node testnet under load is SIGKILLed at least 20 times at random points; every
+// (height, hash) it ever logged as final is in its store afterwards, the store verifies on open,
+// and the team's chains agree.
+#[test]
+fn sigkill_loses_no_reported_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("tn");
+    let output = Command::new(navchain())
+        .args([
+            "testnet",
+            "--nodes",
+            "4",
+            "--duration",
+            "19",
+            "--rate",
+            "300",
+            "--kill-every",
+            "1",
+            "--kill-node",
+            "0",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "testnet failed: {stdout} {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("testnet.json")).unwrap()).unwrap();
+    assert!(report["kills"].as_u64().unwrap() >= 20, "{report}");
+    assert_eq!(report["chains_agree"], true, "{report}");
+
+    let log = std::fs::read_to_string(out.join("r0.log")).unwrap();
+    let lives = log.lines().filter(|l| l.starts_with("started ")).count();
+    assert!(lives >= 21, "node 0 was started {lives} times");
+    let reported: Vec<_> = log.lines().filter_map(parse_finalized_line).collect();
+    assert!(!reported.is_empty(), "node 0 never reported a block final");
+    let store = Store::open(&out.join("r0.redb")).unwrap();
+    for line in &reported {
+        let block = store
+            .block(line.height)
+            .unwrap()
+            .unwrap_or_else(|| panic!("reported height {} is missing from the store", line.height));
+        assert_eq!(
+            Hash(block.hash).to_hex(),
+            line.hash,
+            "height {}",
+            line.height
+        );
+    }
+    // The node finalized blocks in many of its lives, not just the last one.
+    let lives_with_blocks = log
+        .split("started ")
+        .filter(|life| life.lines().any(|l| parse_finalized_line(l).is_some()))
+        .count();
+    assert!(
+        lives_with_blocks >= 5,
+        "only {lives_with_blocks} lives finalized anything"
+    );
+}

@@ -1,0 +1,123 @@
+//! Shared helpers of the node process tests: set up a loopback team with `navchain testnet
+//! --setup-only`, start and stop real `navchain node` processes, read what they reported.
+
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use navchain_node::host::FinalizedLine;
+use navchain_node::testnet::{NodeProcess, Reports, spawn_node};
+
+pub fn navchain() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_navchain"))
+}
+
+/// A team of `nodes` set up in `dir` (keys, genesis, configs on free loopback ports).
+pub struct Team {
+    pub dir: PathBuf,
+    pub nodes: usize,
+    pub reports: Reports,
+    pub processes: Vec<Option<NodeProcess>>,
+}
+
+impl Team {
+    pub fn setup(dir: &Path, nodes: usize) -> Team {
+        let status = Command::new(navchain())
+            .args([
+                "testnet",
+                "--setup-only",
+                "--nodes",
+                &nodes.to_string(),
+                "--out",
+            ])
+            .arg(dir)
+            .status()
+            .unwrap();
+        assert!(status.success(), "testnet --setup-only failed");
+        Team {
+            dir: dir.to_path_buf(),
+            nodes,
+            reports: Arc::new(Mutex::new(vec![BTreeMap::new(); nodes])),
+            processes: (0..nodes).map(|_| None).collect(),
+        }
+    }
+
+    pub fn config(&self, node: usize) -> PathBuf {
+        self.dir.join(format!("r{node}.toml"))
+    }
+
+    pub fn store(&self, node: usize) -> PathBuf {
+        self.dir.join(format!("r{node}.redb"))
+    }
+
+    pub fn log(&self, node: usize) -> PathBuf {
+        self.dir.join(format!("r{node}.log"))
+    }
+
+    pub fn start(&mut self, node: usize) {
+        let process = spawn_node(
+            &navchain(),
+            node,
+            &self.config(node),
+            &self.log(node),
+            &self.reports,
+        )
+        .unwrap();
+        self.processes[node] = Some(process);
+    }
+
+    pub fn kill(&mut self, node: usize) {
+        if let Some(process) = self.processes[node].take() {
+            process.kill();
+        }
+    }
+
+    /// SIGTERM; true when the node exited cleanly.
+    pub fn stop(&mut self, node: usize) -> bool {
+        self.processes[node]
+            .take()
+            .map(NodeProcess::stop)
+            .unwrap_or(false)
+    }
+
+    pub fn stop_all(&mut self) -> Vec<bool> {
+        (0..self.nodes).map(|n| self.stop(n)).collect()
+    }
+
+    /// The highest height node `node` reported final (0 if none).
+    pub fn height(&self, node: usize) -> u64 {
+        let reports = self.reports.lock().unwrap();
+        reports[node].keys().next_back().copied().unwrap_or(0)
+    }
+
+    /// Every block node `node` reported final, by height.
+    pub fn reported(&self, node: usize) -> BTreeMap<u64, FinalizedLine> {
+        self.reports.lock().unwrap()[node].clone()
+    }
+
+    /// Waits until node `node` reported height `height` final; panics after `timeout`.
+    pub fn wait_height(&self, node: usize, height: u64, timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        while self.height(node) < height {
+            assert!(
+                Instant::now() < deadline,
+                "node {node} reached only height {} of {height} within {timeout:?}; log: {}",
+                self.height(node),
+                std::fs::read_to_string(self.log(node)).unwrap_or_default()
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        for process in self.processes.iter_mut().filter_map(Option::take) {
+            process.kill();
+        }
+    }
+}

@@ -1,0 +1,71 @@
+//! The one error enum of the node. Input errors (a config, a key file, a genesis file that is
+//! wrong) are told apart from failures while running, so the CLI can exit 2 or 1.
+
+use std::path::PathBuf;
+
+use navchain_ledger::error::LedgerError;
+use navchain_net::NetError;
+use navchain_store::StoreError;
+
+/// What went wrong in the node.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// A config file is wrong: an unknown key, a bad value, a missing field.
+    #[error("config {path}{}: {key}: {reason}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Config {
+        path: PathBuf,
+        line: Option<usize>,
+        key: String,
+        reason: String,
+    },
+    /// A key file is unreadable or malformed.
+    #[error("key file {path}: {reason}")]
+    KeyFile { path: PathBuf, reason: String },
+    /// A genesis file is unreadable, malformed or invalid.
+    #[error("genesis file {path}{}: {reason}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+    GenesisFile {
+        path: PathBuf,
+        line: Option<usize>,
+        reason: String,
+    },
+    /// This node's key is not one of the genesis robots.
+    #[error("key {public_key} (from {key_path}) is not a robot of genesis {genesis_path}")]
+    NotInGenesis {
+        public_key: String,
+        key_path: PathBuf,
+        genesis_path: PathBuf,
+    },
+    /// Writing a file failed.
+    #[error("{path}: {action}: {source}")]
+    Io {
+        path: PathBuf,
+        action: &'static str,
+        source: std::io::Error,
+    },
+    /// The store refused to open, or a write failed (fatal).
+    #[error("{0}")]
+    Store(#[from] StoreError),
+    /// The transport failed.
+    #[error("network: {0}")]
+    Net(#[from] NetError),
+    /// A stored or synced block does not fit the chain.
+    #[error("ledger at height {height}: {source}")]
+    Ledger { height: u64, source: LedgerError },
+    /// The async runtime could not be built.
+    #[error("runtime: {0}")]
+    Runtime(String),
+}
+
+impl NodeError {
+    /// True when the fault is in what the user handed in (exit code 2).
+    pub fn is_input(&self) -> bool {
+        match self {
+            NodeError::Config { .. }
+            | NodeError::KeyFile { .. }
+            | NodeError::GenesisFile { .. }
+            | NodeError::NotInGenesis { .. } => true,
+            NodeError::Store(StoreError::AnchorMismatch { .. }) => true,
+            _ => false,
+        }
+    }
+}

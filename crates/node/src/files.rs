@@ -1,0 +1,462 @@
+//! The node's files: the key file, the team genesis file and the node config.
+//!
+//! - Key file (JSON, mode 0600): `{"version": 1, "public_key": hex, "secret_seed": hex}`.
+//! - Genesis file (JSON): `{"team": "...", "genesis": {robots, landmark_count, ...},
+//!   "ledger": {LedgerConfig fields}}`. The team name is the Zenoh key chunk; the chain's identity
+//!   (and the network envelope's team id) is `genesis_hash(genesis, ledger)`, so the ledger rules
+//!   every node must share travel with the genesis.
+//! - Node config (TOML): see [`NodeConfig`]. Unknown keys and bad values are refused with the
+//!   file, line and key.
+
+use std::path::{Path, PathBuf};
+
+use navchain_ledger::config::LedgerConfig;
+use navchain_ledger::crypto::{HASH_LEN, Hash, Keypair};
+use navchain_ledger::genesis::{Genesis, genesis_hash};
+use navchain_net::{Limits, Mode};
+use serde::{Deserialize, Serialize};
+
+use crate::error::NodeError;
+
+/// Version of the key file layout.
+pub const KEY_FILE_VERSION: u32 = 1;
+/// Largest config, key or genesis file read, in bytes (a bound on what we parse).
+pub const FILE_BYTES_MAX: u64 = 64 * 1024 * 1024;
+
+fn read_text(path: &Path, what: &'static str) -> Result<String, NodeError> {
+    let io = |source| NodeError::Io {
+        path: path.to_path_buf(),
+        action: what,
+        source,
+    };
+    let len = std::fs::metadata(path).map_err(io)?.len();
+    if len > FILE_BYTES_MAX {
+        return Err(NodeError::Io {
+            path: path.to_path_buf(),
+            action: what,
+            source: std::io::Error::other(format!(
+                "{len} bytes, above the {FILE_BYTES_MAX}-byte bound"
+            )),
+        });
+    }
+    std::fs::read_to_string(path).map_err(|source| NodeError::Io {
+        path: path.to_path_buf(),
+        action: what,
+        source,
+    })
+}
+
+/// Writes `bytes` to a new file at `path` (never replacing one), with `mode` permissions.
+pub fn write_new(path: &Path, bytes: &[u8], mode: u32) -> Result<(), NodeError> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let io = |action, source| NodeError::Io {
+        path: path.to_path_buf(),
+        action,
+        source,
+    };
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(mode)
+        .open(path)
+        .map_err(|e| io("creating (it must not exist yet)", e))?;
+    file.write_all(bytes).map_err(|e| io("writing", e))?;
+    file.sync_all().map_err(|e| io("syncing", e))
+}
+
+// ------------------------------------------------------------------ key file
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyFileJson {
+    version: u32,
+    public_key: String,
+    secret_seed: String,
+}
+
+/// A fresh key pair from the operating system's random source.
+pub fn generate_keypair() -> Keypair {
+    use rand_core::RngCore;
+    let mut seed = [0u8; HASH_LEN];
+    rand_core::OsRng.fill_bytes(&mut seed);
+    Keypair::from_seed(seed)
+}
+
+/// The JSON text of a key file.
+pub fn key_file_json(keypair: &Keypair) -> String {
+    let json = KeyFileJson {
+        version: KEY_FILE_VERSION,
+        public_key: keypair.public().to_hex(),
+        secret_seed: hex::encode(keypair.seed()),
+    };
+    // Serializing three plain fields cannot fail; fall back to an empty object rather than panic.
+    serde_json::to_string_pretty(&json).unwrap_or_default() + "\n"
+}
+
+/// Writes a new key file (mode 0600); refuses to replace an existing file.
+pub fn write_key_file(path: &Path, keypair: &Keypair) -> Result<(), NodeError> {
+    write_new(path, key_file_json(keypair).as_bytes(), 0o600)
+}
+
+/// Reads a key file and checks that its public key matches its seed.
+pub fn read_key_file(path: &Path) -> Result<Keypair, NodeError> {
+    let bad = |reason: String| NodeError::KeyFile {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let text = read_text(path, "reading the key file")?;
+    let json: KeyFileJson = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    if json.version != KEY_FILE_VERSION {
+        return Err(bad(format!(
+            "version: {} is not supported (expected {KEY_FILE_VERSION})",
+            json.version
+        )));
+    }
+    let mut seed = [0u8; HASH_LEN];
+    hex::decode_to_slice(&json.secret_seed, &mut seed)
+        .map_err(|_| bad("secret_seed: expected 64 hex characters".into()))?;
+    let keypair = Keypair::from_seed(seed);
+    if keypair.public().to_hex() != json.public_key.to_ascii_lowercase() {
+        return Err(bad(format!(
+            "public_key: {} does not belong to secret_seed (expected {})",
+            json.public_key,
+            keypair.public()
+        )));
+    }
+    Ok(keypair)
+}
+
+// -------------------------------------------------------------- genesis file
+
+/// A team's genesis file: the team name, the genesis robots and world, and the shared rules.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamGenesis {
+    /// The team id used in network keys (`navchain/<team>/...`).
+    pub team: String,
+    pub genesis: Genesis,
+    #[serde(default)]
+    pub ledger: LedgerConfig,
+}
+
+impl TeamGenesis {
+    /// The chain's identity: the hash that stands for height 0 and the envelope's team id.
+    pub fn hash(&self) -> Hash {
+        genesis_hash(&self.genesis, &self.ledger)
+    }
+
+    /// The network name of robot `id` (its key chunk).
+    pub fn robot_name(id: u32) -> String {
+        format!("r{id}")
+    }
+
+    /// The robot id of `robot_name`, if it is of the form `r<id>`.
+    pub fn robot_id(name: &str) -> Option<u32> {
+        name.strip_prefix('r')?.parse().ok()
+    }
+
+    /// The JSON text of the file.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+
+    /// Checks the team name, the genesis and the ledger rules.
+    pub fn validate(&self, path: &Path) -> Result<(), NodeError> {
+        let bad = |reason: String| NodeError::GenesisFile {
+            path: path.to_path_buf(),
+            line: None,
+            reason,
+        };
+        navchain_net::keys::check_chunk("team", &self.team)
+            .map_err(|e| bad(format!("team: {e}")))?;
+        self.genesis
+            .validate()
+            .map_err(|e| bad(format!("genesis: {e}")))?;
+        self.ledger
+            .validate()
+            .map_err(|e| bad(format!("ledger: {e}")))?;
+        Ok(())
+    }
+
+    /// Reads and validates a genesis file.
+    pub fn read(path: &Path) -> Result<TeamGenesis, NodeError> {
+        let text = read_text(path, "reading the genesis file")?;
+        let team: TeamGenesis =
+            serde_json::from_str(&text).map_err(|e| NodeError::GenesisFile {
+                path: path.to_path_buf(),
+                line: Some(e.line()),
+                reason: e.to_string(),
+            })?;
+        team.validate(path)?;
+        Ok(team)
+    }
+}
+
+// --------------------------------------------------------------- node config
+
+/// The `[net]` table of a node config.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetSection {
+    #[serde(default)]
+    pub mode: Mode,
+    #[serde(default)]
+    pub listen: Vec<String>,
+    #[serde(default)]
+    pub connect: Vec<String>,
+    #[serde(default)]
+    pub multicast_scouting: bool,
+    #[serde(default = "default_true")]
+    pub gossip_scouting: bool,
+    #[serde(default)]
+    pub limits: Limits,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// The `[timing]` table: how the host maps the engine's logical time onto the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TimingSection {
+    /// Length of one logical tick in milliseconds (the ledger's `block_interval_ticks` counts
+    /// these).
+    pub tick_ms: u64,
+    /// Telemetry and liveliness period, milliseconds.
+    pub telemetry_ms: u64,
+    /// How often a node that may be behind asks its peers for blocks, milliseconds.
+    pub sync_ms: u64,
+}
+
+impl Default for TimingSection {
+    fn default() -> Self {
+        TimingSection {
+            tick_ms: 10,
+            telemetry_ms: 1_000,
+            sync_ms: 500,
+        }
+    }
+}
+
+/// Bounds on the config's timing values (a tick of 0 would spin; an hour-long tick is a typo).
+pub const TICK_MS_RANGE: std::ops::RangeInclusive<u64> = 1..=60_000;
+/// Bounds on the telemetry and sync periods.
+pub const PERIOD_MS_RANGE: std::ops::RangeInclusive<u64> = 10..=3_600_000;
+
+/// `navchain node --config FILE.toml`. Relative paths are relative to the config file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeConfig {
+    /// This robot's key file (from `navchain keygen`).
+    pub key_file: PathBuf,
+    /// The team's genesis file (from `navchain genesis`).
+    pub genesis_file: PathBuf,
+    /// The redb store file; created on first start.
+    pub store_path: PathBuf,
+    pub net: NetSection,
+    #[serde(default)]
+    pub timing: TimingSection,
+}
+
+/// 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text.as_bytes()[..at.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}
+
+/// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`",
+/// else the text under the error's span.
+fn toml_key(text: &str, error: &toml::de::Error) -> String {
+    let message = error.message();
+    if let Some(start) = message.find('`') {
+        if let Some(len) = message[start + 1..].find('`') {
+            return message[start + 1..start + 1 + len].to_string();
+        }
+    }
+    error
+        .span()
+        .and_then(|span| text.get(span))
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty() && s.len() < 80)
+        .unwrap_or_else(|| "(document)".to_string())
+}
+
+impl NodeConfig {
+    /// Parses a config from TOML text; errors name `path`, the line and the key.
+    pub fn parse(path: &Path, text: &str) -> Result<NodeConfig, NodeError> {
+        let mut config: NodeConfig = toml::from_str(text).map_err(|e| NodeError::Config {
+            path: path.to_path_buf(),
+            line: e.span().map(|span| line_of(text, span.start)),
+            key: toml_key(text, &e),
+            reason: e.message().replace('\n', " "),
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [
+            &mut config.key_file,
+            &mut config.genesis_file,
+            &mut config.store_path,
+        ] {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        }
+        config.check(path, text)?;
+        Ok(config)
+    }
+
+    /// Reads and parses a config file.
+    pub fn read(path: &Path) -> Result<NodeConfig, NodeError> {
+        let text = read_text(path, "reading the config")?;
+        Self::parse(path, &text)
+    }
+
+    fn check(&self, path: &Path, text: &str) -> Result<(), NodeError> {
+        let bad = |key: &str, reason: String| NodeError::Config {
+            path: path.to_path_buf(),
+            line: text
+                .lines()
+                .position(|l| {
+                    l.trim_start()
+                        .starts_with(key.rsplit('.').next().unwrap_or(key))
+                })
+                .map(|i| i + 1),
+            key: key.to_string(),
+            reason,
+        };
+        let t = &self.timing;
+        if !TICK_MS_RANGE.contains(&t.tick_ms) {
+            return Err(bad(
+                "timing.tick_ms",
+                format!("{} is outside {TICK_MS_RANGE:?}", t.tick_ms),
+            ));
+        }
+        for (key, value) in [
+            ("timing.telemetry_ms", t.telemetry_ms),
+            ("timing.sync_ms", t.sync_ms),
+        ] {
+            if !PERIOD_MS_RANGE.contains(&value) {
+                return Err(bad(key, format!("{value} is outside {PERIOD_MS_RANGE:?}")));
+            }
+        }
+        // The transport checks endpoints and limits; report its verdict against this file.
+        let probe = self.net_config("team", "r0");
+        probe.validate().map_err(|e| bad("net", e.to_string()))?;
+        Ok(())
+    }
+
+    /// The transport config of this node as robot `robot` of `team`.
+    pub fn net_config(&self, team: &str, robot: &str) -> navchain_net::NetConfig {
+        let mut net = navchain_net::NetConfig::new(team, robot)
+            .listen(self.net.listen.clone())
+            .connect(self.net.connect.clone());
+        net.mode = self.net.mode;
+        net.multicast_scouting = self.net.multicast_scouting;
+        net.gossip_scouting = self.net.gossip_scouting;
+        net.limits = self.net.limits;
+        net
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+key_file = "r0.key"
+genesis_file = "genesis.json"
+store_path = "r0.redb"
+
+[net]
+listen = ["tcp/127.0.0.1:17000"]
+connect = ["tcp/127.0.0.1:17001"]
+
+[timing]
+tick_ms = 5
+"#;
+
+    // A good config parses, with paths made relative to the config's directory.
+    #[test]
+    fn good_config_parses() {
+        let config = NodeConfig::parse(Path::new("/etc/nav/node.toml"), GOOD).unwrap();
+        assert_eq!(config.key_file, PathBuf::from("/etc/nav/r0.key"));
+        assert_eq!(config.timing.tick_ms, 5);
+        assert_eq!(config.timing.sync_ms, TimingSection::default().sync_ms);
+        assert!(!config.net.multicast_scouting);
+    }
+
+    // An unknown key is refused with the file, its line and the key's name.
+    #[test]
+    fn unknown_key_names_file_line_key() {
+        let text = GOOD.replace("tick_ms = 5", "tick_ms = 5\ntick_sm = 3");
+        let error = NodeConfig::parse(Path::new("node.toml"), &text).unwrap_err();
+        let message = error.to_string();
+        assert!(
+            message.starts_with("config node.toml:13: tick_sm:"),
+            "{message}"
+        );
+        assert!(error.is_input());
+    }
+
+    // Bad values (wrong type, out of range, bad endpoint) are refused naming the key.
+    #[test]
+    fn bad_values_are_named() {
+        let text = GOOD.replace("tick_ms = 5", "tick_ms = \"fast\"");
+        let message = NodeConfig::parse(Path::new("n.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("n.toml:11") && message.contains("tick_ms"),
+            "{message}"
+        );
+        let text = GOOD.replace("tick_ms = 5", "tick_ms = 0");
+        let message = NodeConfig::parse(Path::new("n.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("timing.tick_ms") && message.contains("outside"),
+            "{message}"
+        );
+        let text = GOOD.replace("tcp/127.0.0.1:17001", "localhost");
+        let message = NodeConfig::parse(Path::new("n.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("net") && message.contains("localhost"),
+            "{message}"
+        );
+        let text = GOOD.replace("store_path = \"r0.redb\"\n", "");
+        let message = NodeConfig::parse(Path::new("n.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("store_path"), "{message}");
+    }
+
+    // A key file roundtrips, and one whose public key does not match its seed is refused.
+    #[test]
+    fn key_file_roundtrip_and_mismatch() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("k.json");
+        let keypair = generate_keypair();
+        write_key_file(&path, &keypair).unwrap();
+        assert_eq!(read_key_file(&path).unwrap().public(), keypair.public());
+        assert!(
+            write_key_file(&path, &keypair).is_err(),
+            "must not overwrite"
+        );
+        let other = generate_keypair();
+        let text =
+            key_file_json(&keypair).replace(&keypair.public().to_hex(), &other.public().to_hex());
+        let bad = dir.path().join("bad.json");
+        std::fs::write(&bad, text).unwrap();
+        let message = read_key_file(&bad).unwrap_err().to_string();
+        assert!(
+            message.contains("public_key") && message.contains("bad.json"),
+            "{message}"
+        );
+    }
+}
