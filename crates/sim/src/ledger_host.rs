@@ -172,6 +172,30 @@ impl LedgerHost {
         })
     }
 
+    /// chain.jsonl: the ledger's export of every final block with its certificate, one line
+    /// per block (docs/FORMAT.md), replayed from genesis so each certificate is checked against
+    /// the committee that voted.
+    pub fn chain_jsonl(&self) -> Result<String, SimError> {
+        let fail = |context: String, error: navchain_ledger::error::LedgerError| SimError::Ledger {
+            context,
+            reason: error.to_string(),
+        };
+        let genesis = self
+            .net
+            .genesis_state()
+            .map_err(|e| fail("export genesis".to_string(), e))?;
+        let mut exporter = navchain_ledger::export::Exporter::new(genesis);
+        let mut out = String::new();
+        for certified in self.chain() {
+            let line = exporter
+                .certified_line(certified)
+                .map_err(|e| fail(format!("export block {}", certified.block.height()), e))?;
+            out.push_str(&line);
+            out.push('\n');
+        }
+        Ok(out)
+    }
+
     /// The ledger rules in force.
     pub fn config(&self) -> &LedgerConfig {
         &self.config

@@ -37,7 +37,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         .library("navchain-sim");
     let mut writer = Writer::with_options(BufWriter::new(file), options).map_err(fail)?;
     let no_meta = BTreeMap::new();
-    let mut channel = |writer: &mut Writer<_>, topic: &str, name: &str, schema: &str| {
+    let channel = |writer: &mut Writer<_>, topic: &str, name: &str, schema: &str| {
         let schema_id = writer
             .add_schema(name, "jsonschema", schema.as_bytes())
             .map_err(fail)?;

@@ -23,6 +23,8 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     files.push(dir.join("report.json"));
     report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
     files.push(dir.join("metrics.csv"));
+    report::write(dir, "chain.jsonl", &run.ledger.chain_jsonl()?)?;
+    files.push(dir.join("chain.jsonl"));
     if run.scenario.output.mcap {
         let path = dir.join("run.mcap");
         crate::mcap_out::write_mcap(run, &path)?;
@@ -34,9 +36,19 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
         files.extend(crate::figures::draw_all(run, dir)?);
         plots = clock.elapsed();
     }
-    Ok(Written {
-        files,
-        io: started.elapsed().saturating_sub(plots),
-        plots,
-    })
+    let io = started.elapsed().saturating_sub(plots);
+    let t = &run.timings;
+    let timings = serde_json::json!({
+        "note": "wall-clock seconds per phase; not deterministic, so not in report.json",
+        "setup": t.setup.as_secs_f64(),
+        "recognition": t.recognition.as_secs_f64(),
+        "scoring": t.scoring.as_secs_f64(),
+        "ledger": t.ledger.as_secs_f64(),
+        "hooks": t.hooks.as_secs_f64(),
+        "plots": plots.as_secs_f64(),
+        "io": io.as_secs_f64(),
+    });
+    report::write(dir, "timings.json", &format!("{timings:#}\n"))?;
+    files.push(dir.join("timings.json"));
+    Ok(Written { files, io, plots })
 }

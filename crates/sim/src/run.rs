@@ -3,7 +3,7 @@
 //! Loop L covers ticks `L * ticks_per_loop ..` `(L + 1) * ticks_per_loop - 1`. At its first
 //! tick every robot draws a waypoint, recognizes landmarks where it stands, hooks run, and each
 //! robot that is not silent or offline submits its `Observe`. At the second tick every pair that
-//! shares at least `assist_min_common` claimed landmarks submits one `Assist`. Every tick the
+//! shares at least `assist_min_common` claimed landmarks submits two `Assist`s, one each way. Every tick the
 //! ledger's network runs up to that tick (blocks follow the ledger's cadence: B transactions or T
 //! ticks), new final blocks are measured, and the robots step toward their waypoints. After the
 //! last loop the ledger runs on (robots still) until every submitted transaction is final, or
@@ -196,7 +196,6 @@ pub fn run(
                     &pairs,
                     &active,
                     scenario.ledger.assist_min_common,
-                    loop_index,
                     tick,
                 );
             }
@@ -269,15 +268,14 @@ pub fn run(
     })
 }
 
-/// One `Assist` per pair that shares enough landmarks. The direction alternates by loop and
-/// pair, so over loops each robot of a pair helps the other about equally often (alpha is
-/// directional: `alpha(helped, helper)`).
+/// Two `Assist`s per pair that shares enough landmarks, one in each direction: the pair
+/// exchanges its views of the common landmarks, and alpha is directional (`alpha(helped,
+/// helper)`), so each robot records that it relied on the other. Returns how many were sent.
 fn submit_assists(
     ledger: &mut LedgerHost,
     pairs: &[SharedPair],
     active: &[bool],
     min_common: u32,
-    loop_index: u32,
     tick: u64,
 ) -> u32 {
     let mut count = 0;
@@ -287,14 +285,9 @@ fn submit_assists(
         if !both_active || (pair.landmarks.len() as u32) < min_common.max(1) {
             continue;
         }
-        let (helper, helped) =
-            if (u64::from(loop_index) + u64::from(pair.a) + u64::from(pair.b)).is_multiple_of(2) {
-                (pair.b, pair.a)
-            } else {
-                (pair.a, pair.b)
-            };
-        ledger.submit_assist(helper, helped, tick, &pair.landmarks);
-        count += 1;
+        ledger.submit_assist(pair.b, pair.a, tick, &pair.landmarks);
+        ledger.submit_assist(pair.a, pair.b, tick, &pair.landmarks);
+        count += 2;
     }
     count
 }
