@@ -82,7 +82,6 @@ impl Figure for Trajectories<'_> {
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(60)
-            .right_y_label_area_size(150)
             .build_cartesian_2d(0.0..world.width, 0.0..world.height)
             .map_err(err)?;
         chart

@@ -5,9 +5,7 @@
 //!
 //! The simulator holds every robot's key, so it signs what a robot submits: `Observe` and
 //! `Assist` (co-signed by the helped robot) each loop, and whatever a [`crate::hooks::LoopHook`]
-//! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here, and
-//! raised to what the robot's own engine expects when an engine may have used one for an
-//! `Evidence` transaction.
+//! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here.
 
 use std::collections::BTreeSet;
 
@@ -49,10 +47,12 @@ pub struct LedgerHost {
     included: usize,
     /// Final blocks already handed out by [`LedgerHost::new_blocks`].
     seen_height: usize,
-    /// Raise nonces to the engine's view (only needed when evidence can be filed).
-    evidence_possible: bool,
     honest_nodes: Vec<usize>,
     config: LedgerConfig,
+    /// Each robot's on-chain nonce at the previous [`LedgerHost::unstick_nonces`] call.
+    chain_nonces: Vec<u64>,
+    /// Robots whose nonce sequence was restarted from the chain's (see `unstick_nonces`).
+    pub nonce_restarts: u64,
 }
 
 impl LedgerHost {
@@ -143,14 +143,12 @@ impl LedgerHost {
             context: "genesis state".to_string(),
             reason: error.to_string(),
         })?;
-        let mut evidence_possible = false;
         for robot in &team.robots {
             let name = match robot.behaviour {
                 Some(Behaviour::Equivocator) => "equivocator",
                 Some(Behaviour::Silent) => "silent",
                 _ => continue,
             };
-            evidence_possible |= robot.behaviour == Some(Behaviour::Equivocator);
             let engine = net.honest_engine(robot.id, genesis_state.clone());
             if let Some(node) = mocks::by_name(name, engine) {
                 net.replace_node(robot.id as usize, node);
@@ -166,9 +164,10 @@ impl LedgerHost {
             submitted: BTreeSet::new(),
             included: 0,
             seen_height: 0,
-            evidence_possible,
             honest_nodes,
             config,
+            chain_nonces: vec![0; team.len()],
+            nonce_restarts: 0,
         })
     }
 
@@ -252,11 +251,11 @@ impl LedgerHost {
         else {
             return;
         };
-        let nonce = if self.evidence_possible {
-            next.max(self.engine_nonce(author))
-        } else {
-            next
-        };
+        // Our own count, not the engine's: an engine may file `Evidence` under this robot's
+        // nonce; then one of the two transactions with that nonce applies and the other goes
+        // stale, and the sequence goes on. Following the engine's count instead would queue
+        // behind an `Evidence` that may never apply (a duplicate of another reporter's).
+        let nonce = next;
         let tx = Transaction { nonce, body };
         let cosigner = match &tx.body {
             TxBody::Assist(assist) => self.keys.get(assist.helped as usize),
@@ -270,23 +269,27 @@ impl LedgerHost {
         self.net.submit(index, signed);
     }
 
-    /// The next nonce the robot's own engine would accept: past its on-chain nonce and past
-    /// anything of its in the engine's mempool (an engine files `Evidence` under its robot's
-    /// nonce).
-    fn engine_nonce(&self, robot: u32) -> u64 {
-        let Some(engine) = self.net.engine(robot as usize) else {
-            return self.net.follower_state().next_nonce(robot);
-        };
-        let app = engine.app();
-        let pool = app.mempool();
-        let pending = pool
-            .take(pool.len())
-            .iter()
-            .filter(|tx| tx.tx.author() == robot)
-            .map(|tx| tx.tx.nonce + 1)
-            .max()
-            .unwrap_or(0);
-        app.state().next_nonce(robot).max(pending)
+    /// Called once per loop. A robot whose on-chain nonce did not move for a whole loop while
+    /// it has transactions in flight is stuck behind a transaction that will never apply: an
+    /// `Evidence` its engine filed under the robot's nonce, which loses to another reporter's
+    /// evidence for the same offence and is refused. Its next transactions restart from the
+    /// chain's nonce, which unblocks it (the transactions already in flight may then lose their
+    /// nonce and stay unfinalized; report.json counts them).
+    pub fn unstick_nonces(&mut self) {
+        for robot in 0..self.nonces.len() {
+            let on_chain = self.net.follower_state().next_nonce(robot as u32);
+            let previous = self.chain_nonces.get(robot).copied().unwrap_or(0);
+            if let Some(next) = self.nonces.get_mut(robot)
+                && *next > on_chain
+                && on_chain == previous
+            {
+                *next = on_chain;
+                self.nonce_restarts += 1;
+            }
+            if let Some(slot) = self.chain_nonces.get_mut(robot) {
+                *slot = on_chain;
+            }
+        }
     }
 
     /// Run the network through `tick` (inclusive).

@@ -144,6 +144,9 @@ pub fn run(
     for loop_index in 0..scenario.loops {
         let tick0 = u64::from(loop_index) * ticks_per_loop;
         team.pick_waypoints(seed, loop_index);
+        if loop_index > 0 {
+            ledger.unstick_nonces();
+        }
 
         let clock = Instant::now();
         let view = recognition::observe(scenario, &world, &team, &events, seed, loop_index);
