@@ -1,10 +1,10 @@
-pub mod score;
-pub mod plan;
-pub mod sim;
-pub mod experiment;
 pub mod check;
-pub mod keygen;
+pub mod experiment;
 pub mod genesis;
-pub mod node;
-pub mod testnet;
 pub mod inspect;
+pub mod keygen;
+pub mod node;
+pub mod plan;
+pub mod score;
+pub mod sim;
+pub mod testnet;
