@@ -3,7 +3,7 @@
 //!
 //! Every field is an integer (fixed-point where it is a fraction), because the config is hashed
 //! into the genesis hash (`genesis::genesis_hash`): two nodes with different rules are on
-//! different chains. The stake rules are explained in docs/STAKE_RULES.md.
+//! different chains. The stake rules are explained in docs/PROTOCOL.md (section "State and stake rules").
 
 use serde::{Deserialize, Serialize};
 

@@ -13,7 +13,7 @@
 //!   `state_root`) and, for `apply_block`, move to the new state. A failed block leaves the
 //!   state untouched: blocks execute on a copy that replaces the state only on success.
 //!
-//! The stake rules (constants in [`LedgerConfig`], explained in docs/STAKE_RULES.md):
+//! The stake rules (constants in [`LedgerConfig`], explained in docs/PROTOCOL.md (section "State and stake rules")):
 //! - `NavOutcome` `Reached`: every helper `chain[h]` whose latest on-chain observation lists
 //!   its hop landmark `landmarks[h]` gains `reward_helper_micro`;
 //! - `NavOutcome` `Failed` with a contradicted claim: the claimant loses
