@@ -8,14 +8,21 @@ use serde::{Deserialize, Serialize};
 use crate::error::NetError;
 use crate::keys;
 
-/// Largest consensus message accepted, in bytes (a proposal carries a whole block).
-pub const CONSENSUS_BYTES_MAX: usize = 4 * 1024 * 1024;
-/// Largest transaction message accepted, in bytes (one message may carry a batch).
-pub const TX_BYTES_MAX: usize = 1024 * 1024;
-/// Largest single sync reply accepted (one block with its certificate), in bytes.
-pub const SYNC_ITEM_BYTES_MAX: usize = 8 * 1024 * 1024;
+/// Room for the ledger's envelope around a payload (`ENVELOPE_BYTES` is 38 today) and a little
+/// more, so a payload at the ledger's own bound always fits.
+pub const ENVELOPE_SLACK_BYTES: usize = 1024;
+/// Largest consensus message accepted, in bytes: the ledger's largest consensus payload (a
+/// proposal with its block, `messages::MAX_PROPOSAL_BYTES` = 32 MiB) plus the envelope. An
+/// honest leader's block must always fit, or the chain would stall on it.
+pub const CONSENSUS_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
+/// Largest transaction message accepted, in bytes (the ledger bounds one transaction at
+/// 64 KiB; this leaves room for a batch).
+pub const TX_BYTES_MAX: usize = 1 << 20;
+/// Largest single sync reply accepted (one block with its certificate), in bytes; as large as
+/// the largest proposal, so every finalized block can be synced.
+pub const SYNC_ITEM_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
 /// Most bytes one sync query may bring back in total (all replies, all peers).
-pub const SYNC_QUERY_BYTES_MAX: usize = 32 * 1024 * 1024;
+pub const SYNC_QUERY_BYTES_MAX: usize = 64 << 20;
 /// Most replies one sync query keeps (all peers together).
 pub const SYNC_REPLIES_MAX: usize = 1024;
 /// Most heights one sync request may ask for; a server clamps a longer range to this.
@@ -25,10 +32,10 @@ pub const TELEMETRY_BYTES_MAX: usize = 64 * 1024;
 /// Capacity of each inbound queue (consensus, tx, telemetry, liveliness), in messages. A full
 /// queue drops the newest message and counts it: Zenoh's receive thread must never block on us.
 pub const INBOUND_QUEUE_CAPACITY: usize = 16 * 1024;
-/// Zenoh's own per-message limit (`transport/link/rx/max_message_size`). It is above every
-/// navchain bound, so an oversize navchain message still reaches our counters, while a giant
-/// message is refused by Zenoh before it is buffered.
-pub const TRANSPORT_MESSAGE_BYTES_MAX: usize = 16 * 1024 * 1024;
+/// Zenoh's own per-message limit (`transport/link/rx/max_message_size`, default 1 GiB). It is
+/// above every navchain bound, so an oversize navchain message still reaches our counters,
+/// while a giant message is dropped by Zenoh's defragmentation before it is buffered whole.
+pub const TRANSPORT_MESSAGE_BYTES_MAX: usize = 64 << 20;
 /// How long a sync query waits for replies, in milliseconds.
 pub const SYNC_TIMEOUT_MS: u64 = 2_000;
 /// How long a liveliness query waits for tokens, in milliseconds.
