@@ -1,5 +1,7 @@
 //! Bad scenario input makes `navchain sim` exit 2 with one line naming the file, key and problem.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use std::process::Command;
 
 fn sim(args: &[&str]) -> (i32, String) {

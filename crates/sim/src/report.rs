@@ -306,10 +306,8 @@ impl Report {
         let mut out = String::new();
         let _ = writeln!(
             out,
-            "{:<width$}  {:>10}  {}",
-            "figure",
-            "paper",
-            format!("this run ({}, seed {})", self.scenario, self.seed)
+            "{:<width$}  {:>10}  this run ({}, seed {})",
+            "figure", "paper", self.scenario, self.seed
         );
         let _ = writeln!(out, "{}", "-".repeat(width + 40));
         for (name, paper, run) in rows {

@@ -1,5 +1,7 @@
 //! The same scenario and seed give byte-identical report.json and chain.jsonl.
 
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use navchain_sim::output;
 use navchain_sim::report::Report;
 use navchain_sim::run;
