@@ -17,13 +17,37 @@ fn net_bounds_cover_the_ledger_bounds() {
         .max(MAX_VOTE_BYTES)
         .max(MAX_GOSSIP_BYTES)
         .max(MAX_SYNC_REQUEST_BYTES);
-    assert!(ENVELOPE_BYTES + consensus_payload_max <= CONSENSUS_BYTES_MAX);
-    assert!(ENVELOPE_BYTES + MAX_TX_BYTES <= TX_BYTES_MAX);
-    // A sync item is one finalized block with its certificate; blocks are bounded below the
-    // proposal bound by the ledger, so an item never exceeds the largest proposal.
-    assert!(ENVELOPE_BYTES + MAX_PROPOSAL_BYTES <= SYNC_ITEM_BYTES_MAX);
-    assert!(SYNC_ITEM_BYTES_MAX <= SYNC_QUERY_BYTES_MAX);
-    for bound in [CONSENSUS_BYTES_MAX, TX_BYTES_MAX, SYNC_ITEM_BYTES_MAX] {
-        assert!(bound <= TRANSPORT_MESSAGE_BYTES_MAX);
+    // (what, bytes the ledger may need, bytes the net admits). A sync item is one finalized
+    // block with its certificate; the ledger bounds blocks below the proposal bound.
+    let checks = [
+        (
+            "consensus",
+            ENVELOPE_BYTES + consensus_payload_max,
+            CONSENSUS_BYTES_MAX,
+        ),
+        ("tx", ENVELOPE_BYTES + MAX_TX_BYTES, TX_BYTES_MAX),
+        (
+            "sync item",
+            ENVELOPE_BYTES + MAX_PROPOSAL_BYTES,
+            SYNC_ITEM_BYTES_MAX,
+        ),
+        ("sync query", SYNC_ITEM_BYTES_MAX, SYNC_QUERY_BYTES_MAX),
+        (
+            "zenoh consensus",
+            CONSENSUS_BYTES_MAX,
+            TRANSPORT_MESSAGE_BYTES_MAX,
+        ),
+        ("zenoh tx", TX_BYTES_MAX, TRANSPORT_MESSAGE_BYTES_MAX),
+        (
+            "zenoh sync item",
+            SYNC_ITEM_BYTES_MAX,
+            TRANSPORT_MESSAGE_BYTES_MAX,
+        ),
+    ];
+    for (what, needed, admitted) in checks {
+        assert!(
+            needed <= admitted,
+            "{what}: needs {needed} bytes, admits {admitted}"
+        );
     }
 }
