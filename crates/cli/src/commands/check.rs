@@ -115,7 +115,8 @@ pub fn run(args: CheckArgs) -> Result<(), CliError> {
                         let seed = start.saturating_add(offset);
                         out.push(run_seed(seed, config).map_err(|e| format!("seed {seed}: {e}")));
                         let finished = done.fetch_add(1, Ordering::Relaxed) + 1;
-                        if !quiet && (finished % progress_every == 0 || finished == seeds) {
+                        if !quiet && (finished.is_multiple_of(progress_every) || finished == seeds)
+                        {
                             eprintln!(
                                 "check: {finished}/{seeds} seeds ({:.0} s)",
                                 started.elapsed().as_secs_f64()
