@@ -44,6 +44,10 @@ const SIZES: [(usize, usize, f64); 4] = [
 ];
 /// Partners per robot in the ledger-like sparse alpha.
 const ALPHA_PARTNERS: usize = 32;
+/// Least CPU time per sample, well above the scheduler-tick resolution of schedstat.
+const CPU_SAMPLE_MIN: Duration = Duration::from_millis(60);
+/// Update batches applied back to back per incremental measurement, times n.
+const INCREMENTAL_BATCHES_TIMES_N: usize = 200_000;
 /// Robots sampled for the reference estimate at the larger sizes.
 const REFERENCE_SAMPLE: usize = 2;
 
@@ -94,9 +98,15 @@ fn time<T>(single: &rayon::ThreadPool, reps: usize, mut f: impl FnMut() -> T + S
         (0..reps)
             .map(|_| {
                 single.install(|| {
+                    // The kernel's per-thread counter advances in scheduler ticks, so repeat
+                    // until at least CPU_SAMPLE_MIN has run and divide.
                     let start = thread_cpu();
-                    std::hint::black_box(f());
-                    thread_cpu() - start
+                    let mut runs = 0u32;
+                    while runs == 0 || thread_cpu() - start < CPU_SAMPLE_MIN {
+                        std::hint::black_box(f());
+                        runs += 1;
+                    }
+                    (thread_cpu() - start) / runs
                 })
             })
             .collect(),
@@ -159,7 +169,7 @@ struct Row {
 /// The rows that 1% of robots get after moving (teleport or a step), keeping the quality of
 /// landmarks they still see.
 fn moved_rows(
-    scorer: &IncrementalScorer,
+    rows: &mut [Vec<(LandmarkId, f64)>],
     positions: &mut [Point],
     landmarks: &[Point],
     range: f64,
@@ -187,7 +197,7 @@ fn moved_rows(
         .enumerate()
         .map(|(r, &i)| {
             positions[i] = moved[r];
-            let old = scorer.row(i);
+            let old = &rows[i];
             let row = seen
                 .row(r)
                 .iter()
@@ -195,7 +205,8 @@ fn moved_rows(
                     Ok(p) => old[p],
                     Err(_) => (l, rng.gen_range(0.5..=1.0)),
                 })
-                .collect();
+                .collect::<Vec<_>>();
+            rows[i] = row.clone();
             (RobotId(i as u32), row)
         })
         .collect()
@@ -347,25 +358,26 @@ fn main() {
             );
         }
 
-        // Incremental: 1% of robots change (sequential code: wall and CPU from one run each).
+        // Incremental: 1% of robots change. Batches are made first, then applied back to
+        // back (sequential code), so CPU time covers many updates.
         for (case, step) in [
             ("incremental 1% teleport", None),
             ("incremental 1% step 1", Some(1.0)),
         ] {
             let mut scorer = IncrementalScorer::new(&input);
             let mut positions = robots.clone();
-            let (mut walls, mut cpus) = (Vec::new(), Vec::new());
-            for _ in 0..reps(big).max(7) {
-                let updates =
-                    moved_rows(&scorer, &mut positions, &landmarks, range, step, &mut rng);
-                let (start, cpu) = (Instant::now(), thread_cpu());
-                scorer.update(&updates).unwrap();
-                cpus.push(thread_cpu() - cpu);
-                walls.push(start.elapsed());
+            let mut rows = q.rows().to_vec();
+            let batches_n = (INCREMENTAL_BATCHES_TIMES_N / n).max(20);
+            let batches: Vec<_> = (0..batches_n)
+                .map(|_| moved_rows(&mut rows, &mut positions, &landmarks, range, step, &mut rng))
+                .collect();
+            let (start, cpu) = (Instant::now(), thread_cpu());
+            for updates in &batches {
+                scorer.update(updates).unwrap();
             }
             let t = Timing {
-                wall: median(walls),
-                cpu: median(cpus),
+                wall: start.elapsed() / batches_n as u32,
+                cpu: (thread_cpu() - cpu) / batches_n as u32,
             };
             let ratio = t_full.cpu.as_secs_f64() / t.cpu.as_secs_f64().max(1e-9);
             push(
