@@ -37,6 +37,9 @@ pub struct IncrementalScorer {
     /// `U_i` in units of 2^-62.
     sums: Vec<i128>,
     navigability: Vec<f64>,
+    /// Robots whose sum changed in the current update (cleared at its end); a flag per robot
+    /// instead of a list to sort keeps the bookkeeping O(1) per touched entry.
+    dirty: Vec<bool>,
 }
 
 /// One term `alpha_ij d_k q_ik q_jk` in fixed point. The same (i, j, k, q) always gives the
@@ -61,6 +64,7 @@ impl IncrementalScorer {
             index: input.recognitions().by_landmark(),
             sums: vec![0; n],
             navigability: vec![0.0; n],
+            dirty: vec![false; n],
         };
         // Each robot's sum is independent; integer sums make the thread split irrelevant.
         let sums: Vec<i128> = (0..n)
@@ -158,10 +162,11 @@ impl IncrementalScorer {
         for (robot, row) in rows {
             self.replace_row(robot, row, &mut touched);
         }
-        touched.sort_unstable();
-        touched.dedup();
         for i in touched {
             self.refresh(i);
+            if let Some(flag) = self.dirty.get_mut(i) {
+                *flag = false;
+            }
         }
         Ok(())
     }
@@ -171,7 +176,12 @@ impl IncrementalScorer {
     fn replace_row(&mut self, robot: RobotId, new: Vec<Recognition>, touched: &mut Vec<usize>) {
         let c = robot.index();
         let old = self.rows.get(c).cloned().unwrap_or_default();
-        touched.push(c);
+        if let Some(flag) = self.dirty.get_mut(c)
+            && !*flag
+        {
+            *flag = true;
+            touched.push(c);
+        }
         let (mut a, mut b) = (0, 0);
         loop {
             let (o, n) = (old.get(a), new.get(b));
@@ -239,7 +249,12 @@ impl IncrementalScorer {
             if let Some(s) = self.sums.get_mut(jx) {
                 *s += delta_j;
             }
-            touched.push(jx);
+            if let Some(flag) = self.dirty.get_mut(jx)
+                && !*flag
+            {
+                *flag = true;
+                touched.push(jx);
+            }
         }
         if let Some(s) = self.sums.get_mut(c) {
             *s += delta_c;
