@@ -59,13 +59,13 @@ pub enum NodeError {
 impl NodeError {
     /// True when the fault is in what the user handed in (exit code 2).
     pub fn is_input(&self) -> bool {
-        match self {
+        matches!(
+            self,
             NodeError::Config { .. }
-            | NodeError::KeyFile { .. }
-            | NodeError::GenesisFile { .. }
-            | NodeError::NotInGenesis { .. } => true,
-            NodeError::Store(StoreError::AnchorMismatch { .. }) => true,
-            _ => false,
-        }
+                | NodeError::KeyFile { .. }
+                | NodeError::GenesisFile { .. }
+                | NodeError::NotInGenesis { .. }
+                | NodeError::Store(StoreError::AnchorMismatch { .. })
+        )
     }
 }

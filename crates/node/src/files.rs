@@ -273,10 +273,10 @@ fn line_of(text: &str, at: usize) -> usize {
 /// else the text under the error's span.
 fn toml_key(text: &str, error: &toml::de::Error) -> String {
     let message = error.message();
-    if let Some(start) = message.find('`') {
-        if let Some(len) = message[start + 1..].find('`') {
-            return message[start + 1..start + 1 + len].to_string();
-        }
+    if let Some(start) = message.find('`')
+        && let Some(len) = message[start + 1..].find('`')
+    {
+        return message[start + 1..start + 1 + len].to_string();
     }
     error
         .span()

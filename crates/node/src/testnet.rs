@@ -228,12 +228,11 @@ pub fn spawn_node(
         for line in BufReader::new(stdout).lines() {
             let Ok(line) = line else { break };
             let _ = writeln!(log_file, "{line}");
-            if let Some(report) = parse_finalized_line(&line) {
-                if let Ok(mut reports) = reports.lock() {
-                    if let Some(node) = reports.get_mut(index) {
-                        node.entry(report.height).or_insert(report);
-                    }
-                }
+            if let Some(report) = parse_finalized_line(&line)
+                && let Ok(mut reports) = reports.lock()
+                && let Some(node) = reports.get_mut(index)
+            {
+                node.entry(report.height).or_insert(report);
             }
         }
     });
@@ -476,7 +475,7 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
     let team_hash = team.hash();
     while start.elapsed() < options.duration {
         slot += 1;
-        if slot % (1000 / SLOT_MS) == 0 {
+        if slot.is_multiple_of(1000 / SLOT_MS) {
             world.step();
         }
         let due = options.rate_tx_per_s.saturating_mul(slot * SLOT_MS) / 1000;
@@ -497,26 +496,26 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
                 }
             }
         });
-        if let (Some(at), Some(every)) = (next_kill, options.kill_every) {
-            if Instant::now() >= at {
-                let victim = options
-                    .kill_node
-                    .unwrap_or_else(|| kill_rng.gen_range(0..nodes));
-                if let Some(process) = processes[victim].take() {
-                    process.kill();
-                    kills += 1;
-                }
-                processes[victim] = Some(spawn_node(
-                    &options.exe,
-                    victim,
-                    &layout.configs[victim],
-                    &layout.logs[victim],
-                    &reports,
-                )?);
-                // Jitter the next kill so kills land at every point of a block's write.
-                let jitter_ms = kill_rng.gen_range(0..=every.as_millis() as u64 / 2);
-                next_kill = Some(Instant::now() + every / 2 + Duration::from_millis(jitter_ms));
+        if let (Some(at), Some(every)) = (next_kill, options.kill_every)
+            && Instant::now() >= at
+        {
+            let victim = options
+                .kill_node
+                .unwrap_or_else(|| kill_rng.gen_range(0..nodes));
+            if let Some(process) = processes[victim].take() {
+                process.kill();
+                kills += 1;
             }
+            processes[victim] = Some(spawn_node(
+                &options.exe,
+                victim,
+                &layout.configs[victim],
+                &layout.logs[victim],
+                &reports,
+            )?);
+            // Jitter the next kill so kills land at every point of a block's write.
+            let jitter_ms = kill_rng.gen_range(0..=every.as_millis() as u64 / 2);
+            next_kill = Some(Instant::now() + every / 2 + Duration::from_millis(jitter_ms));
         }
         let slot_end = start + Duration::from_millis(slot * SLOT_MS);
         if let Some(wait) = slot_end.checked_duration_since(Instant::now()) {
@@ -550,15 +549,14 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
 async fn wait_online(transport: &Transport, nodes: usize) {
     let deadline = Instant::now() + Duration::from_millis(ONLINE_WAIT_MS);
     while Instant::now() < deadline {
-        if let Ok(alive) = transport.alive_robots().await {
-            if alive
+        if let Ok(alive) = transport.alive_robots().await
+            && alive
                 .iter()
                 .filter(|r| TeamGenesis::robot_id(r).is_some())
                 .count()
                 >= nodes
-            {
-                return;
-            }
+        {
+            return;
         }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
