@@ -15,8 +15,7 @@ fn last_stats(team: &Team) -> serde_json::Value {
     let log = std::fs::read_to_string(team.log(0)).unwrap();
     let line = log
         .lines()
-        .filter(|l| l.starts_with("net "))
-        .last()
+        .rfind(|l| l.starts_with("net "))
         .expect("a net line");
     serde_json::from_str(&line["net ".len()..]).unwrap()
 }

@@ -6,7 +6,7 @@
 //! certificate and block checked against the state). For a `chain.jsonl`, each line's `hash` is
 //! recomputed as blake3 of its `header_bytes`, and the `parent` links are followed.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use navchain_ledger::crypto::Hash;
 use navchain_node::{TeamGenesis, chain};
@@ -40,7 +40,7 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
     }
 }
 
-fn inspect_store(path: &PathBuf, args: &InspectArgs) -> Result<(), CliError> {
+fn inspect_store(path: &Path, args: &InspectArgs) -> Result<(), CliError> {
     let store = Store::open(path).map_err(CliError::run)?;
     let report = store.verify().map_err(CliError::run)?;
     let mut txs_total = 0usize;
@@ -129,12 +129,12 @@ fn inspect_jsonl(path: &PathBuf, quiet: bool) -> Result<(), CliError> {
                 "hash {hash} but blake3(header_bytes) is {computed}"
             ))));
         }
-        if let Some((previous_height, previous_hash)) = &previous {
-            if height != previous_height + 1 || parent != *previous_hash {
-                return Err(CliError::run(at(&format!(
-                    "height {height} parent {parent} does not follow height {previous_height} hash {previous_hash}"
-                ))));
-            }
+        if let Some((previous_height, previous_hash)) = &previous
+            && (height != previous_height + 1 || parent != *previous_hash)
+        {
+            return Err(CliError::run(at(&format!(
+                "height {height} parent {parent} does not follow height {previous_height} hash {previous_hash}"
+            ))));
         }
         if !quiet {
             println!("height={height} hash={hash} parent={parent}");

@@ -16,7 +16,7 @@ pub struct KeygenArgs {
 
 pub fn run(args: KeygenArgs) -> Result<(), CliError> {
     let keypair = files::generate_keypair();
-    files::write_key_file(&args.out, &keypair).map_err(|e| CliError::input(e))?;
+    files::write_key_file(&args.out, &keypair).map_err(CliError::input)?;
     println!("{}", keypair.public());
     Ok(())
 }

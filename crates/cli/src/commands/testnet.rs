@@ -66,12 +66,12 @@ pub fn run(args: TestnetArgs) -> Result<(), CliError> {
             args.duration
         )));
     }
-    if let Some(every) = args.kill_every {
-        if !(every.is_finite() && every >= 0.1) {
-            return Err(CliError::input(format!(
-                "--kill-every: {every} must be at least 0.1 seconds"
-            )));
-        }
+    if let Some(every) = args.kill_every
+        && !(every.is_finite() && every >= 0.1)
+    {
+        return Err(CliError::input(format!(
+            "--kill-every: {every} must be at least 0.1 seconds"
+        )));
     }
     if args.kill_node.is_some_and(|n| n >= args.nodes) {
         return Err(CliError::input("--kill-node: must be below --nodes"));
