@@ -6,6 +6,7 @@
 //!   range disk inside the square, `pi r^2 - 8 r^3 / (3 a) + r^4 / (2 a^2)`, sets the count);
 //! - `m=10n`: ten landmarks per robot in the world (the scoring benchmarks' convention,
 //!   200 x 1911), so each robot sees far more.
+//!
 //! Both at 40, 100 and 200 robots in 200 x 200. Then `pos` at 10,000 robots in a square grown
 //! to keep the 200-robot world's robot density (1414 x 1414, still ~10 landmarks seen each).
 //!
