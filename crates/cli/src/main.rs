@@ -43,8 +43,33 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
 }
 
+/// Help and version go to stdout as clap renders them. A usage error becomes one line on stderr,
+/// the same shape as every other error, with exit code 2.
+fn exit_on_usage(error: clap::Error) -> ! {
+    use clap::error::ErrorKind;
+    match error.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => error.exit(),
+        _ => {
+            let rendered = error.render().to_string();
+            let first = rendered
+                .lines()
+                .map(str::trim)
+                .find(|line| !line.is_empty())
+                .unwrap_or("invalid arguments");
+            let message = first.strip_prefix("error: ").unwrap_or(first);
+            eprintln!("navchain: {message} (try --help)");
+            std::process::exit(2);
+        }
+    }
+}
+
 fn main() {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => exit_on_usage(error),
+    };
     let result = match cli.command {
         Command::Score(args) => commands::score::run(args),
         Command::Plan(args) => commands::plan::run(args),

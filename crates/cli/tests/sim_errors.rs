@@ -121,3 +121,18 @@ fn missing_world_file_exits_2() {
     assert_one_line(&stderr);
     assert!(stderr.contains("no-such-world.json"), "{stderr}");
 }
+
+// A mistyped flag or a bad flag value is a usage error: exit 2, one line, with the flag named
+// and a pointer to --help (clap's own multi-line usage block is not printed).
+#[test]
+fn usage_errors_are_one_line() {
+    let (code, stderr) = sim(&["--seeed", "3"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("--seeed"), "{stderr}");
+    assert!(stderr.contains("--help"), "{stderr}");
+    let (code, stderr) = sim(&["--seed", "many"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("many"), "{stderr}");
+}

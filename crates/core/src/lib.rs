@@ -16,6 +16,7 @@
 //!   [`scoring::reference`] (literal O(m n^2) loops of eqs. 2 and 3); [`scoring::fast::score`]
 //!   with [`Outputs`] -> [`Scores`]; [`scoring::fast::shared_pairs`] (sparse edge list of
 //!   the common-landmark graph with C per pair); [`scoring::incremental::IncrementalScorer`].
+//! - [`toml_text`]: the dotted key and line at a byte offset of a TOML text, for config errors.
 //! - [`CoreError`]: every error, with the field and value at fault.
 //!
 //! # Determinism
@@ -47,6 +48,7 @@ pub mod geometry;
 pub mod ids;
 pub mod recognition;
 pub mod scoring;
+pub mod toml_text;
 pub mod world;
 pub mod worldfile;
 

@@ -260,40 +260,39 @@ pub struct NodeConfig {
     pub timing: TimingSection,
 }
 
-/// 1-based line of byte offset `at` in `text`.
-fn line_of(text: &str, at: usize) -> usize {
-    text.as_bytes()[..at.min(text.len())]
-        .iter()
-        .filter(|&&b| b == b'\n')
-        .count()
-        + 1
-}
-
-/// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`",
-/// else the text under the error's span.
-fn toml_key(text: &str, error: &toml::de::Error) -> String {
+/// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`"
+/// under the table it sits in, else the dotted key at the error's span.
+fn toml_key(text: &str, error: &toml::de::Error) -> (String, Option<usize>) {
+    let located = error
+        .span()
+        .map(|span| navchain_core::toml_text::locate_key(text, span.start));
     let message = error.message();
     if let Some(start) = message.find('`')
         && let Some(len) = message[start + 1..].find('`')
     {
-        return message[start + 1..start + 1 + len].to_string();
+        let field = &message[start + 1..start + 1 + len];
+        // An unknown field's span is the field itself; a missing one's is its table.
+        return match located {
+            Some((key, line)) if key.ends_with(field) => (key, line),
+            Some((table, line)) if table != "(top level)" => (format!("{table}.{field}"), line),
+            Some((_, line)) => (field.to_string(), line),
+            None => (field.to_string(), None),
+        };
     }
-    error
-        .span()
-        .and_then(|span| text.get(span))
-        .map(|s| s.trim().to_string())
-        .filter(|s| !s.is_empty() && s.len() < 80)
-        .unwrap_or_else(|| "(document)".to_string())
+    located.unwrap_or_else(|| ("(document)".to_string(), None))
 }
 
 impl NodeConfig {
     /// Parses a config from TOML text; errors name `path`, the line and the key.
     pub fn parse(path: &Path, text: &str) -> Result<NodeConfig, NodeError> {
-        let mut config: NodeConfig = toml::from_str(text).map_err(|e| NodeError::Config {
-            path: path.to_path_buf(),
-            line: e.span().map(|span| line_of(text, span.start)),
-            key: toml_key(text, &e),
-            reason: e.message().replace('\n', " "),
+        let mut config: NodeConfig = toml::from_str(text).map_err(|e| {
+            let (key, line) = toml_key(text, &e);
+            NodeError::Config {
+                path: path.to_path_buf(),
+                line,
+                key,
+                reason: e.message().replace('\n', " "),
+            }
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [
@@ -396,7 +395,7 @@ tick_ms = 5
         let error = NodeConfig::parse(Path::new("node.toml"), &text).unwrap_err();
         let message = error.to_string();
         assert!(
-            message.starts_with("config node.toml:13: tick_sm:"),
+            message.starts_with("config node.toml:12: timing.tick_sm:"),
             "{message}"
         );
         assert!(error.is_input());

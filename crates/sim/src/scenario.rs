@@ -489,7 +489,7 @@ pub fn load(name_or_file: &str) -> Result<(Scenario, ScenarioSource), SimError> 
 pub fn parse(text: &str, label: &str) -> Result<Scenario, SimError> {
     let scenario: Scenario = toml::from_str(text).map_err(|error| {
         let (key, line) = match error.span() {
-            Some(span) => locate_key(text, span.start),
+            Some(span) => navchain_core::toml_text::locate_key(text, span.start),
             None => (String::from("?"), None),
         };
         SimError::Scenario {
@@ -503,68 +503,11 @@ pub fn parse(text: &str, label: &str) -> Result<Scenario, SimError> {
         .validate()
         .map_err(|(key, problem)| SimError::Scenario {
             file: label.to_string(),
-            line: find_key_line(text, &key_leaf(&key)),
+            line: navchain_core::toml_text::find_key_line(text, &key),
             key,
             problem,
         })?;
     Ok(scenario)
-}
-
-/// The dotted key (with the table header it sits under) at byte offset `at`, and its line.
-fn locate_key(text: &str, at: usize) -> (String, Option<usize>) {
-    let at = at.min(text.len());
-    let line_index = text[..at].matches('\n').count();
-    let lines: Vec<&str> = text.lines().collect();
-    let line_text = lines.get(line_index).copied().unwrap_or("").trim();
-    let mut header = String::new();
-    let mut array_counts: std::collections::BTreeMap<String, usize> = Default::default();
-    for line in lines.iter().take(line_index + 1) {
-        let trimmed = line.trim();
-        if let Some(name) = trimmed
-            .strip_prefix("[[")
-            .and_then(|rest| rest.split("]]").next())
-        {
-            let name = name.trim().to_string();
-            let count = array_counts.entry(name.clone()).or_insert(0);
-            header = format!("{name}[{count}]");
-            *count += 1;
-        } else if let Some(name) = trimmed
-            .strip_prefix('[')
-            .and_then(|rest| rest.split(']').next())
-        {
-            header = name.trim().to_string();
-        }
-    }
-    let is_header = line_text.starts_with('[');
-    let leaf = line_text.split('=').next().unwrap_or("").trim().to_string();
-    let key = if is_header || line_text.is_empty() {
-        if header.is_empty() {
-            String::from("(top level)")
-        } else {
-            header
-        }
-    } else if header.is_empty() {
-        leaf
-    } else {
-        format!("{header}.{leaf}")
-    };
-    (key, Some(line_index + 1))
-}
-
-fn key_leaf(key: &str) -> String {
-    key.rsplit('.').next().unwrap_or(key).to_string()
-}
-
-/// The first line whose key is `leaf`, for validation errors (best effort).
-fn find_key_line(text: &str, leaf: &str) -> Option<usize> {
-    let leaf = leaf.split('[').next().unwrap_or(leaf);
-    text.lines()
-        .position(|line| {
-            line.split('=')
-                .next()
-                .is_some_and(|key| key.trim() == leaf && line.contains('='))
-        })
-        .map(|index| index + 1)
 }
 
 type Invalid = (String, String);

@@ -26,10 +26,10 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE")]
     pub world: Option<PathBuf>,
     /// Start robot (0-based index in the world file).
-    #[arg(long, value_name = "ROBOT")]
+    #[arg(long, value_name = "ROBOT", allow_hyphen_values = true)]
     pub from: Option<String>,
     /// Goal landmark (0-based index in the world file).
-    #[arg(long, value_name = "LANDMARK")]
+    #[arg(long, value_name = "LANDMARK", allow_hyphen_values = true)]
     pub to: Option<String>,
     /// Planner: bfs (fewest hops), rsc (Randomly Shortened Chain), pos (most reliable).
     #[arg(long, value_name = "bfs|rsc|pos")]

@@ -206,7 +206,12 @@ mod tests {
         }
     }
 
+    // Truth rows, which `truly_sees` binary-searches: they must be sorted by landmark.
     fn rows(list: &[&[u32]]) -> Vec<Vec<Seen>> {
+        assert!(
+            list.iter().all(|r| r.is_sorted()),
+            "truth rows must be sorted"
+        );
         list.iter()
             .map(|r| r.iter().map(|&l| (l, 1.0)).collect())
             .collect()
@@ -288,7 +293,7 @@ mod tests {
     // recovers through the hop's other common landmark.
     #[test]
     fn robust_route_recovers_from_a_blocked_landmark() {
-        let truth = rows(&[&[0, 3], &[0, 3, 1], &[1, 2]]);
+        let truth = rows(&[&[0, 3], &[0, 1, 3], &[1, 2]]);
         let plain = chain(&[0, 1, 2], &[0, 1, 2], None);
         let robust = chain(
             &[0, 1, 2],
