@@ -1,0 +1,157 @@
+//! Interop: run.mcap of a short `navchain sim` run opens in the Python `mcap` reader
+//! (tests/python/test_mcap.py, PyPI `mcap` only), whose channels, schemas and message counts
+//! match the run's report.json.
+//!
+//! The Python interpreter is `$NAVCHAIN_PYTHON`, else `<repo>/.venv/bin/python` (created by
+//! scripts/python_env.sh). Without it the test prints why and passes, unless
+//! `NAVCHAIN_REQUIRE_PYTHON=1` (set by CI), which turns a missing venv into a failure.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A short run (4 robots, 3 loops of 6 ticks, no plots) so the test stays fast in debug.
+const SCENARIO: &str = r#"
+name = "mcap-check"
+loops = 3
+ticks_per_loop = 6
+
+[world]
+width = 100.0
+height = 100.0
+landmarks = 12
+walls = 2
+
+[[robot_types]]
+name = "rover"
+count = 2
+range = 60.0
+recognition_probability = 0.9
+quality = { model = "uniform", min = 0.4, max = 1.0 }
+speed = 5.0
+stake = 100
+
+[[robot_types]]
+name = "drone"
+count = 2
+range = 80.0
+recognition_probability = 0.8
+quality = { model = "uniform", min = 0.2, max = 0.9 }
+speed = 8.0
+stake = 60
+
+[ledger]
+block_txs = 4
+block_ticks = 3
+
+[output]
+plots = false
+mcap = true
+"#;
+
+fn repo_root() -> PathBuf {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    root.canonicalize().unwrap_or(root)
+}
+
+/// The interpreter to use, or the path where it was looked for.
+fn python() -> Result<PathBuf, PathBuf> {
+    let candidate = std::env::var_os("NAVCHAIN_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| repo_root().join(".venv/bin/python"));
+    if candidate.exists() {
+        Ok(candidate)
+    } else {
+        Err(candidate)
+    }
+}
+
+/// Without an interpreter: print why and pass, or fail when CI requires Python.
+fn skip_or_fail(looked_at: &Path) {
+    let message = format!(
+        "no Python interpreter at {} (run scripts/python_env.sh, or set NAVCHAIN_PYTHON)",
+        looked_at.display()
+    );
+    assert!(
+        std::env::var("NAVCHAIN_REQUIRE_PYTHON").as_deref() != Ok("1"),
+        "NAVCHAIN_REQUIRE_PYTHON=1 but {message}"
+    );
+    println!("skipping python_mcap_reader_matches_report: {message}");
+}
+
+#[test]
+fn python_mcap_reader_matches_report() {
+    // Proves that the Python mcap reader decodes every channel of run.mcap and finds the
+    // message counts, block heights, proposers and transaction totals of report.json.
+    let python = match python() {
+        Ok(python) => python,
+        Err(looked_at) => {
+            skip_or_fail(&looked_at);
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = dir.path().join("mcap-check.toml");
+    std::fs::write(&scenario, SCENARIO).expect("write scenario");
+    let out = dir.path().join("out");
+    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .args(["sim", "--quiet", "--seed", "3", "--scenario"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run navchain sim");
+    assert!(
+        sim.status.success(),
+        "navchain sim failed: {}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert!(report["blocks"].as_u64().unwrap() > 0, "no block: {report}");
+
+    let script = repo_root().join("tests/python/test_mcap.py");
+    let checked = Command::new(&python)
+        .arg(&script)
+        .arg("--mcap")
+        .arg(out.join("run.mcap"))
+        .arg("--report")
+        .arg(out.join("report.json"))
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&checked.stdout);
+    let stderr = String::from_utf8_lossy(&checked.stderr);
+    assert!(
+        checked.status.success(),
+        "test_mcap.py failed ({}):\nstdout: {stdout}\nstderr: {stderr}",
+        checked.status
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap_or_default()).unwrap();
+    assert_eq!(summary["ok"], true, "{summary}");
+    let messages = &summary["messages"];
+    assert_eq!(messages["/world"], 1, "{summary}");
+    assert_eq!(messages["/robots/poses"], 3 * 6 + 1, "{summary}");
+    assert_eq!(messages["/robots/observations"], 4 * 3, "{summary}");
+    assert_eq!(messages["/ledger/blocks"], report["blocks"], "{summary}");
+
+    // The checker is not a rubber stamp: a report that disagrees with the file fails it.
+    let mut wrong = report.clone();
+    wrong["blocks"] = serde_json::json!(report["blocks"].as_u64().unwrap() + 1);
+    let wrong_path = dir.path().join("wrong.json");
+    std::fs::write(&wrong_path, wrong.to_string()).unwrap();
+    let refused = Command::new(&python)
+        .arg(&script)
+        .arg("--mcap")
+        .arg(out.join("run.mcap"))
+        .arg("--report")
+        .arg(&wrong_path)
+        .output()
+        .expect("run python");
+    assert!(!refused.status.success(), "a wrong block count passed");
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("/ledger/blocks"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+}
