@@ -7,7 +7,7 @@
 //! `Assist` (co-signed by the helped robot) each loop, and whatever a [`crate::hooks::LoopHook`]
 //! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
 use navchain_ledger::block::Block;
 use navchain_ledger::config::LedgerConfig;
@@ -41,18 +41,14 @@ pub struct LedgerHost {
     keys: Vec<Keypair>,
     /// The nonce each robot's next transaction carries.
     nonces: Vec<u64>,
-    /// Ids of every transaction submitted, to tell when all are final.
+    /// Ids of every transaction submitted.
     submitted: BTreeSet<Hash>,
-    /// How many of `submitted` a finalized block holds so far.
-    included: usize,
+    /// Submitted and not yet in a final block: id -> (author, nonce).
+    in_flight: BTreeMap<Hash, (u32, u64)>,
     /// Final blocks already handed out by [`LedgerHost::new_blocks`].
     seen_height: usize,
     honest_nodes: Vec<usize>,
     config: LedgerConfig,
-    /// Each robot's on-chain nonce at the previous [`LedgerHost::unstick_nonces`] call.
-    chain_nonces: Vec<u64>,
-    /// Robots whose nonce sequence was restarted from the chain's (see `unstick_nonces`).
-    pub nonce_restarts: u64,
 }
 
 impl LedgerHost {
@@ -162,12 +158,10 @@ impl LedgerHost {
             nonces: vec![0; keys.len()],
             keys,
             submitted: BTreeSet::new(),
-            included: 0,
+            in_flight: BTreeMap::new(),
             seen_height: 0,
             honest_nodes,
             config,
-            chain_nonces: vec![0; team.len()],
-            nonce_restarts: 0,
         })
     }
 
@@ -254,8 +248,11 @@ impl LedgerHost {
         // Our own count, not the engine's: an engine may file `Evidence` under this robot's
         // nonce; then one of the two transactions with that nonce applies and the other goes
         // stale, and the sequence goes on. Following the engine's count instead would queue
-        // behind an `Evidence` that may never apply (a duplicate of another reporter's).
-        let nonce = next;
+        // behind an `Evidence` that may never apply (a duplicate of another reporter's), a
+        // hole no later transaction of this robot could pass. Never below the chain's nonce:
+        // when an `Evidence` took a nonce, the chain is one ahead of our count, and a count
+        // left behind would make every later transaction of the robot stale.
+        let nonce = next.max(self.net.follower_state().next_nonce(author));
         let tx = Transaction { nonce, body };
         let cosigner = match &tx.body {
             TxBody::Assist(assist) => self.keys.get(assist.helped as usize),
@@ -266,30 +263,8 @@ impl LedgerHost {
             *slot = nonce + 1;
         }
         self.submitted.insert(signed.id());
+        self.in_flight.insert(signed.id(), (author, nonce));
         self.net.submit(index, signed);
-    }
-
-    /// Called once per loop. A robot whose on-chain nonce did not move for a whole loop while
-    /// it has transactions in flight is stuck behind a transaction that will never apply: an
-    /// `Evidence` its engine filed under the robot's nonce, which loses to another reporter's
-    /// evidence for the same offence and is refused. Its next transactions restart from the
-    /// chain's nonce, which unblocks it (the transactions already in flight may then lose their
-    /// nonce and stay unfinalized; report.json counts them).
-    pub fn unstick_nonces(&mut self) {
-        for robot in 0..self.nonces.len() {
-            let on_chain = self.net.follower_state().next_nonce(robot as u32);
-            let previous = self.chain_nonces.get(robot).copied().unwrap_or(0);
-            if let Some(next) = self.nonces.get_mut(robot)
-                && *next > on_chain
-                && on_chain == previous
-            {
-                *next = on_chain;
-                self.nonce_restarts += 1;
-            }
-            if let Some(slot) = self.chain_nonces.get_mut(robot) {
-                *slot = on_chain;
-            }
-        }
     }
 
     /// Run the network through `tick` (inclusive).
@@ -303,19 +278,32 @@ impl LedgerHost {
         let fresh: Vec<CertifiedBlock> = chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
         self.seen_height = chain.len();
         for certified in &fresh {
-            self.included += certified
-                .block
-                .txs
-                .iter()
-                .filter(|tx| self.submitted.contains(&tx.id()))
-                .count();
+            for tx in &certified.block.txs {
+                self.in_flight.remove(&tx.id());
+            }
         }
         fresh
     }
 
     /// Transactions submitted and not yet in a final block.
     pub fn unfinalized(&self) -> usize {
-        self.submitted.len().saturating_sub(self.included)
+        self.in_flight.len()
+    }
+
+    /// Of [`LedgerHost::unfinalized`], those that can still apply: their nonce is not used on
+    /// the chain yet.
+    pub fn pending(&self) -> usize {
+        let state = self.net.follower_state();
+        self.in_flight
+            .values()
+            .filter(|&&(author, nonce)| nonce >= state.next_nonce(author))
+            .count()
+    }
+
+    /// Of [`LedgerHost::unfinalized`], those that never can: another transaction of their
+    /// author took their nonce (an `Evidence` its engine filed under the same nonce).
+    pub fn stale(&self) -> usize {
+        self.unfinalized() - self.pending()
     }
 
     pub fn submitted(&self) -> usize {

@@ -42,6 +42,11 @@ pub struct Report {
     pub transactions_by_kind: BTreeMap<String, u64>,
     pub transactions_submitted: usize,
     pub transactions_unfinalized: usize,
+    /// Unfinalized because another transaction of the author took the nonce (an `Evidence`
+    /// an engine filed under the robot's nonce): these can never apply.
+    pub transactions_stale: usize,
+    /// Unfinalized but still valid: the run ended before a block took them.
+    pub transactions_pending: usize,
     pub common_landmarks: MinMax,
     pub common_landmarks_per_loop: Vec<LoopCommon>,
     pub proposer_counts: Vec<u64>,
@@ -187,6 +192,8 @@ impl Report {
             transactions_by_kind: by_kind,
             transactions_submitted: run.ledger.submitted(),
             transactions_unfinalized: run.ledger.unfinalized(),
+            transactions_stale: run.ledger.stale(),
+            transactions_pending: run.ledger.pending(),
             common_landmarks: common,
             common_landmarks_per_loop: run
                 .loops

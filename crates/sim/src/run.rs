@@ -6,8 +6,8 @@
 //! shares at least `assist_min_common` claimed landmarks submits two `Assist`s, one each way. Every tick the
 //! ledger's network runs up to that tick (blocks follow the ledger's cadence: B transactions or T
 //! ticks), new final blocks are measured, and the robots step toward their waypoints. After the
-//! last loop the ledger runs on (robots still) until every submitted transaction is final, or
-//! for at most [`drain_ticks`] ticks.
+//! last loop the ledger runs on (robots still) until every submitted transaction that can still
+//! apply is final, or for at most [`drain_ticks`] ticks.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -144,9 +144,6 @@ pub fn run(
     for loop_index in 0..scenario.loops {
         let tick0 = u64::from(loop_index) * ticks_per_loop;
         team.pick_waypoints(seed, loop_index);
-        if loop_index > 0 {
-            ledger.unstick_nonces();
-        }
 
         let clock = Instant::now();
         let view = recognition::observe(scenario, &world, &team, &events, seed, loop_index);
@@ -245,7 +242,7 @@ pub fn run(
     }
     let mut tick = ticks;
     let drain_end = ticks + drain_ticks(scenario);
-    while ledger.unfinalized() > 0 && tick < drain_end {
+    while ledger.pending() > 0 && tick < drain_end {
         let clock = Instant::now();
         ledger.run_until(tick);
         timings.ledger += clock.elapsed();
