@@ -2,7 +2,10 @@
 //! rounds, under message loss; and the wall time the simulated network needs per block for a
 //! large team (committee of 100, light followers).
 //!
-//! `cargo bench -p navchain-ledger --bench finality`
+//! `cargo bench -p navchain-ledger --bench finality [-- latency|committee|large]` (no section
+//! name: all three). `committee` prints the simulated network's wall time per block for a
+//! committee of 4, 16 and 100 (every robot a member), the figure that shared signature
+//! verification is measured by.
 
 use std::time::Instant;
 
@@ -25,7 +28,65 @@ fn percentile(sorted: &[u64], p: f64) -> u64 {
     sorted[index.min(sorted.len() - 1)]
 }
 
+/// Heights per committee size in the `committee` section.
+const COMMITTEE_HEIGHTS: u64 = 5;
+
+/// Wall time per block of the simulated network when every robot is a committee member.
+fn committee_section() {
+    println!(
+        "simulated network wall time per block, every robot a member, no loss, {COMMITTEE_HEIGHTS} heights"
+    );
+    println!(
+        "{:>9} {:>9} {:>12} {:>14} {:>16} {:>14}",
+        "committee", "heights", "ms/block", "msgs/block", "sig checks/blk", "cache hits/blk"
+    );
+    for committee in [4usize, 16, 100] {
+        let mut setup = team_setup(&vec![10; committee], NetConfig::default());
+        setup.ledger.committee_size = committee as u32;
+        let mut simnet = match Simnet::new(setup) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("setup failed: {e}");
+                return;
+            }
+        };
+        let started = Instant::now();
+        simnet.run_until_height(COMMITTEE_HEIGHTS, 1_000);
+        let elapsed = started.elapsed();
+        let heights = simnet.min_honest_height().max(1);
+        let (sent, _) = simnet.message_counts();
+        let (checks, hits) = simnet.signature_counts();
+        println!(
+            "{:>9} {:>9} {:>12.1} {:>14} {:>16} {:>14}",
+            committee,
+            heights,
+            elapsed.as_secs_f64() * 1e3 / heights as f64,
+            sent / heights,
+            checks / heights,
+            hits / heights
+        );
+    }
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
+    let wants = |name: &str| args.is_empty() || args.iter().any(|a| a == name);
+    if wants("latency") {
+        latency_section();
+    }
+    if wants("committee") {
+        committee_section();
+    }
+    if wants("large") {
+        large_section();
+    }
+}
+
+/// Finality latency in ticks and rounds under loss.
+fn latency_section() {
     println!(
         "finality latency, {NODES} honest nodes, latency 1..2 ticks, {SEEDS} seeds x {HEIGHTS} heights"
     );
@@ -87,8 +148,10 @@ fn main() {
             started.elapsed().as_secs_f64() * 1e3
         );
     }
+}
 
-    // A large team: only the committee runs engines; everyone else follows one shared chain.
+/// A large team: only the committee runs engines; everyone else follows one shared chain.
+fn large_section() {
     for (robots, committee) in [(1_000usize, 100u32), (10_000, 100)] {
         let mut setup = team_setup(&vec![10; robots], NetConfig::default());
         setup.ledger.committee_size = committee;

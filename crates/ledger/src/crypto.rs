@@ -299,6 +299,114 @@ pub(crate) fn verify_batch_prepared<'a>(
     Err(LedgerError::BatchVerifyFailed { count: sigs.len() })
 }
 
+/// Most verified signatures a [`SigCache`] remembers; the oldest is forgotten first. A round of
+/// a 100-member committee holds about 200 signatures, so this spans many heights.
+pub const SIG_CACHE_CAPACITY: usize = 65_536;
+
+/// Signatures already found valid, so that a host that hands one message to many engines (the
+/// simulated network) or sees one vote many times checks each signature once.
+///
+/// An entry is blake3(public key || signature || namespace tag || message): the whole statement
+/// "this key signed these bytes with this signature". A hit is as good as a verification because
+/// verification is a pure function of those bytes. Bounded by a capacity (FIFO eviction); it is
+/// plain data (no lock, no clock), so a host owns it and decides who shares it.
+#[derive(Debug, Clone)]
+pub struct SigCache {
+    capacity: usize,
+    known: std::collections::BTreeSet<Hash>,
+    order: std::collections::VecDeque<Hash>,
+    checks: u64,
+    hits: u64,
+}
+
+impl Default for SigCache {
+    fn default() -> Self {
+        SigCache::new(SIG_CACHE_CAPACITY)
+    }
+}
+
+impl SigCache {
+    /// An empty cache of at most `capacity` entries (at least one).
+    pub fn new(capacity: usize) -> SigCache {
+        SigCache {
+            capacity: capacity.max(1),
+            known: std::collections::BTreeSet::new(),
+            order: std::collections::VecDeque::new(),
+            checks: 0,
+            hits: 0,
+        }
+    }
+
+    /// The cache key of one signed statement.
+    pub fn key(
+        public_key: &PublicKey,
+        namespace: Namespace,
+        message: &[u8],
+        signature: &Signature,
+    ) -> Hash {
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(&public_key.0);
+        hasher.update(&signature.0);
+        hasher.update(namespace.tag());
+        hasher.update(message);
+        Hash(*hasher.finalize().as_bytes())
+    }
+
+    /// [`verify`], answered from the cache when this exact statement was verified before; a
+    /// signature that verifies is remembered, one that fails is not (it fails again next time).
+    pub fn verify(
+        &mut self,
+        public_key: &PublicKey,
+        namespace: Namespace,
+        message: &[u8],
+        signature: &Signature,
+    ) -> Result<()> {
+        let key = SigCache::key(public_key, namespace, message, signature);
+        if self.known.contains(&key) {
+            self.hits += 1;
+            return Ok(());
+        }
+        self.checks += 1;
+        verify(public_key, namespace, message, signature)?;
+        self.insert(key);
+        Ok(())
+    }
+
+    /// Remembers a statement known to be valid (for example one this host signed itself).
+    pub fn insert(&mut self, key: Hash) {
+        if !self.known.insert(key) {
+            return;
+        }
+        self.order.push_back(key);
+        while self.order.len() > self.capacity {
+            if let Some(old) = self.order.pop_front() {
+                self.known.remove(&old);
+            }
+        }
+    }
+
+    pub fn contains(&self, key: &Hash) -> bool {
+        self.known.contains(key)
+    }
+
+    pub fn len(&self) -> usize {
+        self.known.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.known.is_empty()
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// (signatures actually verified, lookups answered from the cache).
+    pub fn counts(&self) -> (u64, u64) {
+        (self.checks, self.hits)
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
@@ -306,6 +414,40 @@ mod tests {
 
     fn key(n: u8) -> Keypair {
         Keypair::from_seed([n; 32])
+    }
+
+    // A cached verification answers hits without verifying, never caches a bad signature, and
+    // forgets the oldest entry past its capacity.
+    #[test]
+    fn sig_cache_hits_refuses_and_evicts() {
+        let kp = key(3);
+        let mut cache = SigCache::new(2);
+        let sig = sign(&kp, Namespace::Vote, b"a");
+        cache
+            .verify(&kp.public(), Namespace::Vote, b"a", &sig)
+            .unwrap();
+        cache
+            .verify(&kp.public(), Namespace::Vote, b"a", &sig)
+            .unwrap();
+        assert_eq!(cache.counts(), (1, 1));
+        // The same signature under another namespace or message is a different statement.
+        assert!(
+            cache
+                .verify(&kp.public(), Namespace::Prevote, b"a", &sig)
+                .is_err()
+        );
+        assert!(
+            cache
+                .verify(&kp.public(), Namespace::Vote, b"b", &sig)
+                .is_err()
+        );
+        assert_eq!(cache.len(), 1);
+        for m in [b"x", b"y"] {
+            let s = sign(&kp, Namespace::Vote, m);
+            cache.verify(&kp.public(), Namespace::Vote, m, &s).unwrap();
+        }
+        assert_eq!(cache.len(), 2);
+        assert!(!cache.contains(&SigCache::key(&kp.public(), Namespace::Vote, b"a", &sig)));
     }
 
     // Proves a signature verifies under its own namespace and key and under no other namespace.

@@ -16,7 +16,7 @@ use crate::codec::{
 };
 use crate::config::MAX_COMMITTEE_SIZE;
 use crate::consensus::votes::is_quorum;
-use crate::crypto::{self, Hash, Keypair, Namespace, PublicKey, Signature};
+use crate::crypto::{self, Hash, Keypair, Namespace, PublicKey, SigCache, Signature};
 use crate::error::{DecodeError, LedgerError, Result};
 use crate::tx::SignedTx;
 
@@ -347,6 +347,21 @@ impl Certificate {
             })
             .collect();
         crypto::verify_batch(&items)
+    }
+
+    /// [`Certificate::verify`] through a signature cache: votes the cache holds are not
+    /// verified again, the others are verified (one by one) and remembered.
+    pub fn verify_cached(&self, committee: &impl VoterSet, cache: &mut SigCache) -> Result<()> {
+        let keys = self.check_structure(committee)?;
+        for (signed, key) in self.votes.iter().zip(keys) {
+            cache.verify(
+                &key,
+                signed.vote.kind.namespace(),
+                &signed.vote.to_bytes(),
+                &signed.signature,
+            )?;
+        }
+        Ok(())
     }
 
     /// The power behind the certificate, counted against `committee` (0 for non-members).
@@ -763,7 +778,44 @@ impl MessageKind {
     }
 }
 
+/// One consensus signature a message carries: who signed, under which namespace, which bytes
+/// (without the tag), and the signature.
+pub type SignedItem = (RobotId, Namespace, Vec<u8>, Signature);
+
 impl Message {
+    /// The consensus signatures of this message that `Input::Verified` vouches for: a
+    /// proposal's, a vote's, and every proposal id and vote in a gossip bundle. Sync answers
+    /// (certificates) and transactions carry their own checks and are not listed.
+    pub fn signed_items(&self) -> Vec<SignedItem> {
+        let vote = |v: &SignedVote| {
+            (
+                v.vote.voter,
+                v.vote.kind.namespace(),
+                v.vote.to_bytes(),
+                v.signature,
+            )
+        };
+        let proposal = |p: &SignedProposalId| {
+            (
+                p.id.proposer,
+                Namespace::Proposal,
+                p.id.to_bytes(),
+                p.signature,
+            )
+        };
+        match self {
+            Message::Proposal(p) => vec![proposal(&p.signed_id())],
+            Message::Vote(v) => vec![vote(v)],
+            Message::Gossip(g) => g
+                .proposals
+                .iter()
+                .map(proposal)
+                .chain(g.votes.iter().map(vote))
+                .collect(),
+            Message::SyncRequest(_) | Message::SyncResponse(_) | Message::Tx(_) => Vec::new(),
+        }
+    }
+
     pub fn kind(&self) -> MessageKind {
         match self {
             Message::Proposal(_) => MessageKind::Proposal,

@@ -12,6 +12,13 @@
 //! engine finalizes it, after checking its certificate against the committee once (one
 //! verification shared by all followers instead of one per follower). A follower that enters
 //! the committee (its stake grew) gets a full engine started from the follower state.
+//!
+//! Shared signature checks: every message an engine sends is checked once, when it is sent,
+//! through one [`SigCache`] for the whole network (each consensus signature against the signer's
+//! genesis key), and delivered as `Input::Verified` when all of them hold, as a plain
+//! `Input::Message` otherwise (the engine then checks, and refuses, the bad ones itself). A
+//! broadcast to a committee of 100 is thus one verification, not 99, and a vote that comes back
+//! in gossip is a cache hit.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -21,7 +28,7 @@ use crate::config::LedgerConfig;
 use crate::consensus::app::App;
 use crate::consensus::engine::{ConsensusConfig, Effect, Engine, Input, Timer};
 use crate::consensus::ledger_app::{LedgerApp, SharedVerdicts};
-use crate::crypto::{Hash, Keypair};
+use crate::crypto::{Hash, Keypair, SigCache};
 use crate::error::Result;
 use crate::genesis::Genesis;
 use crate::messages::{CertifiedBlock, Equivocation, Message, NetMessage, RobotId};
@@ -232,6 +239,8 @@ enum Event {
         to: usize,
         from: RobotId,
         payload: Payload,
+        /// The host checked every consensus signature of the message (see the module docs).
+        verified: bool,
     },
     Timer {
         node: usize,
@@ -266,6 +275,7 @@ pub struct Simnet {
     engine_nodes: Vec<usize>,
     follower: LedgerApp,
     verdicts: SharedVerdicts,
+    signatures: SigCache,
     follower_chain: Vec<CertifiedBlock>,
     stats: BTreeMap<u64, BlockStat>,
     violations: Vec<SafetyViolation>,
@@ -288,6 +298,7 @@ impl Simnet {
         }
         let mut net = Simnet {
             verdicts,
+            signatures: SigCache::default(),
             rng: SplitMix64::new(setup.net.seed),
             team,
             now: 0,
@@ -467,6 +478,11 @@ impl Simnet {
         &self.evidence
     }
 
+    /// (signatures verified, signature checks answered by the shared cache) over the run.
+    pub fn signature_counts(&self) -> (u64, u64) {
+        self.signatures.counts()
+    }
+
     /// (messages sent, messages dropped by loss or partition).
     pub fn message_counts(&self) -> (u64, u64) {
         (self.messages_sent, self.messages_dropped)
@@ -526,7 +542,7 @@ impl Simnet {
             let robot = slot.robot;
             let message = Arc::new(Message::Tx(tx));
             for to in self.engine_nodes.clone() {
-                self.send(index, robot, to, message.clone());
+                self.send(index, robot, to, message.clone(), false);
             }
         }
     }
@@ -541,7 +557,12 @@ impl Simnet {
             let ((at, _), event) = entry.remove_entry();
             self.now = self.now.max(at);
             match event {
-                Event::Deliver { to, from, payload } => {
+                Event::Deliver {
+                    to,
+                    from,
+                    payload,
+                    verified,
+                } => {
                     let message = match payload {
                         Payload::Decoded(m) => Message::clone(&m),
                         Payload::Encoded(bytes) => match NetMessage::decode(&bytes, &self.team) {
@@ -549,7 +570,12 @@ impl Simnet {
                             Err(_) => continue,
                         },
                     };
-                    self.deliver_input(to, Input::Message { from, message });
+                    let input = if verified {
+                        Input::Verified { from, message }
+                    } else {
+                        Input::Message { from, message }
+                    };
+                    self.deliver_input(to, input);
                 }
                 Event::Timer { node, timer } => self.deliver_input(node, Input::Timeout(timer)),
                 Event::InsertTx { to, tx } => {
@@ -602,18 +628,20 @@ impl Simnet {
         for effect in effects {
             match effect {
                 Effect::Send { to, message } => {
+                    let verified = self.check_signatures(&message);
                     let message = Arc::new(message);
                     for target in self.robot_nodes.get(&to).cloned().unwrap_or_default() {
                         if target != index {
-                            self.send(index, robot, target, message.clone());
+                            self.send(index, robot, target, message.clone(), verified);
                         }
                     }
                 }
                 Effect::Broadcast(message) => {
+                    let verified = self.check_signatures(&message);
                     let message = Arc::new(message);
                     for target in self.engine_nodes.clone() {
                         if target != index {
-                            self.send(index, robot, target, message.clone());
+                            self.send(index, robot, target, message.clone(), verified);
                         }
                     }
                 }
@@ -632,7 +660,33 @@ impl Simnet {
         }
     }
 
-    fn send(&mut self, from_index: usize, from: RobotId, to: usize, message: Arc<Message>) {
+    /// Whether every consensus signature of `message` holds against its signer's genesis key,
+    /// checked through the network's shared cache (module docs). Off with `SHARE_VERIFICATION`.
+    fn check_signatures(&mut self, message: &Message) -> bool {
+        if !SHARE_VERIFICATION {
+            return false;
+        }
+        let robots = &self.setup.genesis.robots;
+        message
+            .signed_items()
+            .iter()
+            .all(|(signer, namespace, bytes, signature)| {
+                robots.get(*signer as usize).is_some_and(|robot| {
+                    self.signatures
+                        .verify(&robot.key, *namespace, bytes, signature)
+                        .is_ok()
+                })
+            })
+    }
+
+    fn send(
+        &mut self,
+        from_index: usize,
+        from: RobotId,
+        to: usize,
+        message: Arc<Message>,
+        verified: bool,
+    ) {
         self.messages_sent += 1;
         let now = self.now;
         let cut = self
@@ -677,6 +731,7 @@ impl Simnet {
                     to,
                     from,
                     payload: payload.clone(),
+                    verified,
                 },
             );
         }
@@ -762,7 +817,10 @@ impl Simnet {
             return;
         }
         let committee = crate::consensus::app::VoterTable::new(self.follower.committee());
-        if certified.certificate.verify(&committee).is_err()
+        if certified
+            .certificate
+            .verify_cached(&committee, &mut self.signatures)
+            .is_err()
             || certified.certificate.block_hash != certified.block.hash()
         {
             return;

@@ -134,6 +134,12 @@ pub struct Timer {
 pub enum Input {
     /// A message from peer `from` (the robot the transport says sent it).
     Message { from: RobotId, message: Message },
+    /// A message whose consensus signatures (every item of [`Message::signed_items`]) the host
+    /// already checked against the signers' keys (genesis keys: they never change). The engine
+    /// skips exactly those checks; everything else is checked as for `Message`. This is how a
+    /// host that hands one message to many engines (the simulated network) or that checked it
+    /// on its receive thread (the node) spares each engine the same ed25519 verification.
+    Verified { from: RobotId, message: Message },
     /// A transaction submitted by the local robot.
     SubmitTx(SignedTx),
     /// A timer set earlier fired.
@@ -222,7 +228,8 @@ pub struct Engine<A: App> {
     own_votes: BTreeMap<(u32, VoteKind), SignedVote>,
     own_proposal: Option<SignedProposal>,
     // ---- beyond the height ----
-    future: VecDeque<(RobotId, Message)>,
+    /// Messages for later heights, with whether their signatures were verified by the host.
+    future: VecDeque<(RobotId, Message, bool)>,
     recent: VecDeque<CertifiedBlock>,
     finished: Option<Finished>,
     evidence_seen: BTreeSet<Hash>,
@@ -300,7 +307,8 @@ impl<A: App> Engine<A> {
             }
             Input::SubmitTx(tx) => self.on_submit(tx, &mut out),
             Input::Timeout(timer) => self.on_timeout(timer, &mut out),
-            Input::Message { from, message } => self.on_message(from, message, &mut out),
+            Input::Message { from, message } => self.on_message(from, message, false, &mut out),
+            Input::Verified { from, message } => self.on_message(from, message, true, &mut out),
         }
         self.advance(&mut out);
         out
@@ -474,7 +482,8 @@ impl<A: App> Engine<A> {
             out.push(Effect::Broadcast(Message::Gossip(gossip)));
         }
         self.own_proposal = Some(signed.clone());
-        self.on_proposal(self.me, signed, out);
+        // Our own signature: no need to check it.
+        self.on_proposal(self.me, signed, true, out);
     }
 
     fn set_timer(&self, kind: TimerKind, duration_ticks: u64, out: &mut Vec<Effect>) {
@@ -529,30 +538,38 @@ impl<A: App> Engine<A> {
         }
     }
 
-    fn on_message(&mut self, from: RobotId, message: Message, out: &mut Vec<Effect>) {
+    /// `verified`: the host already checked the message's consensus signatures (see
+    /// [`Input::Verified`]).
+    fn on_message(
+        &mut self,
+        from: RobotId,
+        message: Message,
+        verified: bool,
+        out: &mut Vec<Effect>,
+    ) {
         if let Some(height) = message.height() {
             if height > self.height {
-                self.hold_future(from, message);
+                self.hold_future(from, message, verified);
                 self.request_sync(from, out);
                 return;
             }
             if height < self.height {
-                self.on_stale(from, height, message, out);
+                self.on_stale(from, height, message, verified, out);
                 return;
             }
         }
         match message {
             Message::Proposal(signed) => {
                 self.help_lagging_round(from, signed.proposal.round, out);
-                self.on_proposal(from, signed, out);
+                self.on_proposal(from, signed, verified, out);
             }
             Message::Vote(signed) => {
                 if signed.vote.voter == from {
                     self.help_lagging_round(from, signed.vote.round, out);
                 }
-                self.on_vote(signed, out);
+                self.on_vote(signed, verified, out);
             }
-            Message::Gossip(gossip) => self.on_gossip(from, gossip, out),
+            Message::Gossip(gossip) => self.on_gossip(from, gossip, verified, out),
             Message::SyncRequest(request) => self.on_sync_request(from, request, out),
             Message::SyncResponse(response) => self.on_sync_response(response, out),
             Message::Tx(tx) => {
@@ -562,16 +579,23 @@ impl<A: App> Engine<A> {
         }
     }
 
-    fn hold_future(&mut self, from: RobotId, message: Message) {
+    fn hold_future(&mut self, from: RobotId, message: Message, verified: bool) {
         if self.future.len() >= MAX_FUTURE_MESSAGES {
             self.future.pop_front();
         }
-        self.future.push_back((from, message));
+        self.future.push_back((from, message, verified));
     }
 
     /// A message for a height we finished: the sender is behind (help it catch up), and the
     /// message may still prove an equivocation at that height.
-    fn on_stale(&mut self, from: RobotId, height: u64, message: Message, out: &mut Vec<Effect>) {
+    fn on_stale(
+        &mut self,
+        from: RobotId,
+        height: u64,
+        message: Message,
+        verified: bool,
+        out: &mut Vec<Effect>,
+    ) {
         self.answer_sync(from, height, out);
         let Some(finished) = self.finished.as_mut() else {
             return;
@@ -585,7 +609,7 @@ impl<A: App> Engine<A> {
             let Some((key, power)) = finished.committee.member(vote.voter) else {
                 return;
             };
-            if signed.verify(&key).is_err() {
+            if !verified && signed.verify(&key).is_err() {
                 return;
             }
             if let AddOutcome::Conflict(first) = finished
@@ -626,10 +650,16 @@ impl<A: App> Engine<A> {
     }
 
     /// A proposal for our height: from the round's leader, correctly signed, block matching.
-    fn on_proposal(&mut self, from: RobotId, signed: SignedProposal, out: &mut Vec<Effect>) {
+    fn on_proposal(
+        &mut self,
+        from: RobotId,
+        signed: SignedProposal,
+        verified: bool,
+        out: &mut Vec<Effect>,
+    ) {
         let _ = from;
         let id = signed.signed_id();
-        if !self.accept_proposal_id(&id, out) {
+        if !self.accept_proposal_id(&id, verified, out) {
             return;
         }
         let hash = id.id.block_hash;
@@ -650,7 +680,12 @@ impl<A: App> Engine<A> {
     /// Checks a signed proposal id (leader, signature, round bound) and records it; a second,
     /// different one from the same leader for the same round is an equivocation. Returns
     /// whether the id is the round's proposal.
-    fn accept_proposal_id(&mut self, signed: &SignedProposalId, out: &mut Vec<Effect>) -> bool {
+    fn accept_proposal_id(
+        &mut self,
+        signed: &SignedProposalId,
+        verified: bool,
+        out: &mut Vec<Effect>,
+    ) -> bool {
         let id = signed.id;
         if id.height != self.height || id.round > self.round.saturating_add(MAX_ROUNDS_AHEAD) {
             return false;
@@ -672,7 +707,7 @@ impl<A: App> Engine<A> {
         let Some((key, power)) = self.committee.member(id.proposer) else {
             return false;
         };
-        if signed.verify(&key).is_err() {
+        if !verified && signed.verify(&key).is_err() {
             return false;
         }
         if let Some(first) = self.proposals.get(&id.round).copied() {
@@ -684,7 +719,7 @@ impl<A: App> Engine<A> {
         true
     }
 
-    fn on_vote(&mut self, signed: SignedVote, out: &mut Vec<Effect>) {
+    fn on_vote(&mut self, signed: SignedVote, verified: bool, out: &mut Vec<Effect>) {
         let vote = signed.vote;
         if vote.height != self.height || vote.round > self.round.saturating_add(MAX_ROUNDS_AHEAD) {
             return;
@@ -700,7 +735,7 @@ impl<A: App> Engine<A> {
         if held {
             return;
         }
-        if signed.verify(&key).is_err() {
+        if !verified && signed.verify(&key).is_err() {
             return;
         }
         if let AddOutcome::Conflict(first) = self
@@ -711,13 +746,13 @@ impl<A: App> Engine<A> {
         }
     }
 
-    fn on_gossip(&mut self, from: RobotId, gossip: Gossip, out: &mut Vec<Effect>) {
+    fn on_gossip(&mut self, from: RobotId, gossip: Gossip, verified: bool, out: &mut Vec<Effect>) {
         let _ = from;
         for id in gossip.proposals.iter().take(MAX_GOSSIP_PROPOSALS as usize) {
-            self.accept_proposal_id(id, out);
+            self.accept_proposal_id(id, verified, out);
         }
         for vote in gossip.votes.into_iter().take(MAX_GOSSIP_VOTES as usize) {
-            self.on_vote(vote, out);
+            self.on_vote(vote, verified, out);
         }
     }
 
@@ -968,10 +1003,10 @@ impl<A: App> Engine<A> {
         self.start_round(0, out);
         // Replay what arrived early for this height (and keep the rest).
         let held = std::mem::take(&mut self.future);
-        for (from, message) in held {
+        for (from, message, verified) in held {
             match message.height() {
-                Some(h) if h == self.height => self.on_message(from, message, out),
-                Some(h) if h > self.height => self.future.push_back((from, message)),
+                Some(h) if h == self.height => self.on_message(from, message, verified, out),
+                Some(h) if h > self.height => self.future.push_back((from, message, verified)),
                 _ => {}
             }
         }
