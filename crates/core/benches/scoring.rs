@@ -1,8 +1,10 @@
 //! Scoring benchmarks at the sizes of issue #2, printed as a table of medians.
 //!
 //! `cargo bench -p navchain-core --bench scoring` (release profile). Optional arguments:
-//! `--quick` (fewer repetitions) and a filter: a size prefix such as `1000x10000`, or
-//! `crossover`.
+//! `--quick` (fewer repetitions), a filter: a size prefix such as `1000x10000`, or
+//! `crossover`, and `--case TEXT` to run only the cases whose name contains TEXT (for
+//! example `--case pairs` or `--case incremental`; the full recompute that the incremental
+//! rows are compared against always runs).
 //!
 //! Every case is timed twice: wall time on the default rayon pool (2 threads here), and CPU
 //! time of the one worker of a 1-thread pool, read from `/proc/thread-self/schedstat`. The
@@ -233,7 +235,21 @@ fn record(table: &mut Vec<Row>, row: Row) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
-    let filter = args.iter().find(|a| !a.starts_with('-')).cloned();
+    let case_filter = args
+        .iter()
+        .position(|a| a == "--case")
+        .and_then(|p| args.get(p + 1))
+        .cloned();
+    let want = |case: &str| {
+        case_filter
+            .as_ref()
+            .is_none_or(|c| case.contains(c.as_str()))
+    };
+    let filter = args
+        .iter()
+        .enumerate()
+        .find(|(p, a)| !a.starts_with('-') && (*p == 0 || args[p - 1] != "--case"))
+        .map(|(_, a)| a.clone());
     let reps = |big: bool| {
         if quick {
             3
@@ -271,8 +287,10 @@ fn main() {
         let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
         let robots: Vec<Point> = (0..n).map(|_| point(&mut rng)).collect();
         let landmarks: Vec<Point> = (0..m).map(|_| point(&mut rng)).collect();
-        let by_range = time(&single, reps(big), || {
-            Recognitions::by_range(&robots, &landmarks, &[], range)
+        let by_range = want("by_range").then(|| {
+            time(&single, reps(big), || {
+                Recognitions::by_range(&robots, &landmarks, &[], range)
+            })
         });
         let q0 = Recognitions::by_range(&robots, &landmarks, &[], range);
         let q = Recognitions::new(n, m, with_quality(&q0, &mut rng)).unwrap();
@@ -293,14 +311,17 @@ fn main() {
                 },
             )
         };
-        push(
-            "by_range (build Q)",
-            by_range,
-            format!("nnz {}, density {:.4}", q.nnz(), q.density()),
-        );
+        if let Some(by_range) = by_range {
+            push(
+                "by_range (build Q)",
+                by_range,
+                format!("nnz {}, density {:.4}", q.nnz(), q.density()),
+            );
+        }
 
         // Reference: full at the small size, else a sampled estimate.
-        if n <= 200 {
+        if !want("reference") {
+        } else if n <= 200 {
             let t = time(&single, if quick { 1 } else { 3 }, || {
                 reference::score(&input_ones)
             });
@@ -317,19 +338,32 @@ fn main() {
                 format!("estimate: {REFERENCE_SAMPLE} robots measured, x n/{REFERENCE_SAMPLE}"),
             );
         }
-        let t = time(&single, reps(big) * 4, || {
-            fast::score(&input_ones, Outputs::NAVIGABILITY)
-        });
-        push("fast N, alpha=1", t, "column sums, O(nnz)".to_string());
-        let t_full = time(&single, reps(big), || {
-            fast::score(&input, Outputs::NAVIGABILITY)
-        });
-        push(
+        if want("fast N, alpha=1") {
+            let t = time(&single, reps(big) * 4, || {
+                fast::score(&input_ones, Outputs::NAVIGABILITY)
+            });
+            push("fast N, alpha=1", t, "column sums, O(nnz)".to_string());
+        }
+        // The full recompute is also the yardstick of the incremental rows.
+        let need_full = [
             "fast N, ledger alpha",
-            t_full,
-            format!("{:?} path", fast::choose(&input, Outputs::NAVIGABILITY)),
-        );
-        if n <= 2000 {
+            "incremental 1% teleport",
+            "incremental 1% step 1",
+        ]
+        .iter()
+        .any(|c| want(c));
+        let t_full = need_full.then(|| {
+            let t = time(&single, reps(big), || {
+                fast::score(&input, Outputs::NAVIGABILITY)
+            });
+            push(
+                "fast N, ledger alpha",
+                t,
+                format!("{:?} path", fast::choose(&input, Outputs::NAVIGABILITY)),
+            );
+            t
+        });
+        if n <= 2000 && want("fast all pairs (sparse)") {
             let t = time(&single, reps(big), || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Sparse)
             });
@@ -338,17 +372,18 @@ fn main() {
                 t,
                 "n x n common + consensus".to_string(),
             );
-            if n <= 1000 {
-                let t = time(&single, if quick { 1 } else { 3 }, || {
-                    fast::score_with(&input_ones, Outputs::ALL, Strategy::Dense)
-                });
-                push(
-                    "fast all pairs (dense)",
-                    t,
-                    "n x n, Q D Q^T blocked".to_string(),
-                );
-            }
-        } else {
+        }
+        if n <= 1000 && want("fast all pairs (dense)") {
+            let t = time(&single, if quick { 1 } else { 3 }, || {
+                fast::score_with(&input_ones, Outputs::ALL, Strategy::Dense)
+            });
+            push(
+                "fast all pairs (dense)",
+                t,
+                "n x n, Q D Q^T blocked".to_string(),
+            );
+        }
+        if n > 2000 && want("fast all pairs (shared_pairs)") {
             let t = time(&single, reps(big), || fast::shared_pairs(&input_ones));
             let pairs: usize = fast::shared_pairs(&input_ones).iter().map(Vec::len).sum();
             push(
@@ -364,6 +399,9 @@ fn main() {
             ("incremental 1% teleport", None),
             ("incremental 1% step 1", Some(1.0)),
         ] {
+            if !want(case) {
+                continue;
+            }
             let mut scorer = IncrementalScorer::new(&input);
             let mut positions = robots.clone();
             let mut rows = q.rows().to_vec();
@@ -379,7 +417,8 @@ fn main() {
                 wall: start.elapsed() / batches_n as u32,
                 cpu: (thread_cpu() - cpu) / batches_n as u32,
             };
-            let ratio = t_full.cpu.as_secs_f64() / t.cpu.as_secs_f64().max(1e-9);
+            let full_cpu = t_full.map_or(Duration::ZERO, |t| t.cpu);
+            let ratio = full_cpu.as_secs_f64() / t.cpu.as_secs_f64().max(1e-9);
             push(
                 case,
                 t,

@@ -148,6 +148,17 @@ impl Scratch {
         }
     }
 
+    /// Adds one term `d_k q_ik q_jk` to `S_ij` and counts the common landmark.
+    fn add(&mut self, j: u32, term: f64) {
+        if let (Some(s), Some(c)) = (self.sum.get_mut(j as usize), self.count.get_mut(j as usize)) {
+            if *c == 0 {
+                self.touched.push(j);
+            }
+            *s += term;
+            *c += 1;
+        }
+    }
+
     fn clear(&mut self) {
         for &j in &self.touched {
             if let (Some(s), Some(c)) =
@@ -164,13 +175,6 @@ impl Scratch {
 /// One robot's N, consensus row and common-count row, as [`sparse_matrices`] builds them.
 type FullRow = (f64, Option<Vec<f64>>, Option<Vec<u32>>);
 
-/// The viewers of landmark k with a robot index above i (the index is sorted by robot).
-fn viewers_after(index: &[Vec<(RobotId, f64)>], k: usize, i: usize) -> &[(RobotId, f64)] {
-    let all = index.get(k).map_or(&[][..], Vec::as_slice);
-    let start = all.partition_point(|(r, _)| r.index() <= i);
-    all.get(start..).unwrap_or(&[])
-}
-
 fn sparse_score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
     if outputs.common_landmarks || outputs.consensus {
         sparse_matrices(input, outputs)
@@ -184,74 +188,250 @@ fn sparse_score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
     }
 }
 
-/// The pair matrices: first the strict upper triangle of `S` (and the counts), each row by
-/// scattering over the robots after i only (symmetry halves the work), then every full row
-/// read from the triangle, with N summed along it in robot order.
-fn sparse_matrices(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
-    let n = input.robots();
-    let index = input.recognitions().by_landmark();
-    let d = input.distinctiveness();
-    let upper: Vec<(Vec<f64>, Vec<u32>)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let mut sum = vec![0.0; n];
-            let mut count = vec![0u32; if outputs.common_landmarks { n } else { 0 }];
-            for &(l, qi) in input.recognitions().row(i) {
-                let k = l.index();
-                let dq = d.get(k).copied().unwrap_or(0.0) * qi;
-                for &(j, qj) in viewers_after(&index, k, i) {
-                    if let Some(s) = sum.get_mut(j.index()) {
-                        *s += dq * qj;
+/// The inverted index landmark -> robots in compressed form (the CSR layout of `Q^T`): the
+/// viewers of landmark k are `robot[start[k]..start[k + 1]]` with their qualities at the same
+/// positions, sorted by robot. Flat arrays instead of one `Vec` per landmark, so that scanning
+/// a viewer list streams 12 bytes per entry from one place (it is the inner loop of every
+/// sparse path).
+struct Viewers {
+    start: Vec<usize>,
+    robot: Vec<u32>,
+    quality: Vec<f64>,
+}
+
+impl Viewers {
+    /// Counting sort of the entries of `Q` by landmark, rows in robot order so that every
+    /// list comes out sorted by robot. O(nnz), one sequential pass over the rows per step.
+    fn new(rec: &crate::recognition::Recognitions) -> Self {
+        let m = rec.landmarks();
+        let mut start = vec![0usize; m + 1];
+        for row in rec.rows() {
+            for (l, _) in row {
+                if let Some(c) = start.get_mut(l.index() + 1) {
+                    *c += 1;
+                }
+            }
+        }
+        let mut total = 0;
+        for c in &mut start {
+            total += *c;
+            *c = total;
+        }
+        let mut next = start.clone();
+        let mut robot = vec![0u32; total];
+        let mut quality = vec![0.0; total];
+        for (i, row) in rec.rows().iter().enumerate() {
+            for &(l, q) in row {
+                if let Some(p) = next.get_mut(l.index()) {
+                    if let (Some(r), Some(x)) = (robot.get_mut(*p), quality.get_mut(*p)) {
+                        *r = i as u32;
+                        *x = q;
                     }
-                    if let Some(c) = count.get_mut(j.index()) {
-                        *c += 1;
+                    *p += 1;
+                }
+            }
+        }
+        Viewers {
+            start,
+            robot,
+            quality,
+        }
+    }
+
+    /// The robots that see landmark k, and their qualities.
+    fn of(&self, k: usize) -> (&[u32], &[f64]) {
+        let lo = self.start.get(k).copied().unwrap_or(0);
+        let hi = self.start.get(k + 1).copied().unwrap_or(lo);
+        (
+            self.robot.get(lo..hi).unwrap_or(&[]),
+            self.quality.get(lo..hi).unwrap_or(&[]),
+        )
+    }
+
+    /// The viewers of landmark k with a robot index above i.
+    fn after(&self, k: usize, i: usize) -> (&[u32], &[f64]) {
+        let (robots, qualities) = self.of(k);
+        let p = robots.partition_point(|&r| r as usize <= i);
+        (
+            robots.get(p..).unwrap_or(&[]),
+            qualities.get(p..).unwrap_or(&[]),
+        )
+    }
+
+    /// Rows `lo..lo + block.len() / n` of the strict upper triangle of `S` (entries j > i)
+    /// added into `block` (those rows, row-major), and the common counts into `count` when
+    /// `COUNT`.
+    ///
+    /// Landmark-major: each viewer list is read once for the whole block of rows, and every
+    /// robot i of the block that sees landmark k scatters the rest of that (now cached) list,
+    /// the viewers after i. A row at a time would stream the whole inverted index from memory
+    /// once per row instead of once per block, and that streaming is what bounds this loop.
+    /// Each `S_ij` still gets its terms in ascending k, whatever block or thread computes it:
+    /// a fixed summation order.
+    fn scatter_upper_block<const COUNT: bool>(
+        &self,
+        d: &[f64],
+        n: usize,
+        lo: usize,
+        block: &mut [f64],
+        count: &mut [u32],
+    ) {
+        let hi = lo + block.len() / n.max(1);
+        for (k, &d_k) in d.iter().enumerate() {
+            let (robots, qualities) = self.of(k);
+            let first = robots.partition_point(|&r| (r as usize) < lo);
+            let last = robots.partition_point(|&r| (r as usize) < hi);
+            for p in first..last {
+                let (Some(&i), Some(&qi)) = (robots.get(p), qualities.get(p)) else {
+                    continue;
+                };
+                let r = i as usize - lo;
+                let dq = d_k * qi;
+                let rest = robots.get(p + 1..).unwrap_or(&[]);
+                let rest_q = qualities.get(p + 1..).unwrap_or(&[]);
+                let sum = block.get_mut(r * n..(r + 1) * n).unwrap_or(&mut []);
+                if COUNT {
+                    let count = count.get_mut(r * n..(r + 1) * n).unwrap_or(&mut []);
+                    for (&j, &qj) in rest.iter().zip(rest_q) {
+                        if let (Some(s), Some(c)) =
+                            (sum.get_mut(j as usize), count.get_mut(j as usize))
+                        {
+                            *s += dq * qj;
+                            *c += 1;
+                        }
+                    }
+                } else {
+                    for (&j, &qj) in rest.iter().zip(rest_q) {
+                        if let Some(s) = sum.get_mut(j as usize) {
+                            *s += dq * qj;
+                        }
                     }
                 }
             }
-            (sum, count)
-        })
-        .collect();
-    let s_ij = |i: usize, j: usize| {
-        let (a, b) = if i < j { (i, j) } else { (j, i) };
-        upper
-            .get(a)
-            .and_then(|(s, _)| s.get(b))
-            .copied()
-            .unwrap_or(0.0)
-    };
+        }
+    }
+}
+
+/// `sum_{j != i} alpha_ij S_ij` over a full row of `S`, in ascending j. Entries with
+/// `alpha_ij = 0` or `S_ij = 0` add nothing, so they are skipped (a sparse alpha visits only
+/// its listed partners); skipping a `+0.0` leaves the sum bit-identical.
+fn alpha_row_sum(alpha: &Alpha, i: usize, row: &[f64]) -> f64 {
+    let mut total = 0.0;
+    match alpha {
+        Alpha::OffDiagonalOnes => {
+            for (j, &v) in row.iter().enumerate() {
+                if j != i && v != 0.0 {
+                    total += v;
+                }
+            }
+        }
+        Alpha::Dense(rows) => {
+            let a = rows.get(i).map_or(&[][..], Vec::as_slice);
+            for (j, (&v, &a)) in row.iter().zip(a).enumerate() {
+                if j != i && v != 0.0 {
+                    total += a * v;
+                }
+            }
+        }
+        Alpha::Sparse(rows) => {
+            for &(j, a) in rows.get(i).map_or(&[][..], Vec::as_slice) {
+                let v = row.get(j.index()).copied().unwrap_or(0.0);
+                if j.index() != i && v != 0.0 {
+                    total += a * v;
+                }
+            }
+        }
+    }
+    total
+}
+
+/// Copies the strict upper triangle of an n x n row-major matrix onto its lower triangle
+/// (`a_ij = a_ji` for i > j), in place. Rows go a block of [`MIRROR_ROWS`] at a time, so each
+/// source row gives one contiguous slice for the whole block instead of one cache miss per
+/// entry. Copies only: the values are exact.
+fn mirror<T: Copy>(a: &mut [T], n: usize) {
+    const MIRROR_ROWS: usize = 8;
+    if n == 0 || a.len() < n * n {
+        return;
+    }
+    let mut lo = 0;
+    while lo < n {
+        let hi = (lo + MIRROR_ROWS).min(n);
+        let (above, rest) = a.split_at_mut(lo * n);
+        let block = rest.get_mut(..(hi - lo) * n).unwrap_or(&mut []);
+        // Rows above the block: their entries in the block's columns.
+        for (j, src) in above.chunks_exact(n).enumerate() {
+            for (r, &v) in src.get(lo..hi).unwrap_or(&[]).iter().enumerate() {
+                if let Some(x) = block.get_mut(r * n + j) {
+                    *x = v;
+                }
+            }
+        }
+        // Inside the block: row r takes column r of the rows before it.
+        for r in 1..hi - lo {
+            for t in 0..r {
+                let v = block.get(t * n + lo + r).copied();
+                if let (Some(v), Some(x)) = (v, block.get_mut(r * n + lo + t)) {
+                    *x = v;
+                }
+            }
+        }
+        lo = hi;
+    }
+}
+
+/// Rows of the pair matrices scattered together (one task): their accumulators, 12 bytes
+/// per robot each, stay in L2 at the sizes of issue #2 while the viewer lists are reused.
+const SCATTER_ROWS: usize = 32;
+
+/// The pair matrices. First the strict upper triangle `U` of `S` (and of the counts), row by
+/// row in parallel, each row scattered straight into its slice of one flat n x n array over
+/// the robots after i only (symmetry halves the work). `U` is zero on and below the diagonal,
+/// so `S = U + U^T` entry by entry with one of the two terms exactly 0: the full rows are
+/// exact copies. N is then summed along each full row in robot order.
+fn sparse_matrices(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
+    let n = input.robots();
+    let viewers = Viewers::new(input.recognitions());
+    let mut upper = vec![0.0; n * n];
+    let mut upper_count = vec![0u32; if outputs.common_landmarks { n * n } else { 0 }];
+    let d = input.distinctiveness();
+    if n > 0 {
+        let rows = SCATTER_ROWS;
+        if outputs.common_landmarks {
+            upper
+                .par_chunks_mut(rows * n)
+                .zip(upper_count.par_chunks_mut(rows * n))
+                .enumerate()
+                .for_each(|(b, (sum, count))| {
+                    viewers.scatter_upper_block::<true>(d, n, b * rows, sum, count)
+                });
+        } else {
+            upper
+                .par_chunks_mut(rows * n)
+                .enumerate()
+                .for_each(|(b, sum)| {
+                    viewers.scatter_upper_block::<false>(d, n, b * rows, sum, &mut [])
+                });
+        }
+    }
+    mirror(&mut upper, n);
+    mirror(&mut upper_count, n);
+    let full = upper;
+    let full_count = upper_count;
     let w = input.stake_weight();
     let alpha = input.alpha();
     let rows: Vec<FullRow> = (0..n)
         .into_par_iter()
         .map(|i| {
             let wi = w.get(i).copied().unwrap_or(0.0);
-            let mut total = 0.0;
-            let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
-            for j in 0..n {
-                let s = if i == j { 0.0 } else { s_ij(i, j) };
-                if s != 0.0 {
-                    total += alpha.get(i, j) * s;
-                }
-                if let Some(c) = consensus.as_mut() {
-                    c.push(wi * s);
-                }
-            }
-            let common = outputs.common_landmarks.then(|| {
-                (0..n)
-                    .map(|j| {
-                        let (a, b) = if i < j { (i, j) } else { (j, i) };
-                        if a == b {
-                            0
-                        } else {
-                            upper
-                                .get(a)
-                                .and_then(|(_, c)| c.get(b))
-                                .copied()
-                                .unwrap_or(0)
-                        }
-                    })
-                    .collect()
-            });
+            let row = full.get(i * n..(i + 1) * n).unwrap_or(&[]);
+            let total = alpha_row_sum(alpha, i, row);
+            let consensus = outputs
+                .consensus
+                .then(|| row.iter().map(|v| wi * v).collect());
+            let common = outputs
+                .common_landmarks
+                .then(|| full_count.get(i * n..(i + 1) * n).unwrap_or(&[]).to_vec());
             (wi * total, consensus, common)
         })
         .collect();
@@ -373,30 +553,82 @@ pub struct SharedPair {
 /// For each robot, the robots it shares at least one landmark with, sorted by robot, with
 /// the pair's common count and consensus score. Memory O(pairs), unlike the n x n matrices;
 /// this is the edge list of the common-landmark graph.
+///
+/// Symmetry halves the work: each row scatters only over the robots after it (in parallel,
+/// one scratch per task), and the pairs before it are copied from the earlier rows' lists,
+/// in robot order. Every `S_ij` is summed once, in ascending k, so the result does not depend
+/// on the thread count.
 pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
     let n = input.robots();
-    let index = input.recognitions().by_landmark();
-    (0..n)
+    let viewers = Viewers::new(input.recognitions());
+    let d = input.distinctiveness();
+    // Row i's pairs (j, common, S_ij) with j > i, sorted by j.
+    let upper: Vec<Vec<(u32, u32, f64)>> = (0..n)
         .into_par_iter()
         .map_init(
             || Scratch::new(n),
             |scratch, i| {
-                scratch.fill(input, &index, i);
-                let w = input.stake_weight().get(i).copied().unwrap_or(0.0);
-                let mut touched = scratch.touched.clone();
-                touched.sort_unstable();
-                let pairs = touched
+                for &(l, qi) in input.recognitions().row(i) {
+                    let k = l.index();
+                    let dq = d.get(k).copied().unwrap_or(0.0) * qi;
+                    let (robots, qualities) = viewers.after(k, i);
+                    for (&j, &qj) in robots.iter().zip(qualities) {
+                        scratch.add(j, dq * qj);
+                    }
+                }
+                scratch.touched.sort_unstable();
+                let pairs = scratch
+                    .touched
                     .iter()
-                    .map(|&j| SharedPair {
-                        other: RobotId(j),
-                        common_landmarks: scratch.count.get(j as usize).copied().unwrap_or(0),
-                        consensus: w * scratch.sum.get(j as usize).copied().unwrap_or(0.0),
+                    .map(|&j| {
+                        let j_ = j as usize;
+                        (
+                            j,
+                            scratch.count.get(j_).copied().unwrap_or(0),
+                            scratch.sum.get(j_).copied().unwrap_or(0.0),
+                        )
                     })
                     .collect();
                 scratch.clear();
                 pairs
             },
         )
+        .collect();
+    // Row j's pairs with i < j, in ascending i because rows are visited in order.
+    let mut lower_len = vec![0usize; n];
+    for row in &upper {
+        for &(j, _, _) in row {
+            if let Some(c) = lower_len.get_mut(j as usize) {
+                *c += 1;
+            }
+        }
+    }
+    let mut lower: Vec<Vec<(u32, u32, f64)>> =
+        lower_len.into_iter().map(Vec::with_capacity).collect();
+    for (i, row) in upper.iter().enumerate() {
+        for &(j, c, v) in row {
+            if let Some(list) = lower.get_mut(j as usize) {
+                list.push((i as u32, c, v));
+            }
+        }
+    }
+    let w = input.stake_weight();
+    lower
+        .into_par_iter()
+        .zip(upper.into_par_iter())
+        .enumerate()
+        .map(|(i, (before, after))| {
+            let wi = w.get(i).copied().unwrap_or(0.0);
+            before
+                .into_iter()
+                .chain(after)
+                .map(|(j, c, v)| SharedPair {
+                    other: RobotId(j),
+                    common_landmarks: c,
+                    consensus: wi * v,
+                })
+                .collect()
+        })
         .collect()
 }
 
