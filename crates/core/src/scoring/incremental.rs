@@ -5,7 +5,12 @@
 //! the terms with c and k change: the scorer subtracts the old ones and adds the new ones, for
 //! every robot j that sees k, using an inverted index landmark -> robots. An update therefore
 //! costs O(sum over changed entries of the robots that see that landmark), independent of the
-//! rest of the team; unchanged entries of a changed row cost nothing.
+//! rest of the team; unchanged entries of a changed row cost nothing. Viewers that have no
+//! alpha with the changed robot in either direction are skipped after two loads (the changed
+//! robot's alpha row and column are unpacked into dense scratch arrays once per row change).
+//! With a sparse alpha (the ledger's), a row that changes in many entries (a robot that
+//! teleports) is instead gathered against the rows of its partners, whichever reads fewer
+//! entries.
 //!
 //! Exactness: each term is rounded once to a fixed-point integer (scale 2^-62, see
 //! [`FIXED_SCALE`]) and the sums are `i128`. Integer sums are exact and order-free, so adding
@@ -40,6 +45,24 @@ pub struct IncrementalScorer {
     /// Robots whose sum changed in the current update (cleared at its end); a flag per robot
     /// instead of a list to sort keeps the bookkeeping O(1) per touched entry.
     dirty: Vec<bool>,
+    /// For a sparse alpha, its transpose: row j lists `(i, alpha_ij)`, so the robots that rely
+    /// on a changed robot are found without a search. Empty for the other alpha shapes.
+    alpha_in: Vec<Vec<(RobotId, f64)>>,
+    /// Work space of one row change, all zero between changes: `alpha_cj` and `alpha_jc` by j
+    /// for the changed robot c (so a viewer costs two loads instead of two binary searches),
+    /// and its old and new qualities by landmark (for the gather path).
+    scratch: Scratch,
+}
+
+/// One listed entry of a sparse alpha row (or of its transpose).
+type AlphaEntry = (RobotId, f64);
+
+#[derive(Clone, Debug, Default)]
+struct Scratch {
+    alpha_out: Vec<f64>,
+    alpha_in: Vec<f64>,
+    q_old: Vec<f64>,
+    q_new: Vec<f64>,
 }
 
 /// One term `alpha_ij d_k q_ik q_jk` in fixed point. The same (i, j, k, q) always gives the
@@ -65,7 +88,25 @@ impl IncrementalScorer {
             sums: vec![0; n],
             navigability: vec![0.0; n],
             dirty: vec![false; n],
+            alpha_in: Vec::new(),
+            scratch: Scratch {
+                alpha_out: vec![0.0; n],
+                alpha_in: vec![0.0; n],
+                q_old: vec![0.0; input.landmarks()],
+                q_new: vec![0.0; input.landmarks()],
+            },
         };
+        if let Alpha::Sparse(rows) = &scorer.alpha {
+            let mut t: Vec<Vec<(RobotId, f64)>> = vec![Vec::new(); n];
+            for (i, row) in rows.iter().enumerate() {
+                for &(j, a) in row {
+                    if let Some(list) = t.get_mut(j.index()) {
+                        list.push((RobotId(i as u32), a));
+                    }
+                }
+            }
+            scorer.alpha_in = t;
+        }
         // Each robot's sum is independent; integer sums make the thread split irrelevant.
         let sums: Vec<i128> = (0..n)
             .into_par_iter()
@@ -172,16 +213,18 @@ impl IncrementalScorer {
     }
 
     /// Applies one validated, sorted row: walks old and new rows together by landmark and
-    /// moves only the entries whose quality changed.
+    /// moves only the entries whose quality changed, by the cheaper of two exact ways:
+    /// - per changed entry, every robot that sees that landmark ([`Self::change_entry`]);
+    ///   cost: the viewers of the changed landmarks;
+    /// - per partner, robot c's old and new rows against the partner's row
+    ///   ([`Self::gather_row`]); cost: the rows of the robots c relies on and that rely on c.
+    ///
+    /// Both add the same fixed-point terms, so which one runs changes nothing in the result.
     fn replace_row(&mut self, robot: RobotId, new: Vec<Recognition>, touched: &mut Vec<usize>) {
         let c = robot.index();
         let old = self.rows.get(c).cloned().unwrap_or_default();
-        if let Some(flag) = self.dirty.get_mut(c)
-            && !*flag
-        {
-            *flag = true;
-            touched.push(c);
-        }
+        self.mark(c, touched);
+        let mut changes: Vec<(LandmarkId, f64, f64)> = Vec::new();
         let (mut a, mut b) = (0, 0);
         loop {
             let (o, n) = (old.get(a), new.get(b));
@@ -206,15 +249,118 @@ impl IncrementalScorer {
                 }
             };
             if q_old.to_bits() != q_new.to_bits() {
+                changes.push((k, q_old, q_new));
+            }
+        }
+        if changes.is_empty() {
+            if let Some(slot) = self.rows.get_mut(c) {
+                *slot = new;
+            }
+            return;
+        }
+        let by_viewers: usize = changes
+            .iter()
+            .map(|(k, _, _)| self.index.get(k.index()).map_or(0, Vec::len))
+            .sum();
+        let by_partners = self.partner_cost(c);
+        let gather = by_partners.is_some_and(|cost| cost < by_viewers);
+        if gather {
+            self.gather_row(c, &old, &new, touched);
+        } else {
+            self.load_alpha(c, true);
+        }
+        for &(k, q_old, q_new) in &changes {
+            if !gather {
                 self.change_entry(robot, k, q_old, q_new, touched);
             }
+            self.move_viewer(robot, k, q_new);
+        }
+        if !gather {
+            self.load_alpha(c, false);
         }
         if let Some(slot) = self.rows.get_mut(c) {
             *slot = new;
         }
     }
 
-    /// Robot c's quality for landmark k goes from `q_old` to `q_new` (0 = not seen).
+    fn mark(&mut self, i: usize, touched: &mut Vec<usize>) {
+        if let Some(flag) = self.dirty.get_mut(i)
+            && !*flag
+        {
+            *flag = true;
+            touched.push(i);
+        }
+    }
+
+    /// The robots robot c relies on (`alpha_cj > 0`) and that rely on it (`alpha_jc > 0`),
+    /// each j != c once per list. Only a sparse alpha has short lists; for the other shapes
+    /// the viewer path is always at least as cheap, so there is no list.
+    fn partners(&self, c: usize) -> Option<(&[AlphaEntry], &[AlphaEntry])> {
+        match &self.alpha {
+            Alpha::Sparse(rows) => Some((
+                rows.get(c).map_or(&[][..], Vec::as_slice),
+                self.alpha_in.get(c).map_or(&[][..], Vec::as_slice),
+            )),
+            _ => None,
+        }
+    }
+
+    /// Entries read by the gather path for robot c, if it can take it.
+    fn partner_cost(&self, c: usize) -> Option<usize> {
+        let (out, inn) = self.partners(c)?;
+        Some(
+            out.iter()
+                .chain(inn)
+                .map(|(j, _)| self.rows.get(j.index()).map_or(0, Vec::len))
+                .sum(),
+        )
+    }
+
+    /// Writes (`load`) or clears alpha row and column of robot c into the scratch arrays.
+    fn load_alpha(&mut self, c: usize, load: bool) {
+        let n = self.rows.len();
+        let Scratch {
+            alpha_out,
+            alpha_in,
+            ..
+        } = &mut self.scratch;
+        match &self.alpha {
+            Alpha::OffDiagonalOnes => {}
+            Alpha::Dense(rows) => {
+                let row_c = rows.get(c).map_or(&[][..], Vec::as_slice);
+                for j in 0..n {
+                    let (a_cj, a_jc) = if load && j != c {
+                        (
+                            row_c.get(j).copied().unwrap_or(0.0),
+                            rows.get(j).and_then(|r| r.get(c)).copied().unwrap_or(0.0),
+                        )
+                    } else {
+                        (0.0, 0.0)
+                    };
+                    if let (Some(x), Some(y)) = (alpha_out.get_mut(j), alpha_in.get_mut(j)) {
+                        *x = a_cj;
+                        *y = a_jc;
+                    }
+                }
+            }
+            Alpha::Sparse(rows) => {
+                for &(j, a) in rows.get(c).map_or(&[][..], Vec::as_slice) {
+                    if let Some(x) = alpha_out.get_mut(j.index()) {
+                        *x = if load && j.index() != c { a } else { 0.0 };
+                    }
+                }
+                for &(j, a) in self.alpha_in.get(c).map_or(&[][..], Vec::as_slice) {
+                    if let Some(x) = alpha_in.get_mut(j.index()) {
+                        *x = if load && j.index() != c { a } else { 0.0 };
+                    }
+                }
+            }
+        }
+    }
+
+    /// Robot c's quality for landmark k goes from `q_old` to `q_new` (0 = not seen): the
+    /// terms of c with every other viewer of k, both directions. Robots c has no alpha with
+    /// either way get exactly 0 and are skipped.
     fn change_entry(
         &mut self,
         robot: RobotId,
@@ -226,17 +372,25 @@ impl IncrementalScorer {
         let c = robot.index();
         let k = landmark.index();
         let d = self.distinctiveness.get(k).copied().unwrap_or(0.0);
-        let Some(viewers) = self.index.get_mut(k) else {
+        let Some(viewers) = self.index.get(k) else {
             return;
         };
         let mut delta_c: i128 = 0;
-        for &(j, qj) in viewers.iter() {
+        for &(j, qj) in viewers {
             let jx = j.index();
             if jx == c {
                 continue;
             }
-            let a_cj = self.alpha.get(c, jx);
-            let a_jc = self.alpha.get(jx, c);
+            let (a_cj, a_jc) = match self.alpha {
+                Alpha::OffDiagonalOnes => (1.0, 1.0),
+                _ => (
+                    self.scratch.alpha_out.get(jx).copied().unwrap_or(0.0),
+                    self.scratch.alpha_in.get(jx).copied().unwrap_or(0.0),
+                ),
+            };
+            if a_cj == 0.0 && a_jc == 0.0 {
+                continue;
+            }
             let mut delta_j: i128 = 0;
             if q_old > 0.0 {
                 delta_c -= term(a_cj, d, q_old, qj);
@@ -259,6 +413,13 @@ impl IncrementalScorer {
         if let Some(s) = self.sums.get_mut(c) {
             *s += delta_c;
         }
+    }
+
+    /// Keeps the inverted index in step: robot c now sees landmark k with `q_new` (0 = not).
+    fn move_viewer(&mut self, robot: RobotId, landmark: LandmarkId, q_new: f64) {
+        let Some(viewers) = self.index.get_mut(landmark.index()) else {
+            return;
+        };
         match viewers.binary_search_by_key(&robot, |(r, _)| *r) {
             Ok(pos) if q_new > 0.0 => {
                 if let Some(e) = viewers.get_mut(pos) {
@@ -270,6 +431,91 @@ impl IncrementalScorer {
             }
             Err(pos) if q_new > 0.0 => viewers.insert(pos, (robot, q_new)),
             Err(_) => {}
+        }
+    }
+
+    /// The gather path for robot c: against the row of each robot j it relies on, the change
+    /// of `sum_k term(alpha_cj, d_k, q_ck, q_jk)`, and for each robot j relying on it, of
+    /// `sum_k term(alpha_jc, d_k, q_jk, q_ck)`, reading c's old and new qualities from dense
+    /// scratch arrays by landmark. The same terms the viewer path adds, so the same integers.
+    fn gather_row(
+        &mut self,
+        c: usize,
+        old: &[Recognition],
+        new: &[Recognition],
+        touched: &mut Vec<usize>,
+    ) {
+        for &(l, q) in old {
+            if let Some(x) = self.scratch.q_old.get_mut(l.index()) {
+                *x = q;
+            }
+        }
+        for &(l, q) in new {
+            if let Some(x) = self.scratch.q_new.get_mut(l.index()) {
+                *x = q;
+            }
+        }
+        let mut deltas: Vec<(usize, i128)> = Vec::new();
+        let mut delta_c: i128 = 0;
+        if let Some((out, inn)) = self.partners(c) {
+            let d = &self.distinctiveness;
+            let (q_old, q_new) = (&self.scratch.q_old, &self.scratch.q_new);
+            // `outgoing` picks the argument order of each term as the viewer path has it.
+            let change = |j: usize, a: f64, outgoing: bool| -> i128 {
+                let mut delta = 0;
+                for &(l, qj) in self.rows.get(j).map_or(&[][..], Vec::as_slice) {
+                    let k = l.index();
+                    let (qo, qn) = (
+                        q_old.get(k).copied().unwrap_or(0.0),
+                        q_new.get(k).copied().unwrap_or(0.0),
+                    );
+                    if qo.to_bits() == qn.to_bits() {
+                        continue;
+                    }
+                    let dk = d.get(k).copied().unwrap_or(0.0);
+                    let t = |q: f64| {
+                        if q > 0.0 {
+                            if outgoing {
+                                term(a, dk, q, qj)
+                            } else {
+                                term(a, dk, qj, q)
+                            }
+                        } else {
+                            0
+                        }
+                    };
+                    delta += t(qn) - t(qo);
+                }
+                delta
+            };
+            for &(j, a) in out {
+                if j.index() != c {
+                    delta_c += change(j.index(), a, true);
+                }
+            }
+            for &(j, a) in inn {
+                if j.index() != c {
+                    deltas.push((j.index(), change(j.index(), a, false)));
+                }
+            }
+        }
+        if let Some(s) = self.sums.get_mut(c) {
+            *s += delta_c;
+        }
+        for (j, delta) in deltas {
+            if let Some(s) = self.sums.get_mut(j) {
+                *s += delta;
+            }
+            self.mark(j, touched);
+        }
+        for &(l, _) in old.iter().chain(new) {
+            if let (Some(x), Some(y)) = (
+                self.scratch.q_old.get_mut(l.index()),
+                self.scratch.q_new.get_mut(l.index()),
+            ) {
+                *x = 0.0;
+                *y = 0.0;
+            }
         }
     }
 
