@@ -125,29 +125,6 @@ impl Scratch {
         }
     }
 
-    /// Fills row i of `S` (and the common counts) from the inverted index, diagonal excluded.
-    /// Landmarks in row order, robots in index order: a fixed summation order.
-    fn fill(&mut self, input: &ScoreInput<'_>, index: &[Vec<(RobotId, f64)>], i: usize) {
-        let d = input.distinctiveness();
-        for &(l, qi) in input.recognitions().row(i) {
-            let k = l.index();
-            let dq = d.get(k).copied().unwrap_or(0.0) * qi;
-            for &(j, qj) in index.get(k).map_or(&[][..], Vec::as_slice) {
-                let j = j.index();
-                if j == i {
-                    continue;
-                }
-                if let (Some(s), Some(c)) = (self.sum.get_mut(j), self.count.get_mut(j)) {
-                    if *c == 0 {
-                        self.touched.push(j as u32);
-                    }
-                    *s += dq * qj;
-                    *c += 1;
-                }
-            }
-        }
-    }
-
     /// Adds one term `d_k q_ik q_jk` to `S_ij` and counts the common landmark.
     fn add(&mut self, j: u32, term: f64) {
         if let (Some(s), Some(c)) = (self.sum.get_mut(j as usize), self.count.get_mut(j as usize)) {
@@ -312,6 +289,46 @@ impl Viewers {
     }
 }
 
+/// Landmarks of each visited robot whose viewers [`locality_order`] enqueues.
+const LOCALITY_PROBES: usize = 2;
+
+/// An order of the robots in which consecutive robots tend to see the same landmarks: a
+/// breadth-first walk of the common-landmark graph, following from each robot only the viewers
+/// of its first [`LOCALITY_PROBES`] landmarks (O(n) lists read). Rows processed in this order
+/// find most viewer lists still in cache from the previous rows; in index order (random
+/// positions) almost every list is a cache miss. The order only decides which row is computed
+/// when, never how a row sums, so results are unchanged.
+fn locality_order(input: &ScoreInput<'_>, viewers: &Viewers) -> Vec<usize> {
+    let n = input.robots();
+    let rec = input.recognitions();
+    let mut seen = vec![false; n];
+    let mut order: Vec<usize> = Vec::with_capacity(n);
+    for start in 0..n {
+        if seen.get(start).copied().unwrap_or(true) {
+            continue;
+        }
+        if let Some(s) = seen.get_mut(start) {
+            *s = true;
+        }
+        order.push(start);
+        let mut head = order.len() - 1;
+        while let Some(&i) = order.get(head) {
+            head += 1;
+            for &(l, _) in rec.row(i).iter().take(LOCALITY_PROBES) {
+                for &j in viewers.of(l.index()).0 {
+                    if let Some(s) = seen.get_mut(j as usize)
+                        && !*s
+                    {
+                        *s = true;
+                        order.push(j as usize);
+                    }
+                }
+            }
+        }
+    }
+    order
+}
+
 /// `sum_{j != i} alpha_ij S_ij` over a full row of `S`, in ascending j. Entries with
 /// `alpha_ij = 0` or `S_ij = 0` add nothing, so they are skipped (a sparse alpha visits only
 /// its listed partners); skipping a `+0.0` leaves the sum bit-identical.
@@ -455,11 +472,11 @@ fn sparse_matrices(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
     }
 }
 
-/// Per-thread work space of [`sparse_navigability`].
+/// Per-task work space of [`sparse_navigability`].
 struct NavScratch {
     /// Row i of `S` while scattering.
     scatter: Scratch,
-    /// `d_k q_ik` by landmark while gathering.
+    /// `d_k q_ik` by landmark while gathering; allocated on the first gather only.
     marker: Vec<f64>,
 }
 
@@ -468,77 +485,111 @@ struct NavScratch {
 ///   against a dense marker of row i; cost `sum_j |row j|` over the partners;
 /// - scatter: row i of `S` through the inverted index; cost `sum_{k in row i} |viewers k|`.
 ///
-/// Which one runs depends only on the input, so the result is still deterministic.
+/// Which one runs depends only on the input, so the result is still deterministic. Rows go in
+/// [`locality_order`] so that scattered viewer lists are reused from cache.
 fn sparse_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
     let n = input.robots();
     let m = input.landmarks();
     let rec = input.recognitions();
-    let index = rec.by_landmark();
+    let viewers = Viewers::new(rec);
     let d = input.distinctiveness();
     let alpha = input.alpha();
     let w = input.stake_weight();
-    let partners = |i: usize| -> Vec<(usize, f64)> {
-        match alpha {
-            Alpha::Sparse(rows) => rows
+    // alpha_ij > 0 for j != i, in ascending j, without allocating.
+    let for_partners = |i: usize, f: &mut dyn FnMut(usize, f64)| match alpha {
+        Alpha::Sparse(rows) => {
+            for &(j, a) in rows.get(i).map_or(&[][..], Vec::as_slice) {
+                if j.index() != i && a > 0.0 {
+                    f(j.index(), a);
+                }
+            }
+        }
+        Alpha::Dense(rows) => {
+            for (j, &a) in rows
                 .get(i)
                 .map_or(&[][..], Vec::as_slice)
                 .iter()
-                .filter(|(j, a)| j.index() != i && *a > 0.0)
-                .map(|(j, a)| (j.index(), *a))
-                .collect(),
-            _ => (0..n)
-                .filter(|&j| j != i)
-                .map(|j| (j, alpha.get(i, j)))
-                .filter(|(_, a)| *a > 0.0)
-                .collect(),
+                .enumerate()
+            {
+                if j != i && a > 0.0 {
+                    f(j, a);
+                }
+            }
+        }
+        Alpha::OffDiagonalOnes => {
+            for j in (0..n).filter(|&j| j != i) {
+                f(j, 1.0);
+            }
         }
     };
-    (0..n)
-        .into_par_iter()
+    let order = locality_order(input, &viewers);
+    let computed: Vec<f64> = order
+        .par_iter()
         .map_init(
             || NavScratch {
                 scatter: Scratch::new(n),
-                marker: vec![0.0; m],
+                marker: Vec::new(),
             },
-            |scratch, i| {
+            |scratch, &i| {
                 let row_i = rec.row(i);
-                let partners = partners(i);
-                let gather_cost: usize = partners.iter().map(|&(j, _)| rec.row(j).len()).sum();
+                let mut gather_cost = 0usize;
+                for_partners(i, &mut |j, _| gather_cost += rec.row(j).len());
                 let scatter_cost: usize = row_i
                     .iter()
-                    .map(|(l, _)| index.get(l.index()).map_or(0, Vec::len))
+                    .map(|(l, _)| viewers.of(l.index()).0.len())
                     .sum();
                 let mut total = 0.0;
                 if gather_cost <= scatter_cost {
+                    if scratch.marker.len() != m {
+                        scratch.marker = vec![0.0; m];
+                    }
+                    let marker = &mut scratch.marker;
                     for &(l, q) in row_i {
                         let k = l.index();
-                        if let Some(x) = scratch.marker.get_mut(k) {
+                        if let Some(x) = marker.get_mut(k) {
                             *x = d.get(k).copied().unwrap_or(0.0) * q;
                         }
                     }
-                    for &(j, a) in &partners {
+                    for_partners(i, &mut |j, a| {
                         let mut s = 0.0;
                         for &(l, qj) in rec.row(j) {
-                            s += scratch.marker.get(l.index()).copied().unwrap_or(0.0) * qj;
+                            s += marker.get(l.index()).copied().unwrap_or(0.0) * qj;
                         }
                         total += a * s;
-                    }
+                    });
                     for &(l, _) in row_i {
-                        if let Some(x) = scratch.marker.get_mut(l.index()) {
+                        if let Some(x) = marker.get_mut(l.index()) {
                             *x = 0.0;
                         }
                     }
                 } else {
-                    scratch.scatter.fill(input, &index, i);
-                    for &(j, a) in &partners {
-                        total += a * scratch.scatter.sum.get(j).copied().unwrap_or(0.0);
+                    let sc = &mut scratch.scatter;
+                    for &(l, qi) in row_i {
+                        let k = l.index();
+                        let dq = d.get(k).copied().unwrap_or(0.0) * qi;
+                        let (robots, qualities) = viewers.of(k);
+                        for (&j, &qj) in robots.iter().zip(qualities) {
+                            if j as usize != i {
+                                sc.add(j, dq * qj);
+                            }
+                        }
                     }
-                    scratch.scatter.clear();
+                    for_partners(i, &mut |j, a| {
+                        total += a * sc.sum.get(j).copied().unwrap_or(0.0);
+                    });
+                    sc.clear();
                 }
                 w.get(i).copied().unwrap_or(0.0) * total
             },
         )
-        .collect()
+        .collect();
+    let mut navigability = vec![0.0; n];
+    for (&i, v) in order.iter().zip(computed) {
+        if let Some(x) = navigability.get_mut(i) {
+            *x = v;
+        }
+    }
+    navigability
 }
 
 /// One robot's partners on the common-landmark graph: robot j, the number of common
@@ -562,12 +613,14 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
     let n = input.robots();
     let viewers = Viewers::new(input.recognitions());
     let d = input.distinctiveness();
-    // Row i's pairs (j, common, S_ij) with j > i, sorted by j.
-    let upper: Vec<Vec<(u32, u32, f64)>> = (0..n)
-        .into_par_iter()
+    // Row i's pairs (j, common, S_ij) with j > i, sorted by j; rows in locality order, then
+    // put back in robot order.
+    let order = locality_order(input, &viewers);
+    let computed: Vec<Vec<(u32, u32, f64)>> = order
+        .par_iter()
         .map_init(
             || Scratch::new(n),
-            |scratch, i| {
+            |scratch, &i| {
                 for &(l, qi) in input.recognitions().row(i) {
                     let k = l.index();
                     let dq = d.get(k).copied().unwrap_or(0.0) * qi;
@@ -594,6 +647,12 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
             },
         )
         .collect();
+    let mut upper: Vec<Vec<(u32, u32, f64)>> = vec![Vec::new(); n];
+    for (&i, pairs) in order.iter().zip(computed) {
+        if let Some(slot) = upper.get_mut(i) {
+            *slot = pairs;
+        }
+    }
     // Row j's pairs with i < j, in ascending i because rows are visited in order.
     let mut lower_len = vec![0usize; n];
     for row in &upper {
