@@ -1,5 +1,6 @@
 //! The fast paths on worlds larger than the proptests draw: enough robots that the sparse
-//! scatter spans several row blocks and the incremental scorer takes both of its update
+//! scatter spans several row blocks (at 400 robots a block is 163 rows, see
+//! `fast::scatter_rows`) and the incremental scorer takes both of its update
 //! paths. Each is checked against the literal loops and across thread counts.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -69,12 +70,12 @@ fn world(seed: u64, n: usize, m: usize, p: f64, partners: usize) -> World {
     }
 }
 
-// Sparse (several 32-row blocks), dense and the edge list all equal the literal loops on a
-// 100-robot world, for both alpha shapes.
+// Sparse (three row blocks), dense and the edge list all equal the literal loops on a
+// 400-robot world, for both alpha shapes.
 #[test]
 fn multi_block_paths_equal_reference() {
     for (seed, partners) in [(1, 0), (2, 6)] {
-        let w = world(seed, 100, 160, 0.25, partners);
+        let w = world(seed, 400, 80, 0.25, partners);
         let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
         let want = reference::score(&input);
         for path in [Path::Sparse, Path::Dense, Path::Auto] {
@@ -100,7 +101,7 @@ fn multi_block_paths_equal_reference() {
         );
         for (i, list) in fast::shared_pairs(&input).iter().enumerate() {
             let listed: Vec<usize> = list.iter().map(|e| e.other.index()).collect();
-            let expected: Vec<usize> = (0..100).filter(|&j| common[i][j] > 0).collect();
+            let expected: Vec<usize> = (0..400).filter(|&j| common[i][j] > 0).collect();
             assert_eq!(listed, expected, "shared_pairs[{i}]");
             for e in list {
                 assert_eq!(e.common_landmarks, common[i][e.other.index()]);
@@ -113,7 +114,7 @@ fn multi_block_paths_equal_reference() {
 // Every output of every path is bit-identical on 1 and 2 threads for a multi-block world.
 #[test]
 fn multi_block_bits_do_not_depend_on_threads() {
-    let w = world(3, 130, 200, 0.2, 8);
+    let w = world(3, 400, 100, 0.2, 8);
     let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
