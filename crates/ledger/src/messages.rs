@@ -783,9 +783,10 @@ impl MessageKind {
 pub type SignedItem = (RobotId, Namespace, Vec<u8>, Signature);
 
 impl Message {
-    /// The consensus signatures of this message that `Input::Verified` vouches for: a
-    /// proposal's, a vote's, and every proposal id and vote in a gossip bundle. Sync answers
-    /// (certificates) and transactions carry their own checks and are not listed.
+    /// The signatures of this message that `Input::Verified` vouches for: a proposal's, a
+    /// vote's, every proposal id and vote in a gossip bundle, and a transaction's signatures
+    /// (its signature count is checked by the state rules, not here). Sync answers carry their
+    /// own checks (certificates) and are not listed.
     pub fn signed_items(&self) -> Vec<SignedItem> {
         let vote = |v: &SignedVote| {
             (
@@ -812,7 +813,17 @@ impl Message {
                 .map(proposal)
                 .chain(g.votes.iter().map(vote))
                 .collect(),
-            Message::SyncRequest(_) | Message::SyncResponse(_) | Message::Tx(_) => Vec::new(),
+            Message::Tx(stx) => {
+                let bytes = stx.tx.to_bytes();
+                stx.tx
+                    .signers()
+                    .as_slice()
+                    .iter()
+                    .zip(&stx.signatures)
+                    .map(|((robot, ns), sig)| (*robot, *ns, bytes.clone(), *sig))
+                    .collect()
+            }
+            Message::SyncRequest(_) | Message::SyncResponse(_) => Vec::new(),
         }
     }
 

@@ -650,7 +650,7 @@ impl State {
     }
 
     /// Everything but the signatures: known robots, nonce, value ranges, signature count.
-    fn check_tx_unsigned(&self, stx: &SignedTx) -> Result<()> {
+    pub(crate) fn check_tx_unsigned(&self, stx: &SignedTx) -> Result<()> {
         let tx = &stx.tx;
         let author = tx.author();
         let account = self.known(author)?;
@@ -931,7 +931,9 @@ impl State {
     }
 
     /// Executes `block` on a copy of the state and returns the copy; `self` is untouched.
-    fn execute(&self, block: &Block) -> Result<State> {
+    /// Transactions for which `verified(id)` holds skip the signature batch (the caller checked
+    /// exactly these signed bytes before: the id covers the signatures).
+    fn execute(&self, block: &Block, verified: &dyn Fn(&Hash) -> bool) -> Result<State> {
         let header = &block.header;
         self.check_header(header, block.txs.len())?;
         let height = header.height;
@@ -971,7 +973,12 @@ impl State {
             for sig in &stx.signatures {
                 hasher.update(&sig.0);
             }
-            ids.push(Hash(*hasher.finalize().as_bytes()));
+            let id = Hash(*hasher.finalize().as_bytes());
+            ids.push(id);
+            if verified(&id) {
+                next.apply_tx(stx, height, &mut pairs);
+                continue;
+            }
             let signers = stx.tx.signers();
             let mut rest = Vec::new();
             for ((robot, ns), sig) in signers.as_slice().iter().zip(&stx.signatures).skip(1) {
@@ -1045,13 +1052,26 @@ impl State {
     /// Checks `block` as the next block: header fields, size, `tx_root`, every transaction (one
     /// batch signature verification) and `state_root`.
     pub fn validate_block(&self, block: &Block) -> Result<()> {
-        self.execute(block).map(|_| ())
+        self.execute(block, &|_| false).map(|_| ())
     }
 
     /// Validates `block` (as [`State::validate_block`]) and moves to the state after it. On an
     /// error the state is unchanged.
     pub fn apply_block(&mut self, block: &Block) -> Result<()> {
-        *self = self.execute(block)?;
+        *self = self.execute(block, &|_| false)?;
+        Ok(())
+    }
+
+    /// [`State::apply_block`], skipping the signatures of the transactions whose id `verified`
+    /// accepts (a host passes its mempool: those were verified on admission). Every other
+    /// check is made; the verdict is the same as `apply_block`'s, because a signature that
+    /// verified alone also passes in a batch.
+    pub fn apply_block_verified(
+        &mut self,
+        block: &Block,
+        verified: &dyn Fn(&Hash) -> bool,
+    ) -> Result<()> {
+        *self = self.execute(block, verified)?;
         Ok(())
     }
 
@@ -1065,11 +1085,43 @@ impl State {
         round: Round,
         proposer: RobotId,
         timestamp: u64,
+        candidates: Vec<SignedTx>,
+    ) -> Block {
+        self.build_block(round, proposer, timestamp, candidates, false)
+    }
+
+    /// [`State::propose_block`] for candidates whose signatures were all verified already (a
+    /// mempool that checks on admission): no signature is checked again.
+    pub fn propose_block_checked(
+        &self,
+        round: Round,
+        proposer: RobotId,
+        timestamp: u64,
+        candidates: Vec<SignedTx>,
+    ) -> Block {
+        self.build_block(round, proposer, timestamp, candidates, true)
+    }
+
+    /// Batch-verifies the signatures of `txs` against the robots' keys; false when one is
+    /// missing, its signer unknown, or the batch fails. Hosts use it to admit a burst of
+    /// transactions with one batch (`Input::Verified`).
+    pub fn verify_tx_signatures(&self, txs: &[SignedTx]) -> bool {
+        txs.iter()
+            .all(|stx| stx.signatures.len() == stx.tx.signers().as_slice().len())
+            && self.signatures_ok(txs)
+    }
+
+    fn build_block(
+        &self,
+        round: Round,
+        proposer: RobotId,
+        timestamp: u64,
         mut candidates: Vec<SignedTx>,
+        signatures_checked: bool,
     ) -> Block {
         candidates.sort_by_key(|stx| stx.tx.nonce);
         let keep = self.select_txs(&candidates, false);
-        let keep = if self.signatures_ok(&keep) {
+        let keep = if signatures_checked || self.signatures_ok(&keep) {
             keep
         } else {
             self.select_txs(&keep, true)

@@ -475,3 +475,37 @@ fn state_root_is_the_last_headers() {
     let block = commit(&mut s, vec![]);
     assert_eq!(s.state_root(), block.header.state_root);
 }
+
+// Proves the verified-signature path skips exactly the vouched-for transactions: a block with a
+// broken signature is refused by apply_block and verify_tx_signatures, accepted only when the
+// caller vouches for that very transaction, and refused again when it vouches for another one.
+#[test]
+fn apply_block_verified_skips_only_vouched_transactions() {
+    let s = state(3, 10);
+    let good = observe(0, 0, 1, &[]);
+    let mut bad_sig = observe(1, 0, 1, &[]);
+    bad_sig.signatures[0].0[0] ^= 1;
+    assert!(s.verify_tx_signatures(std::slice::from_ref(&good)));
+    assert!(!s.verify_tx_signatures(&[good.clone(), bad_sig.clone()]));
+    let block = s.propose_block_checked(0, 0, 1, vec![good.clone(), bad_sig.clone()]);
+    assert_eq!(
+        block.txs.len(),
+        2,
+        "the checked builder trusts its candidates"
+    );
+    assert!(s.validate_block(&block).is_err());
+    let bad_id = bad_sig.id();
+    let mut trusting = s.clone();
+    trusting
+        .apply_block_verified(&block, &|id| *id == bad_id)
+        .unwrap();
+    assert_eq!(trusting.height(), 1);
+    let good_id = good.id();
+    let mut other = s.clone();
+    assert!(
+        other
+            .apply_block_verified(&block, &|id| *id == good_id)
+            .is_err()
+    );
+    assert_eq!(other, s, "a refused block leaves the state untouched");
+}

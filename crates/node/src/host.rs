@@ -3,7 +3,13 @@
 //! inputs in and effects out.
 //!
 //! Loop (one task owns the engine; the transport's receive threads decode and bound messages):
-//! - consensus and transaction messages from peers -> `Input::Message`;
+//! - consensus messages from peers -> `Input::Verified` for proposals and votes (their
+//!   signatures were checked on the receive thread), `Input::Message` for the rest;
+//! - transactions, drained in bursts of up to `TX_DRAIN_MAX` whose signatures are checked with
+//!   one ed25519 batch -> `Input::Verified` (a burst that fails goes in as `Input::Message`,
+//!   one by one, so the engine names and drops the bad ones). The mempool thus holds only
+//!   verified transactions, and a block's transactions that came through it are not verified
+//!   again (`LedgerApp::validate`);
 //! - every `tick_ms` -> `Input::Tick(unix_ms / tick_ms)` (logical time from the wall clock, so
 //!   block timestamps mean the same on every node and after a restart);
 //! - timers the engine set -> `Input::Timeout` when due;
@@ -297,7 +303,15 @@ async fn serve(
             reason = &mut shutdown => break Ok(reason),
             Some(received) = consensus_in.recv() => {
                 match TeamGenesis::robot_id(&received.from) {
-                    Some(from) => host.input(Input::Message { from, message: received.message }).await,
+                    Some(from) => {
+                        // decode_consensus checked these signatures already.
+                        let input = if matches!(received.message, Message::Proposal(_) | Message::Vote(_)) {
+                            Input::Verified { from, message: received.message }
+                        } else {
+                            Input::Message { from, message: received.message }
+                        };
+                        host.input(input).await
+                    }
                     None => {
                         transport.record_reject(Reject::Malformed);
                         Ok(())
@@ -405,13 +419,23 @@ impl Host {
         &mut self,
         batch: Vec<navchain_net::Received<Message>>,
     ) -> Result<(), NodeError> {
+        let txs: Vec<navchain_ledger::tx::SignedTx> = batch
+            .iter()
+            .filter_map(|r| match &r.message {
+                Message::Tx(tx) => Some(tx.clone()),
+                _ => None,
+            })
+            .collect();
+        let verified = self.engine.app().state().verify_tx_signatures(&txs);
         for received in batch {
             let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId::MAX);
-            self.input(Input::Message {
-                from,
-                message: received.message,
-            })
-            .await?;
+            let message = received.message;
+            let input = if verified {
+                Input::Verified { from, message }
+            } else {
+                Input::Message { from, message }
+            };
+            self.input(input).await?;
         }
         Ok(())
     }

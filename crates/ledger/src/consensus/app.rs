@@ -35,6 +35,11 @@ pub trait App {
     fn commit(&mut self, block: &Block) -> Result<()>;
     /// Checks a transaction against the state and queues it.
     fn submit_tx(&mut self, tx: SignedTx) -> Result<()>;
+    /// [`App::submit_tx`] for a transaction whose signatures the host already verified
+    /// (`Input::Verified`): an implementation may skip the signature check, never the others.
+    fn submit_verified_tx(&mut self, tx: SignedTx) -> Result<()> {
+        self.submit_tx(tx)
+    }
     /// Transactions waiting in the mempool.
     fn pending_txs(&self) -> usize;
     /// Wraps an equivocation proof into an `Evidence` transaction signed by `reporter`, with its

@@ -574,7 +574,11 @@ impl<A: App> Engine<A> {
             Message::SyncResponse(response) => self.on_sync_response(response, out),
             Message::Tx(tx) => {
                 // A peer already broadcast it; do not echo it.
-                let _ = self.app.submit_tx(tx);
+                let _ = if verified {
+                    self.app.submit_verified_tx(tx)
+                } else {
+                    self.app.submit_tx(tx)
+                };
             }
         }
     }

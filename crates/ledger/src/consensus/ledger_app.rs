@@ -89,6 +89,18 @@ impl LedgerApp {
         }
     }
 
+    /// The checks of [`LedgerApp::check`] but the signatures, for a transaction whose
+    /// signatures the host verified.
+    pub fn check_unsigned(&self, tx: &SignedTx) -> Result<()> {
+        match self.state.check_tx_unsigned(tx) {
+            Ok(()) => Ok(()),
+            Err(LedgerError::FutureNonce {
+                nonce, expected, ..
+            }) if nonce.saturating_sub(expected) <= MAX_NONCE_AHEAD => Ok(()),
+            Err(e) => Err(e),
+        }
+    }
+
     /// Queues a transaction that the host already checked (with [`LedgerApp::check`]) against
     /// an equal state: the simulated network checks a follower's transaction once and hands it
     /// to every committee member. Block building re-checks it against the state anyway.
@@ -182,10 +194,11 @@ impl App for LedgerApp {
     }
 
     fn propose(&mut self, round: u32, proposer: RobotId, timestamp: u64) -> Result<Block> {
+        // Everything in the mempool had its signatures checked on admission.
         let candidates = self.mempool.take(self.mempool.len());
         let block = self
             .state
-            .propose_block(round, proposer, timestamp, candidates);
+            .propose_block_checked(round, proposer, timestamp, candidates);
         Ok(block)
     }
 
@@ -201,8 +214,11 @@ impl App for LedgerApp {
             self.validated = Some((hash, next));
             return Ok(());
         }
+        // A transaction of our mempool had its signatures checked on admission (its id covers
+        // the signatures): only the others are verified (one batch).
         let mut next = self.state.clone();
-        next.apply_block(block)?;
+        let mempool = &self.mempool;
+        next.apply_block_verified(block, &|id| mempool.contains(id))?;
         if let Some(shared) = &self.shared {
             shared.put(hash, &next);
         }
@@ -214,7 +230,11 @@ impl App for LedgerApp {
         let hash = block.hash();
         match self.validated.take() {
             Some((h, next)) if h == hash => self.state = next,
-            _ => self.state.apply_block(block)?,
+            _ => {
+                let mempool = &self.mempool;
+                self.state
+                    .apply_block_verified(block, &|id| mempool.contains(id))?
+            }
         }
         self.mempool.remove_included(block);
         self.mempool.remove_stale(&self.state);
@@ -223,6 +243,14 @@ impl App for LedgerApp {
 
     fn submit_tx(&mut self, tx: SignedTx) -> Result<()> {
         self.check(&tx)?;
+        self.mempool.insert(tx).map(|_| ())
+    }
+
+    fn submit_verified_tx(&mut self, tx: SignedTx) -> Result<()> {
+        if self.mempool.contains(&tx.id()) {
+            return Err(LedgerError::DuplicateTx { id: tx.id() });
+        }
+        self.check_unsigned(&tx)?;
         self.mempool.insert(tx).map(|_| ())
     }
 
