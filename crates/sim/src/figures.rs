@@ -99,7 +99,7 @@ impl Figure for Trajectories<'_> {
             chart
                 .draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))
                 .map_err(err)?
-                .label(format!("r{i} {}", type_name(self.run, i)))
+                .label(format!("P{i} {}", type_name(self.run, i)))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3))
                 });
@@ -285,7 +285,20 @@ fn navigability_chart(run: &RunResult) -> LineChart {
 }
 
 fn stakes_chart(run: &RunResult, shown: usize) -> LineChart {
-    let mut chart = LineChart::new("Stake over blocks", "block height", "stake (units)");
+    // Stakes move only on `NavOutcome` and `Evidence` (DESIGN.md section 2): say so when a run
+    // had neither, so flat lines read as the rule and not as a missing plot.
+    let moved = run.blocks.last().is_some_and(|b| {
+        b.stakes
+            .iter()
+            .zip(run.team.stakes())
+            .any(|(s, s0)| *s != s0 as f64)
+    });
+    let title = if moved {
+        "Stake over blocks".to_string()
+    } else {
+        "Stake over blocks (unchanged: no NavOutcome or Evidence in this run)".to_string()
+    };
+    let mut chart = LineChart::new(&title, "block height", "stake (units)");
     for robot in 0..shown {
         let points: Vec<(f64, f64)> = std::iter::once((
             0.0,
@@ -298,7 +311,7 @@ fn stakes_chart(run: &RunResult, shown: usize) -> LineChart {
         )
         .collect();
         let label = if shown <= 12 {
-            format!("r{robot} {}", type_name(run, robot))
+            format!("P{robot} {}", type_name(run, robot))
         } else {
             String::new()
         };

@@ -65,89 +65,10 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         BLOCK_SCHEMA,
     )?;
 
-    // (log time, channel, order) -> payload; written in time order.
-    let mut messages: BTreeMap<(u64, u16, u64), Vec<u8>> = BTreeMap::new();
-    let mut order = 0u64;
-    let mut push = |tick: u64, channel: u16, value: serde_json::Value| {
-        order += 1;
-        messages.insert((tick, channel, order), value.to_string().into_bytes());
-    };
-    let world = &run.world;
-    push(
-        0,
-        world_ch,
-        json!({
-            "width": world.width,
-            "height": world.height,
-            "landmarks": world.landmarks.iter().enumerate()
-                .map(|(id, p)| json!({"id": id, "x": p.x, "y": p.y})).collect::<Vec<_>>(),
-            "walls": world.walls.iter()
-                .map(|w| json!({"x1": w.a.x, "y1": w.a.y, "x2": w.b.x, "y2": w.b.y})).collect::<Vec<_>>(),
-        }),
-    );
-    let steps = run
-        .team
-        .robots
-        .iter()
-        .map(|r| r.trajectory.len())
-        .max()
-        .unwrap_or(0);
-    let names: Vec<String> = run
-        .team
-        .robots
-        .iter()
-        .map(|r| {
-            run.team
-                .types
-                .get(r.kind)
-                .map_or_else(String::new, |k| k.name.clone())
-        })
-        .collect();
-    for tick in 0..steps {
-        let robots: Vec<serde_json::Value> = run
-            .team
-            .robots
-            .iter()
-            .zip(&names)
-            .filter_map(|(r, name)| {
-                r.trajectory
-                    .get(tick)
-                    .map(|p| json!({"id": r.id, "type": name, "x": p.x, "y": p.y}))
-            })
-            .collect();
-        push(
-            tick as u64,
-            poses_ch,
-            json!({"tick": tick, "robots": robots}),
-        );
-    }
-    for record in &run.loops {
-        for (robot, row) in record.claimed.iter().enumerate() {
-            let recognitions: Vec<serde_json::Value> = row
-                .iter()
-                .map(|(landmark, quality)| json!({"landmark": landmark, "quality": quality}))
-                .collect();
-            push(
-                record.tick,
-                obs_ch,
-                json!({"tick": record.tick, "loop": record.loop_index, "robot": robot, "recognitions": recognitions}),
-            );
-        }
-    }
-    for b in &run.blocks {
-        push(
-            b.final_tick,
-            block_ch,
-            json!({
-                "height": b.height, "hash": b.hash, "proposer": b.proposer, "round": b.round,
-                "tick": b.tick, "final_tick": b.final_tick, "txs": b.txs, "observe": b.observe,
-                "assist": b.assist, "nav_outcome": b.nav_outcome, "evidence": b.evidence,
-                "navigability_mean": b.navigability_mean,
-            }),
-        );
-    }
+    // Written in log-time order as it is made (no copy of the whole run in memory): at each
+    // tick the world (tick 0), the poses, the loop's observations, then the blocks final then.
     let mut sequences: BTreeMap<u16, u32> = BTreeMap::new();
-    for ((tick, channel, _), data) in messages {
+    let mut write = |writer: &mut Writer<_>, tick: u64, channel: u16, value: serde_json::Value| {
         let sequence = sequences.entry(channel).or_insert(0);
         *sequence += 1;
         let time = tick.saturating_mul(TICK_NS);
@@ -159,9 +80,93 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     log_time: time,
                     publish_time: time,
                 },
-                &data,
+                value.to_string().as_bytes(),
             )
-            .map_err(fail)?;
+            .map_err(fail)
+    };
+    let world = &run.world;
+    write(
+        &mut writer,
+        0,
+        world_ch,
+        json!({
+            "width": world.width,
+            "height": world.height,
+            "landmarks": world.landmarks.iter().enumerate()
+                .map(|(id, p)| json!({"id": id, "x": p.x, "y": p.y})).collect::<Vec<_>>(),
+            "walls": world.walls.iter()
+                .map(|w| json!({"x1": w.a.x, "y1": w.a.y, "x2": w.b.x, "y2": w.b.y})).collect::<Vec<_>>(),
+        }),
+    )?;
+    let steps = run
+        .team
+        .robots
+        .iter()
+        .map(|r| r.trajectory.len())
+        .max()
+        .unwrap_or(0) as u64;
+    let names: Vec<&str> = run
+        .team
+        .robots
+        .iter()
+        .map(|r| run.team.types.get(r.kind).map_or("", |k| k.name.as_str()))
+        .collect();
+    let last_block_tick = run.blocks.iter().map(|b| b.final_tick).max().unwrap_or(0);
+    let last_loop_tick = run.loops.iter().map(|l| l.tick).max().unwrap_or(0);
+    let end = steps.max(last_block_tick + 1).max(last_loop_tick + 1);
+    let mut loops = run.loops.iter().peekable();
+    // By final tick (stable, so heights stay in order within a tick): `next_if` below must
+    // never wait on a block that is out of order.
+    let mut by_final: Vec<&crate::run::BlockRecord> = run.blocks.iter().collect();
+    by_final.sort_by_key(|b| b.final_tick);
+    let mut blocks = by_final.into_iter().peekable();
+    for tick in 0..end {
+        if tick < steps {
+            let robots: Vec<serde_json::Value> = run
+                .team
+                .robots
+                .iter()
+                .zip(&names)
+                .filter_map(|(r, name)| {
+                    r.trajectory
+                        .get(tick as usize)
+                        .map(|p| json!({"id": r.id, "type": name, "x": p.x, "y": p.y}))
+                })
+                .collect();
+            write(
+                &mut writer,
+                tick,
+                poses_ch,
+                json!({"tick": tick, "robots": robots}),
+            )?;
+        }
+        while let Some(record) = loops.next_if(|l| l.tick == tick) {
+            for (robot, row) in record.claimed.iter().enumerate() {
+                let recognitions: Vec<serde_json::Value> = row
+                    .iter()
+                    .map(|(landmark, quality)| json!({"landmark": landmark, "quality": quality}))
+                    .collect();
+                write(
+                    &mut writer,
+                    record.tick,
+                    obs_ch,
+                    json!({"tick": record.tick, "loop": record.loop_index, "robot": robot, "recognitions": recognitions}),
+                )?;
+            }
+        }
+        while let Some(b) = blocks.next_if(|b| b.final_tick == tick) {
+            write(
+                &mut writer,
+                b.final_tick,
+                block_ch,
+                json!({
+                    "height": b.height, "hash": b.hash, "proposer": b.proposer, "round": b.round,
+                    "tick": b.tick, "final_tick": b.final_tick, "txs": b.txs, "observe": b.observe,
+                    "assist": b.assist, "nav_outcome": b.nav_outcome, "evidence": b.evidence,
+                    "navigability_mean": b.navigability_mean,
+                }),
+            )?;
+        }
     }
     writer.finish().map_err(fail)?;
     Ok(())
