@@ -5,9 +5,13 @@
 //! - **Column sums** (alpha = [`Alpha::OffDiagonalOnes`], navigability only): `sum_{j != i}
 //!   S_ij = sum_k d_k q_ik (t_k - q_ik)` with `t_k = sum_j q_jk`. That is O(nnz) work, no pair
 //!   is ever formed.
-//! - **Sparse**: an inverted index landmark -> robots. Row i of `S` is built by scattering,
-//!   for each landmark robot i sees, the products with every other robot that sees it. Work is
-//!   the number of (i, j, k) co-recognitions, rows in parallel.
+//! - **Sparse**: an inverted index landmark -> robots (flat CSR arrays). Row i of `S` is built
+//!   by scattering, for each landmark robot i sees, the products with the robots after i that
+//!   see it (symmetry: each pair once, then mirrored). Work is the number of (i, j, k)
+//!   co-recognitions / 2, in parallel over blocks of rows. The pair matrices go landmark-major
+//!   over a block of rows, so each viewer list is read once per block and its scatter targets
+//!   stay in L2; the edge list and N go row by row in a breadth-first locality order. Memory
+//!   traffic, not arithmetic, is what these layouts cut.
 //! - **Dense**: `S = (Q D) Q^T` as a blocked matrix product over dense rows, computing each
 //!   pair once (symmetry). Work n^2 m / 2, but at streaming speed; it wins when most entries of
 //!   `Q` are non-zero. Common-landmark counts come from popcounts of row bitsets.
@@ -21,9 +25,11 @@ use rayon::prelude::*;
 use super::{Alpha, Outputs, ScoreInput, Scores};
 use crate::ids::RobotId;
 
-/// Density of `Q` from which the dense path beats the sparse one (measured by
-/// `cargo bench -p navchain-core --bench scoring`, see docs/benchmarks/scoring.md).
-pub const DENSE_DENSITY_MIN: f64 = 0.35;
+/// Density of `Q` from which the dense path beats the sparse one for the pair matrices
+/// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
+/// docs/benchmarks/scoring.md: at 300 x 3000, dense/sparse CPU is 1.82 at density 0.42, 1.03
+/// at 0.62 and 0.50 at 1.0 since the sparse scatter works a block of rows per viewer list).
+pub const DENSE_DENSITY_MIN: f64 = 0.6;
 
 /// The dense path keeps a full n x n matrix; above this many robots it is never chosen.
 pub const DENSE_ROBOTS_MAX: usize = 8192;
@@ -48,6 +54,10 @@ pub fn choose(input: &ScoreInput<'_>, outputs: Outputs) -> Strategy {
     let pairs = outputs.common_landmarks || outputs.consensus;
     if !pairs && matches!(input.alpha(), Alpha::OffDiagonalOnes) {
         Strategy::ColumnSums
+    } else if !pairs && matches!(input.alpha(), Alpha::Sparse(_)) {
+        // N alone with the ledger's sparse alpha: the sparse path gathers over the listed
+        // partners only, while the dense one would form all n^2 / 2 pairs.
+        Strategy::Sparse
     } else if input.robots() <= DENSE_ROBOTS_MAX
         && input.recognitions().density() >= DENSE_DENSITY_MIN
     {

@@ -222,7 +222,9 @@ impl IncrementalScorer {
     /// Both add the same fixed-point terms, so which one runs changes nothing in the result.
     fn replace_row(&mut self, robot: RobotId, new: Vec<Recognition>, touched: &mut Vec<usize>) {
         let c = robot.index();
-        let old = self.rows.get(c).cloned().unwrap_or_default();
+        // Taken, not cloned: the slot gets `new` at the end, and nothing below reads row c
+        // through `self.rows` (the gather path reads the partners' rows, never c's).
+        let old = self.rows.get_mut(c).map(std::mem::take).unwrap_or_default();
         self.mark(c, touched);
         let mut changes: Vec<(LandmarkId, f64, f64)> = Vec::new();
         let (mut a, mut b) = (0, 0);
@@ -262,8 +264,7 @@ impl IncrementalScorer {
             .iter()
             .map(|(k, _, _)| self.index.get(k.index()).map_or(0, Vec::len))
             .sum();
-        let by_partners = self.partner_cost(c);
-        let gather = by_partners.is_some_and(|cost| cost < by_viewers);
+        let gather = self.partner_cost_below(c, by_viewers);
         if gather {
             self.gather_row(c, &old, &new, touched);
         } else {
@@ -305,15 +306,21 @@ impl IncrementalScorer {
         }
     }
 
-    /// Entries read by the gather path for robot c, if it can take it.
-    fn partner_cost(&self, c: usize) -> Option<usize> {
-        let (out, inn) = self.partners(c)?;
-        Some(
-            out.iter()
-                .chain(inn)
-                .map(|(j, _)| self.rows.get(j.index()).map_or(0, Vec::len))
-                .sum(),
-        )
+    /// Whether the gather path for robot c reads fewer than `limit` entries. Stops adding
+    /// partners' row lengths as soon as the sum reaches `limit`: for a small move that is after
+    /// a few partners, and each partner looked at is a likely cache miss.
+    fn partner_cost_below(&self, c: usize, limit: usize) -> bool {
+        let Some((out, inn)) = self.partners(c) else {
+            return false;
+        };
+        let mut cost = 0usize;
+        for (j, _) in out.iter().chain(inn) {
+            cost += self.rows.get(j.index()).map_or(0, Vec::len);
+            if cost >= limit {
+                return false;
+            }
+        }
+        true
     }
 
     /// Writes (`load`) or clears alpha row and column of robot c into the scratch arrays.
