@@ -10,7 +10,9 @@
 //! The team ([`experiment_scenario`]): the `paper` scenario's three robot types doubled to 20
 //! robots, 40 landmarks, 30 loops, no scripted events; the liars are drawn per seed. Stake rules
 //! (ledger config): a contradicted claim costs `PENALTY` stake units, a helper of a route that
-//! worked gains `REWARD`; starting stakes are the paper's 60 to 100.
+//! worked gains `REWARD`; starting stakes are the paper's 60 to 100. The ledger keeps the
+//! paper's cadence (a block `block_ticks` = 8 ticks after the last) but blocks may hold
+//! `BLOCK_TXS`, so it keeps up with the team, and `COMMITTEE` robots vote.
 //!
 //! Measured per cell: success rate (reached / tasks), route length in hops and distance (of
 //! routes found), planning time per query, and the liars' stake over blocks (their total as a
@@ -53,6 +55,23 @@ pub const BLOCK_PROBABILITY: f64 = 0.1;
 pub const STAKE_TARGET_BLOCK: usize = 50;
 /// Most seeds a sweep may ask for.
 pub const SEEDS_MAX: u32 = 10_000;
+/// B, the most transactions in a block: large enough that the cadence (T ticks), not the block
+/// size, makes the blocks. With the paper's B = 10 this 20-robot team submits ~300
+/// transactions per loop (its Assists) and blocks carry ~50: the backlog grows without bound
+/// and most transactions (NavOutcomes among them) never become final within the run.
+pub const BLOCK_TXS: u32 = 500;
+/// K, the voting committee (top K robots by stake); the other robots are light followers of the
+/// finalized chain. A third of the team: every committee member checks every transaction and
+/// vote itself, so a committee of all 20 made a run ten times slower for no effect on the
+/// navigation, and a stake-ranked committee is what Proof of Stake means here.
+pub const COMMITTEE: u32 = 7;
+/// A pair assists (two co-signed `Assist`s, from which alpha comes) when it shares at least
+/// this many claimed landmarks, as in the `large` scenario. With the paper's 1, nearly every
+/// pair of this dense team assists every loop: Assists were 93% of the transactions and their
+/// signatures most of a run's time.
+pub const ASSIST_MIN_COMMON: u32 = 3;
+/// Loops per run: enough for about 50 blocks at the paper's cadence (`STAKE_TARGET_BLOCK`).
+pub const LOOPS: u32 = 30;
 
 /// One cell of the sweep: a liar fraction, a planner and robust on or off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -86,6 +105,12 @@ pub struct RunStats {
     pub liar_stake: Vec<f64>,
     /// Finalized blocks.
     pub blocks: usize,
+    /// Routes that reached their goal past a false claim: the ledger's `Reached` outcome
+    /// cannot name the claimant, so its lie goes unpunished.
+    pub escaped: usize,
+    /// Failed routes whose contradicted claimant was honest (should be 0: honest claims are
+    /// judged as of when they were made).
+    pub honest_blamed: usize,
 }
 
 /// A cell's figures over all seeds.
@@ -105,6 +130,10 @@ pub struct CellResult {
     pub liar_stake_series: Vec<f64>,
     /// Mean blocks per run.
     pub blocks_mean: f64,
+    /// Share of tasks that reached past a false claim (unpunished lies), and failed tasks
+    /// that blamed an honest robot (see [`RunStats`]).
+    pub escaped_rate: f64,
+    pub honest_blamed: usize,
 }
 
 /// The experiment's team: see the module docs.
@@ -116,12 +145,15 @@ pub fn experiment_scenario(
     scenario.name = format!("liars-{liar_percent}");
     scenario.description =
         format!("navigation with {liar_percent}% liars (navchain experiment liars)");
-    scenario.loops = 30;
+    scenario.loops = LOOPS;
     scenario.world.landmarks = 40;
     for t in &mut scenario.robot_types {
         t.count *= 2;
     }
     scenario.events.clear();
+    scenario.ledger.block_txs = BLOCK_TXS;
+    scenario.ledger.committee = COMMITTEE;
+    scenario.ledger.assist_min_common = ASSIST_MIN_COMMON;
     scenario.ledger.penalty_contradicted = PENALTY;
     scenario.ledger.reward_helper = REWARD;
     scenario.output.plots = false;
@@ -153,7 +185,13 @@ pub fn experiment_scenario(
 
 /// Runs one (cell, seed).
 pub fn run_one(cell: Cell, seed: u64) -> Result<RunStats, SimError> {
-    let (scenario, source) = experiment_scenario(cell.liar_percent, seed)?;
+    run_loops(cell, seed, LOOPS)
+}
+
+/// Runs one (cell, seed) for `loops` loops (tests run short ones).
+pub fn run_loops(cell: Cell, seed: u64, loops: u32) -> Result<RunStats, SimError> {
+    let (mut scenario, source) = experiment_scenario(cell.liar_percent, seed)?;
+    scenario.loops = loops;
     let liars: Vec<usize> = scenario
         .byzantine
         .iter()
@@ -199,6 +237,19 @@ pub fn run_one(cell: Cell, seed: u64) -> Result<RunStats, SimError> {
         plan_us: hook.plan_us.clone(),
         liar_stake,
         blocks: result.blocks.len(),
+        escaped: hook
+            .tasks
+            .iter()
+            .filter(|t| t.reached && t.absent > 0)
+            .count(),
+        honest_blamed: hook
+            .tasks
+            .iter()
+            .filter(|t| {
+                t.contradicted
+                    .is_some_and(|c| !liars.contains(&(c as usize)))
+            })
+            .count(),
     })
 }
 
@@ -307,13 +358,15 @@ fn aggregate(cell: Cell, runs: &[RunStats]) -> CellResult {
             runs.iter().map(|r| r.blocks).sum::<usize>() as f64,
             runs.len(),
         ),
+        escaped_rate: ratio(runs.iter().map(|r| r.escaped).sum::<usize>() as f64, tasks),
+        honest_blamed: runs.iter().map(|r| r.honest_blamed).sum(),
     }
 }
 
 /// `liars.csv`: one row per cell.
 pub fn results_csv(results: &[CellResult]) -> String {
     let mut out = String::from(
-        "liar_percent,planner,robust,seeds,tasks,success_rate,hops_mean,distance_mean,plan_us_median,liar_stake_at_block_50,blocks_mean\n",
+        "liar_percent,planner,robust,seeds,tasks,success_rate,hops_mean,distance_mean,plan_us_median,liar_stake_at_block_50,blocks_mean,escaped_rate,honest_blamed\n",
     );
     for r in results {
         let stake = r
@@ -321,7 +374,7 @@ pub fn results_csv(results: &[CellResult]) -> String {
             .map_or_else(String::new, |v| format!("{v:.4}"));
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{:.4},{:.3},{:.2},{:.2},{},{:.1}",
+            "{},{},{},{},{},{:.4},{:.3},{:.2},{:.2},{},{:.1},{:.4},{}",
             r.cell.liar_percent,
             r.cell.planner.name(),
             r.cell.robust,
@@ -332,7 +385,9 @@ pub fn results_csv(results: &[CellResult]) -> String {
             r.distance_mean,
             r.plan_us_median,
             stake,
-            r.blocks_mean
+            r.blocks_mean,
+            r.escaped_rate,
+            r.honest_blamed
         );
     }
     out
@@ -365,7 +420,7 @@ pub fn results_markdown(results: &[CellResult]) -> String {
         .map(|r| ((r.cell.planner, r.cell.robust), r.success_rate))
         .collect();
     let mut out = String::from(
-        "| liars | planner | success | vs. honest | hops | distance | plan us | liars' stake at block 50 |\n|---|---|---|---|---|---|---|---|\n",
+        "| liars | planner | success | vs. honest | hops | distance | plan us | liars' stake at block 50 | reached past a lie |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let base = honest
@@ -382,7 +437,7 @@ pub fn results_markdown(results: &[CellResult]) -> String {
             .map_or_else(|| "-".to_string(), |v| format!("{:.1}%", 100.0 * v));
         let _ = writeln!(
             out,
-            "| {}% | {} | {:.1}% | {} | {:.2} | {:.1} | {:.1} | {} |",
+            "| {}% | {} | {:.1}% | {} | {:.2} | {:.1} | {:.1} | {} | {:.1}% |",
             r.cell.liar_percent,
             r.cell.label(),
             100.0 * r.success_rate,
@@ -390,7 +445,8 @@ pub fn results_markdown(results: &[CellResult]) -> String {
             r.hops_mean,
             r.distance_mean,
             r.plan_us_median,
-            stake
+            stake,
+            100.0 * r.escaped_rate
         );
     }
     out
@@ -443,6 +499,17 @@ pub fn write_outputs(results: &[CellResult], dir: &Path) -> Result<Vec<PathBuf>,
             }
         }
     }
+    let last_block = results
+        .iter()
+        .map(|r| r.liar_stake_series.len())
+        .max()
+        .unwrap_or(0)
+        .max(STAKE_TARGET_BLOCK) as f64;
+    stake = stake.line(
+        "target: 10% by block 50",
+        vec![(1.0, 10.0), (last_block, 10.0)],
+        false,
+    );
     written.extend(success.render(&dir.join("liars_success"))?);
     written.extend(stake.render(&dir.join("liars_stake"))?);
     Ok(written)
@@ -453,8 +520,9 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
-    // One run with 30% liars under pos: tasks happen, outcomes reach the ledger, and the liars
-    // lose stake by the ledger's rules (their share ends below its start).
+    // A short run (10 of the 30 loops) with 30% liars under pos: tasks happen, outcomes reach
+    // the ledger, the liars lose stake by the ledger's rules, and no failed route blames an
+    // honest robot (claims are judged as of when they were made, not where robots stand now).
     #[test]
     fn liars_lose_stake_under_pos() {
         let cell = Cell {
@@ -462,10 +530,11 @@ mod tests {
             planner: PlannerKind::Pos,
             robust: false,
         };
-        let stats = run_one(cell, 3).unwrap();
+        let stats = run_loops(cell, 3, 10).unwrap();
         assert!(stats.tasks > 0);
-        assert!(stats.reached <= stats.tasks);
+        assert!(stats.reached > 0 && stats.reached <= stats.tasks);
         assert!(stats.blocks > 0);
+        assert_eq!(stats.honest_blamed, 0);
         let last = *stats.liar_stake.last().unwrap();
         assert!(last < 1.0, "liars kept {last} of their stake");
     }

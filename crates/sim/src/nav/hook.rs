@@ -9,9 +9,14 @@
 //! whose claimed landmark was absent loses. With `drive` the navigator then follows the homed
 //! legs as its route, so the motion shows in the trajectories.
 //!
-//! The outcome is decided against the truth of the loop in which the route was planned (robots
-//! and landmarks do not move during one execution): a simplification that keeps a task's
-//! result independent of the motion model.
+//! Each claim on the route is judged against the truth *when it was made*: the ledger holds a
+//! robot's latest finalized `Observe`, made at the start of an earlier loop, and robots have
+//! moved since (random waypoints cross the world in a loop or two). Landmarks do not move, so a
+//! landmark an honest robot really saw is still where its view says; a liar's fake is not
+//! there. Judging against where the helpers stand *now* instead made honest helpers "absent"
+//! on most routes (and the ledger then penalized them for having moved): four in five tasks
+//! failed in an honest world. The navigator's goal is a landmark it neither sees now nor
+//! claims on the ledger, and that some other robot's finalized observation really saw.
 
 use std::time::Instant;
 
@@ -24,6 +29,7 @@ use crate::error::SimError;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::nav::exec::{ExecConfig, ExecResult, execute, truly_sees};
 use crate::nav::ledger_view::LedgerView;
+use crate::recognition::Seen;
 use crate::rng::{Purpose, stream};
 use crate::scenario::Behaviour;
 
@@ -74,6 +80,8 @@ pub struct TaskRecord {
     pub contradicted: Option<u32>,
     /// Helpers on the route that are liars.
     pub liars_on_route: usize,
+    /// False claims met on the way (a robust route may pass some and still arrive).
+    pub absent: u32,
 }
 
 /// The navigation hook. See the module docs.
@@ -84,6 +92,9 @@ pub struct NavHook {
     /// Wall-clock planning time per task, microseconds (not deterministic: not in the report).
     pub plan_us: Vec<f64>,
     planner: Planner,
+    /// Each loop's ground truth (what every robot really recognized), by loop index, to judge
+    /// the ledger's claims as of when they were made.
+    truth_by_loop: Vec<Vec<Vec<Seen>>>,
 }
 
 impl NavHook {
@@ -93,6 +104,7 @@ impl NavHook {
             tasks: Vec::new(),
             plan_us: Vec::new(),
             planner: Planner::default(),
+            truth_by_loop: Vec::new(),
         }
     }
 
@@ -106,7 +118,28 @@ impl NavHook {
         }
     }
 
-    fn pick_task(ctx: &LoopContext<'_>, task: u32) -> Option<(u32, u32)> {
+    /// What each robot really recognized when it made the observation the ledger holds for it
+    /// (empty for a robot with none on the ledger).
+    fn claim_time_truth(&self, ctx: &LoopContext<'_>) -> Vec<Vec<Seen>> {
+        let ticks_per_loop = u64::from(ctx.scenario.ticks_per_loop.max(1));
+        let state = ctx.state();
+        (0..ctx.team.len() as u32)
+            .map(|robot| {
+                state
+                    .observation(robot)
+                    .and_then(|o| self.truth_by_loop.get((o.tick / ticks_per_loop) as usize))
+                    .and_then(|truth| truth.get(robot as usize))
+                    .cloned()
+                    .unwrap_or_default()
+            })
+            .collect()
+    }
+
+    fn pick_task(
+        ctx: &LoopContext<'_>,
+        claim_truth: &[Vec<Seen>],
+        task: u32,
+    ) -> Option<(u32, u32)> {
         let n = ctx.team.len() as u32;
         let m = ctx.world.landmarks.len() as u32;
         if n < 2 || m == 0 {
@@ -133,8 +166,10 @@ impl NavHook {
                 continue;
             }
             let goal = rng.gen_range(0..m);
-            let someone_sees = (0..n).any(|r| r != navigator && truly_sees(truth, r, goal));
-            if !truly_sees(truth, navigator, goal) && someone_sees {
+            let someone_saw = (0..n).any(|r| r != navigator && truly_sees(claim_truth, r, goal));
+            let navigator_knows =
+                truly_sees(truth, navigator, goal) || truly_sees(claim_truth, navigator, goal);
+            if !navigator_knows && someone_saw {
                 return Some((navigator, goal));
             }
         }
@@ -196,8 +231,16 @@ impl LoopHook for NavHook {
         };
         let view = LedgerView::from_state(ctx.state()).map_err(bad)?;
         let (graph, inputs) = view.planning(self.config.rsc).map_err(bad)?;
+        let slot = ctx.loop_index as usize;
+        if self.truth_by_loop.len() <= slot {
+            self.truth_by_loop.resize(slot + 1, Vec::new());
+        }
+        if let Some(entry) = self.truth_by_loop.get_mut(slot) {
+            entry.clone_from(&ctx.view.truth);
+        }
+        let claim_truth = self.claim_time_truth(ctx);
         for task in 0..tasks {
-            let Some((navigator, goal)) = Self::pick_task(ctx, task) else {
+            let Some((navigator, goal)) = Self::pick_task(ctx, &claim_truth, task) else {
                 continue;
             };
             let clock = Instant::now();
@@ -225,6 +268,7 @@ impl LoopHook for NavHook {
                 failed_hop: None,
                 contradicted: None,
                 liars_on_route: 0,
+                absent: 0,
             };
             // A route longer than a NavOutcome may carry is treated as not found.
             let Some(chain) = chain.filter(|c| c.hops() <= MAX_CHAIN_LEN as usize) else {
@@ -246,7 +290,7 @@ impl LoopHook for NavHook {
             );
             let exec = execute(
                 &chain,
-                &ctx.view.truth,
+                &claim_truth,
                 &ctx.world.landmarks,
                 start,
                 self.config.exec,
@@ -255,6 +299,7 @@ impl LoopHook for NavHook {
             record.reached = exec.reached();
             record.hops = chain.hops();
             record.distance = exec.distance;
+            record.absent = exec.absent;
             record.liars_on_route = chain
                 .robots
                 .iter()
