@@ -59,3 +59,35 @@ fn seeded_faults_keep_safety_liveness_and_accountability() {
     assert!(reports.iter().any(|r| r.healed_at > 0));
     assert!(reports.iter().any(|r| r.loss_ppm > 250_000));
 }
+
+// On a network without loss or partitions every mock equivocator that sent conflicting
+// messages is detected by an honest node and slashed: what the lossy campaign cannot promise
+// (loss can hide one half of an equivocation from every honest node) holds here for all.
+#[test]
+fn lossless_campaign_detects_and_slashes_every_equivocation() {
+    let config = CampaignConfig {
+        loss_ppm_max: 0,
+        partitions: false,
+        ..CampaignConfig::default()
+    };
+    let (summary, reports) = campaign(seeds() / 5, &config);
+    assert!(
+        summary.failed.is_empty(),
+        "failed seeds: {:?}",
+        summary.failed
+    );
+    assert!(summary.offenders_equivocated > 0, "{summary:?}");
+    for report in &reports {
+        for offender in &report.offenders_equivocated {
+            assert!(
+                report.offenders_detected.contains(offender)
+                    && report.offenders_slashed.contains(offender),
+                "seed {}: equivocator {offender} detected {} slashed {}",
+                report.seed,
+                report.offenders_detected.contains(offender),
+                report.offenders_slashed.contains(offender)
+            );
+        }
+    }
+    assert_eq!(summary.offenders_undetected, 0, "{summary:?}");
+}

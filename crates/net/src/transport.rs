@@ -411,10 +411,8 @@ impl Transport {
             keys::consensus_direct_any(&self.team, &self.robot),
         ];
         let bytes_max = self.limits.consensus_bytes_max;
-        self.subscribe(Channel::Consensus, key_exprs, bytes_max, move |_, bytes| {
-            decode(bytes)
-        })
-        .await
+        self.subscribe_payload(Channel::Consensus, key_exprs, bytes_max, decode)
+            .await
     }
 
     /// Receives the team's transaction messages through `decode`.
@@ -425,10 +423,25 @@ impl Transport {
     {
         let key_exprs = vec![keys::tx_any(&self.team)];
         let bytes_max = self.limits.tx_bytes_max;
-        self.subscribe(Channel::Tx, key_exprs, bytes_max, move |_, bytes| {
-            decode(bytes)
-        })
-        .await
+        self.subscribe_payload(Channel::Tx, key_exprs, bytes_max, decode)
+            .await
+    }
+
+    /// [`Transport::subscribe`] with a decoder of the payload alone (the key expression it came
+    /// on does not matter to it).
+    async fn subscribe_payload<M, D>(
+        &self,
+        channel: Channel,
+        key_exprs: Vec<String>,
+        bytes_max: usize,
+        decode: D,
+    ) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
+        self.subscribe(channel, key_exprs, bytes_max, move |_, bytes| decode(bytes))
+            .await
     }
 
     /// Receives the other robots' telemetry, parsed and checked ([`Telemetry::from_json`]).

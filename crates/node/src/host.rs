@@ -56,6 +56,12 @@ pub const TX_DRAIN_MAX: usize = 1_024;
 pub const TIMERS_MAX: usize = 4_096;
 /// Sync results waiting for the engine.
 pub const SYNC_QUEUE_CAPACITY: usize = 4;
+/// Milliseconds every round timeout grows per 1000 transactions of the block at stake: about
+/// the time to check such a block when some of its transactions must be batch-verified (a block
+/// of transactions that came through the mempool is cheaper). Without it, blocks that take
+/// longer to check than the longest timeout (`timeout_max_ticks`) stall the chain in round
+/// changes. Debug builds check about ten times slower.
+pub const BLOCK_WORK_MS_PER_1000_TXS: u64 = if cfg!(debug_assertions) { 600 } else { 60 };
 /// Sync queries are sent at startup for this many sync periods, before peer heights are known.
 pub const STARTUP_SYNC_PERIODS: u32 = 6;
 
@@ -254,9 +260,13 @@ async fn serve(
         .await?;
     transport.declare_alive().await?;
 
-    let consensus_config = ConsensusConfig::default().with_cadence(&team.ledger);
-    let engine = Engine::new(LedgerApp::new(state), keypair, me, consensus_config);
     let tick_ms = config.timing.tick_ms;
+    let consensus_config = ConsensusConfig {
+        timeout_per_1000_txs_ticks: BLOCK_WORK_MS_PER_1000_TXS.div_ceil(tick_ms.max(1)),
+        ..ConsensusConfig::default()
+    }
+    .with_cadence(&team.ledger);
+    let engine = Engine::new(LedgerApp::new(state), keypair, me, consensus_config);
     let mut host = Host {
         team,
         team_hash,

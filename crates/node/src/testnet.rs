@@ -52,6 +52,8 @@ pub const ASSIST_PERCENT: u32 = 20;
 pub const ONLINE_WAIT_MS: u64 = 30_000;
 /// How long after feeding stops the nodes keep running, to finalize what is in flight.
 pub const DRAIN_MS: u64 = 2_000;
+/// Most transactions one run feeds (they are all signed before the clock starts).
+pub const MAX_FEED_TXS: u64 = 2_000_000;
 /// How long a node gets to stop after SIGTERM before it is killed.
 pub const STOP_WAIT_MS: u64 = 10_000;
 
@@ -464,38 +466,47 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
     let transport = runtime.block_on(Transport::open(feeder_config))?;
     runtime.block_on(wait_online(&transport, nodes));
     let mut world = World::new(options.seed, keys, team.genesis.landmark_count);
-    let mut submitted: HashMap<(u32, u64), u64> = HashMap::new();
+    let team_hash = team.hash();
+    // Every transaction of the run is generated, signed and encoded before the clock starts,
+    // so that the feeder's signing (each robot's own cost, not the ledger's) does not compete
+    // with the nodes for the CPU while throughput and finality are measured. The world moves
+    // one step per second of feeding, as if the robots signed on the way.
+    let total = (options.rate_tx_per_s as u128 * options.duration.as_millis() / 1000)
+        .min(u128::from(MAX_FEED_TXS)) as u64;
+    let mut feed: Vec<((u32, u64), Vec<u8>)> = Vec::with_capacity(total as usize);
+    for index in 0..total {
+        if index > 0 && index.is_multiple_of(options.rate_tx_per_s.max(1)) {
+            world.step();
+        }
+        let (author, nonce, tx) = world.next_tx();
+        let envelope = NetMessage {
+            team: team_hash,
+            message: Message::Tx(tx),
+        };
+        if let Ok(bytes) = envelope.encode() {
+            feed.push(((author, nonce), bytes));
+        }
+    }
+    let mut submitted: HashMap<(u32, u64), u64> = HashMap::with_capacity(feed.len());
     let mut kill_rng = ChaCha8Rng::seed_from_u64(options.seed ^ 0x6b696c6c);
     let mut kills = 0u64;
     let start = Instant::now();
     let start_ms = unix_ms();
     let mut next_kill = options.kill_every.map(|every| start + every);
-    let mut sent = 0u64;
+    let mut sent = 0usize;
     let mut slot = 0u64;
-    let team_hash = team.hash();
     while start.elapsed() < options.duration {
         slot += 1;
-        if slot.is_multiple_of(1000 / SLOT_MS) {
-            world.step();
-        }
-        let due = options.rate_tx_per_s.saturating_mul(slot * SLOT_MS) / 1000;
-        let mut batch = Vec::new();
-        while sent < due {
-            let (author, nonce, tx) = world.next_tx();
-            batch.push(NetMessage {
-                team: team_hash,
-                message: Message::Tx(tx),
-            });
-            submitted.insert((author, nonce), unix_ms());
-            sent += 1;
-        }
+        let due = (options.rate_tx_per_s.saturating_mul(slot * SLOT_MS) / 1000) as usize;
+        let due = due.min(feed.len());
+        let now_ms = unix_ms();
         runtime.block_on(async {
-            for envelope in batch {
-                if let Ok(bytes) = envelope.encode() {
-                    let _ = transport.publish_tx(bytes).await;
-                }
+            for (key, bytes) in &mut feed[sent.min(due)..due] {
+                submitted.insert(*key, now_ms);
+                let _ = transport.publish_tx(std::mem::take(bytes)).await;
             }
         });
+        sent = sent.max(due);
         if let (Some(at), Some(every)) = (next_kill, options.kill_every)
             && Instant::now() >= at
         {

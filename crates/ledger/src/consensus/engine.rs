@@ -55,8 +55,13 @@ pub struct ConsensusConfig {
     /// Each round adds this to every timeout, so that rounds get long enough once the network
     /// is timely again (partial synchrony).
     pub timeout_increase_ticks: u64,
-    /// No timeout grows past this many ticks.
+    /// No timeout grows past this many ticks (by rounds; the work allowance below comes on top).
     pub timeout_max_ticks: u64,
+    /// Each timeout also waits this many ticks per 1000 transactions of the block at stake (the
+    /// largest block seen at the height, or what the leader will take from the mempool), so that
+    /// a round is never shorter than checking its block: without it, a node whose blocks take
+    /// longer to validate than `timeout_max_ticks` changes rounds forever. 0 turns it off.
+    pub timeout_per_1000_txs_ticks: u64,
     /// Period of the rebroadcast of our own messages and the gossip of the round's votes.
     pub rebroadcast_ticks: u64,
     /// Least ticks between two sync requests, or two sync answers to one peer.
@@ -75,6 +80,7 @@ impl Default for ConsensusConfig {
             timeout_precommit_ticks: 4,
             timeout_increase_ticks: 2,
             timeout_max_ticks: 60,
+            timeout_per_1000_txs_ticks: 0,
             rebroadcast_ticks: 3,
             sync_retry_ticks: 4,
             block_max_txs: 1_000,
@@ -95,6 +101,13 @@ impl ConsensusConfig {
         base.saturating_add(self.timeout_increase_ticks.saturating_mul(u64::from(round)))
             .min(self.timeout_max_ticks.max(base))
             .max(1)
+    }
+
+    /// The allowance for checking a block of `txs` transactions (rounded up).
+    fn work(&self, txs: usize) -> u64 {
+        self.timeout_per_1000_txs_ticks
+            .saturating_mul(txs as u64)
+            .div_ceil(1000)
     }
 }
 
@@ -424,7 +437,11 @@ impl<A: App> Engine<A> {
             return;
         }
         let wait = self.cadence_wait();
-        let propose_timeout = self.config.grow(self.config.timeout_propose_ticks, round);
+        let pending = self.app.pending_txs().min(self.config.block_max_txs);
+        let propose_timeout = self
+            .config
+            .grow(self.config.timeout_propose_ticks, round)
+            .saturating_add(self.config.work(pending.max(self.largest_block_txs())));
         if self.leader(round) == Some(self.me) {
             if round == 0 && wait > 0 {
                 self.set_timer(TimerKind::Cadence, wait, out);
@@ -437,6 +454,15 @@ impl<A: App> Engine<A> {
             propose_timeout.saturating_add(extra),
             out,
         );
+    }
+
+    /// Transactions in the largest block seen at this height (the work a round may have to do).
+    fn largest_block_txs(&self) -> usize {
+        self.blocks
+            .values()
+            .map(|entry| entry.block.txs.len())
+            .max()
+            .unwrap_or(0)
     }
 
     /// Ticks the leader of round 0 still waits for the block cadence (0 when it may propose).
@@ -837,7 +863,10 @@ impl<A: App> Engine<A> {
             && is_quorum(self.votes.power_any(round, VoteKind::Prevote), total)
             && self.once.insert((round, Once::PrevoteTimer))
         {
-            let ticks = self.config.grow(self.config.timeout_prevote_ticks, round);
+            let ticks = self
+                .config
+                .grow(self.config.timeout_prevote_ticks, round)
+                .saturating_add(self.config.work(self.largest_block_txs()));
             self.set_timer(TimerKind::Prevote, ticks, out);
         }
         if self.step >= Step::Prevote && self.rule_polka(round, total, out) {
@@ -855,7 +884,10 @@ impl<A: App> Engine<A> {
         if is_quorum(self.votes.power_any(round, VoteKind::Precommit), total)
             && self.once.insert((round, Once::PrecommitTimer))
         {
-            let ticks = self.config.grow(self.config.timeout_precommit_ticks, round);
+            let ticks = self
+                .config
+                .grow(self.config.timeout_precommit_ticks, round)
+                .saturating_add(self.config.work(self.largest_block_txs()));
             self.set_timer(TimerKind::Precommit, ticks, out);
         }
         false

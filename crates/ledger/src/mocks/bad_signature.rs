@@ -1,18 +1,32 @@
 //! A node whose proposals and votes all carry broken signatures.
 
-use crate::consensus::{Effect, Engine, Input, LedgerApp};
+use crate::consensus::{Effect, Engine, LedgerApp};
 use crate::messages::Message;
-use crate::simnet::Node;
+use crate::mocks::{Rewrite, Rewriting};
 
 /// Runs an honest engine and flips one bit of the signature of every proposal, vote and gossip
 /// entry it sends; honest nodes must drop them all.
-pub struct BadSignature {
-    engine: Engine<LedgerApp>,
-}
+pub type BadSignature = Rewriting<CorruptSignatures>;
 
-impl BadSignature {
-    pub fn new(engine: Engine<LedgerApp>) -> BadSignature {
-        BadSignature { engine }
+/// The rewriting of [`BadSignature`].
+#[derive(Debug, Default)]
+pub struct CorruptSignatures;
+
+impl Rewrite for CorruptSignatures {
+    const NAME: &'static str = "bad-signature";
+
+    fn rewrite(&mut self, _engine: &Engine<LedgerApp>, effects: Vec<Effect>) -> Vec<Effect> {
+        effects
+            .into_iter()
+            .map(|effect| match effect {
+                Effect::Broadcast(message) => Effect::Broadcast(corrupt(message)),
+                Effect::Send { to, message } => Effect::Send {
+                    to,
+                    message: corrupt(message),
+                },
+                other => other,
+            })
+            .collect()
     }
 }
 
@@ -36,45 +50,5 @@ fn corrupt(message: Message) -> Message {
             Message::Gossip(g)
         }
         other => other,
-    }
-}
-
-fn rewrite(effects: Vec<Effect>) -> Vec<Effect> {
-    effects
-        .into_iter()
-        .map(|effect| match effect {
-            Effect::Broadcast(message) => Effect::Broadcast(corrupt(message)),
-            Effect::Send { to, message } => Effect::Send {
-                to,
-                message: corrupt(message),
-            },
-            other => other,
-        })
-        .collect()
-}
-
-impl Node for BadSignature {
-    fn start(&mut self, now: u64) -> Vec<Effect> {
-        rewrite(self.engine.start(now))
-    }
-
-    fn handle(&mut self, input: Input) -> Vec<Effect> {
-        rewrite(self.engine.handle(input))
-    }
-
-    fn engine(&self) -> &Engine<LedgerApp> {
-        &self.engine
-    }
-
-    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
-        &mut self.engine
-    }
-
-    fn is_honest(&self) -> bool {
-        false
-    }
-
-    fn behaviour(&self) -> &'static str {
-        "bad-signature"
     }
 }

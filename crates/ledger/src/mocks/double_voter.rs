@@ -1,30 +1,28 @@
 //! A committee member that signs two different votes for one (height, round, kind).
 
-use crate::consensus::{Effect, Engine, Input, LedgerApp};
+use crate::consensus::{Effect, Engine, LedgerApp};
 use crate::crypto::Hash;
 use crate::messages::{Message, Vote};
-use crate::mocks::split_send;
-use crate::simnet::Node;
+use crate::mocks::{Rewrite, Rewriting, split_send};
 
 /// Runs an honest engine, but each of its own votes goes out twice: the real one to one half of
 /// the committee, and a conflicting one (nil for a block, a made-up block for nil) to the other.
-pub struct DoubleVoter {
-    engine: Engine<LedgerApp>,
+pub type DoubleVoter = Rewriting<DoubleVote>;
+
+/// The rewriting of [`DoubleVoter`]; counts the conflicting pairs sent.
+#[derive(Debug, Default)]
+pub struct DoubleVote {
     sent: u64,
 }
 
-impl DoubleVoter {
-    pub fn new(engine: Engine<LedgerApp>) -> DoubleVoter {
-        DoubleVoter { engine, sent: 0 }
-    }
+impl Rewrite for DoubleVote {
+    const NAME: &'static str = "double-voter";
 
-    fn rewrite(&mut self, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, engine: &Engine<LedgerApp>, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {
-                Effect::Broadcast(Message::Vote(signed))
-                    if signed.vote.voter == self.engine.id() =>
-                {
+                Effect::Broadcast(Message::Vote(signed)) if signed.vote.voter == engine.id() => {
                     let block = match signed.vote.block {
                         Some(_) => None,
                         None => Some(Hash::of(&signed.vote.round.to_le_bytes())),
@@ -33,10 +31,10 @@ impl DoubleVoter {
                         block,
                         ..signed.vote
                     }
-                    .sign(self.engine.keypair());
+                    .sign(engine.keypair());
                     self.sent += 1;
                     split_send(
-                        &self.engine,
+                        engine,
                         Message::Vote(signed),
                         Message::Vote(other),
                         &mut out,
@@ -47,36 +45,8 @@ impl DoubleVoter {
         }
         out
     }
-}
-
-impl Node for DoubleVoter {
-    fn start(&mut self, now: u64) -> Vec<Effect> {
-        let effects = self.engine.start(now);
-        self.rewrite(effects)
-    }
-
-    fn handle(&mut self, input: Input) -> Vec<Effect> {
-        let effects = self.engine.handle(input);
-        self.rewrite(effects)
-    }
-
-    fn engine(&self) -> &Engine<LedgerApp> {
-        &self.engine
-    }
-
-    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
-        &mut self.engine
-    }
-
-    fn is_honest(&self) -> bool {
-        false
-    }
 
     fn equivocations_sent(&self) -> u64 {
         self.sent
-    }
-
-    fn behaviour(&self) -> &'static str {
-        "double-voter"
     }
 }

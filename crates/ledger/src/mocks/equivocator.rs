@@ -1,32 +1,32 @@
 //! A leader that signs two different blocks for one (height, round).
 
-use crate::consensus::{Effect, Engine, Input, LedgerApp};
+use crate::consensus::{Effect, Engine, LedgerApp};
 use crate::messages::{Message, Proposal};
-use crate::mocks::split_send;
-use crate::simnet::Node;
+use crate::mocks::{Rewrite, Rewriting, split_send};
 
 /// Runs an honest engine, but each of its own proposals goes out twice: the real block to one
 /// half of the committee, and a second valid block (same height, one tick later) to the other.
-pub struct Equivocator {
-    engine: Engine<LedgerApp>,
+pub type Equivocator = Rewriting<Equivocate>;
+
+/// The rewriting of [`Equivocator`]; counts the conflicting pairs sent.
+#[derive(Debug, Default)]
+pub struct Equivocate {
     sent: u64,
 }
 
-impl Equivocator {
-    pub fn new(engine: Engine<LedgerApp>) -> Equivocator {
-        Equivocator { engine, sent: 0 }
-    }
+impl Rewrite for Equivocate {
+    const NAME: &'static str = "equivocator";
 
-    fn rewrite(&mut self, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, engine: &Engine<LedgerApp>, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {
                 Effect::Broadcast(Message::Proposal(signed))
-                    if signed.proposal.proposer == self.engine.id() =>
+                    if signed.proposal.proposer == engine.id() =>
                 {
                     let p = &signed.proposal;
                     let header = &p.block.header;
-                    let other = self.engine.app().state().propose_block(
+                    let other = engine.app().state().propose_block(
                         header.round,
                         header.proposer,
                         header.timestamp.saturating_add(1),
@@ -36,10 +36,10 @@ impl Equivocator {
                         block: other,
                         ..p.clone()
                     }
-                    .sign(self.engine.keypair());
+                    .sign(engine.keypair());
                     self.sent += 1;
                     split_send(
-                        &self.engine,
+                        engine,
                         Message::Proposal(signed),
                         Message::Proposal(twin),
                         &mut out,
@@ -50,36 +50,8 @@ impl Equivocator {
         }
         out
     }
-}
-
-impl Node for Equivocator {
-    fn start(&mut self, now: u64) -> Vec<Effect> {
-        let effects = self.engine.start(now);
-        self.rewrite(effects)
-    }
-
-    fn handle(&mut self, input: Input) -> Vec<Effect> {
-        let effects = self.engine.handle(input);
-        self.rewrite(effects)
-    }
-
-    fn engine(&self) -> &Engine<LedgerApp> {
-        &self.engine
-    }
-
-    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
-        &mut self.engine
-    }
-
-    fn is_honest(&self) -> bool {
-        false
-    }
 
     fn equivocations_sent(&self) -> u64 {
         self.sent
-    }
-
-    fn behaviour(&self) -> &'static str {
-        "equivocator"
     }
 }

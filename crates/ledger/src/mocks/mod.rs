@@ -20,7 +20,7 @@ pub mod silent;
 pub mod twins;
 pub mod withholder;
 
-use crate::consensus::{Effect, Engine, LedgerApp};
+use crate::consensus::{Effect, Engine, Input, LedgerApp};
 use crate::messages::{Message, RobotId};
 use crate::simnet::Node;
 
@@ -31,6 +31,66 @@ pub use replayer::Replayer;
 pub use silent::Silent;
 pub use twins::Twin;
 pub use withholder::Withholder;
+
+/// What a message-rewriting mock does to the effects of the honest engine it wraps.
+pub trait Rewrite: Default {
+    /// The behaviour's name in reports.
+    const NAME: &'static str;
+    /// The effects that actually go out, given what the honest engine asked for.
+    fn rewrite(&mut self, engine: &Engine<LedgerApp>, effects: Vec<Effect>) -> Vec<Effect>;
+    /// Conflicting pairs of signed messages sent so far.
+    fn equivocations_sent(&self) -> u64 {
+        0
+    }
+}
+
+/// A Byzantine node: an honest engine whose every batch of effects (from `start` and from each
+/// input) is passed through `R` before the host sees it. Never honest.
+pub struct Rewriting<R: Rewrite> {
+    engine: Engine<LedgerApp>,
+    rewriter: R,
+}
+
+impl<R: Rewrite> Rewriting<R> {
+    pub fn new(engine: Engine<LedgerApp>) -> Rewriting<R> {
+        Rewriting {
+            engine,
+            rewriter: R::default(),
+        }
+    }
+}
+
+impl<R: Rewrite> Node for Rewriting<R> {
+    fn start(&mut self, now: u64) -> Vec<Effect> {
+        let effects = self.engine.start(now);
+        self.rewriter.rewrite(&self.engine, effects)
+    }
+
+    fn handle(&mut self, input: Input) -> Vec<Effect> {
+        let effects = self.engine.handle(input);
+        self.rewriter.rewrite(&self.engine, effects)
+    }
+
+    fn engine(&self) -> &Engine<LedgerApp> {
+        &self.engine
+    }
+
+    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
+        &mut self.engine
+    }
+
+    fn is_honest(&self) -> bool {
+        false
+    }
+
+    fn equivocations_sent(&self) -> u64 {
+        self.rewriter.equivocations_sent()
+    }
+
+    fn behaviour(&self) -> &'static str {
+        R::NAME
+    }
+}
 
 /// The committee without `me`, split in two halves by position.
 pub(crate) fn halves(engine: &Engine<LedgerApp>) -> (Vec<RobotId>, Vec<RobotId>) {

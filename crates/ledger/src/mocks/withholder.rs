@@ -1,22 +1,22 @@
 //! A committee member that proposes but keeps its votes to itself.
 
-use crate::consensus::{Effect, Engine, Input, LedgerApp};
+use crate::consensus::{Effect, Engine, LedgerApp};
 use crate::messages::Message;
-use crate::simnet::Node;
+use crate::mocks::{Rewrite, Rewriting};
 
 /// Runs an honest engine and drops every vote it would send (also from its gossip bundles), so
 /// its power is missing from every quorum.
-pub struct Withholder {
-    engine: Engine<LedgerApp>,
-}
+pub type Withholder = Rewriting<Withhold>;
 
-impl Withholder {
-    pub fn new(engine: Engine<LedgerApp>) -> Withholder {
-        Withholder { engine }
-    }
+/// The rewriting of [`Withholder`].
+#[derive(Debug, Default)]
+pub struct Withhold;
 
-    fn rewrite(&self, effects: Vec<Effect>) -> Vec<Effect> {
-        let me = self.engine.id();
+impl Rewrite for Withhold {
+    const NAME: &'static str = "withholder";
+
+    fn rewrite(&mut self, engine: &Engine<LedgerApp>, effects: Vec<Effect>) -> Vec<Effect> {
+        let me = engine.id();
         effects
             .into_iter()
             .filter_map(|effect| match effect {
@@ -34,33 +34,5 @@ impl Withholder {
                 other => Some(other),
             })
             .collect()
-    }
-}
-
-impl Node for Withholder {
-    fn start(&mut self, now: u64) -> Vec<Effect> {
-        let effects = self.engine.start(now);
-        self.rewrite(effects)
-    }
-
-    fn handle(&mut self, input: Input) -> Vec<Effect> {
-        let effects = self.engine.handle(input);
-        self.rewrite(effects)
-    }
-
-    fn engine(&self) -> &Engine<LedgerApp> {
-        &self.engine
-    }
-
-    fn engine_mut(&mut self) -> &mut Engine<LedgerApp> {
-        &mut self.engine
-    }
-
-    fn is_honest(&self) -> bool {
-        false
-    }
-
-    fn behaviour(&self) -> &'static str {
-        "withholder"
     }
 }
