@@ -20,10 +20,11 @@ use navchain_ledger::mocks;
 use navchain_ledger::simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
-    Assist, MAX_ASSIST_LANDMARKS, MAX_RECOGNITIONS, NavOutcome, Observe, Recognition, Transaction,
-    TxBody,
+    Assist, MAX_ASSIST_LANDMARKS, MAX_RECOGNITIONS, NavOutcome, Observe, Recognition, SignedTx,
+    Transaction, TxBody,
 };
 use rand::RngCore;
+use rayon::prelude::*;
 
 use crate::error::SimError;
 use crate::recognition::{QUALITY_UNITS, Seen};
@@ -196,75 +197,95 @@ impl LedgerHost {
 
     /// Robot `robot` observes `recognitions` at `tick`.
     pub fn submit_observe(&mut self, robot: u32, tick: u64, recognitions: &[Seen]) {
-        let recognitions = recognitions
-            .iter()
-            .take(MAX_RECOGNITIONS as usize)
-            .map(|&(landmark, quality)| Recognition {
-                landmark,
-                quality: Quality((quality * QUALITY_UNITS).round() as u16),
+        self.submit_many(vec![(robot, observe_body(robot, tick, recognitions))]);
+    }
+
+    /// Every `(robot, recognitions)` observes at `tick`: one batch, signed in parallel.
+    pub fn submit_observes<'a>(
+        &mut self,
+        tick: u64,
+        observes: impl IntoIterator<Item = (u32, &'a [Seen])>,
+    ) -> u32 {
+        let batch: Vec<(u32, TxBody)> = observes
+            .into_iter()
+            .map(|(robot, recognitions)| (robot, observe_body(robot, tick, recognitions)))
+            .collect();
+        let count = batch.len() as u32;
+        self.submit_many(batch);
+        count
+    }
+
+    /// Every `(helper, helped, landmarks)` assists at `tick`: one batch, signed in parallel.
+    pub fn submit_assists<'a>(
+        &mut self,
+        tick: u64,
+        assists: impl IntoIterator<Item = (u32, u32, &'a [u32])>,
+    ) -> u32 {
+        let batch: Vec<(u32, TxBody)> = assists
+            .into_iter()
+            .filter_map(|(helper, helped, landmarks)| {
+                assist_body(helper, helped, tick, landmarks).map(|body| (helper, body))
             })
             .collect();
-        let body = TxBody::Observe(Observe {
-            robot,
-            tick,
-            recognitions,
-        });
-        self.submit(robot, body);
+        let count = batch.len() as u32;
+        self.submit_many(batch);
+        count
     }
 
     /// `helper` shares its view of the common `landmarks` with `helped`; both sign.
     pub fn submit_assist(&mut self, helper: u32, helped: u32, tick: u64, landmarks: &[u32]) {
-        let landmarks: Vec<u32> = landmarks
-            .iter()
-            .copied()
-            .take(MAX_ASSIST_LANDMARKS as usize)
-            .collect();
-        if landmarks.is_empty() {
-            return;
+        if let Some(body) = assist_body(helper, helped, tick, landmarks) {
+            self.submit_many(vec![(helper, body)]);
         }
-        let body = TxBody::Assist(Assist {
-            helper,
-            helped,
-            landmarks,
-            tick,
-        });
-        self.submit(helper, body);
     }
 
     /// A navigation outcome, signed by its navigator (for the navigation module).
     pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) {
         let robot = outcome.robot;
-        self.submit(robot, TxBody::NavOutcome(outcome));
+        self.submit_many(vec![(robot, TxBody::NavOutcome(outcome))]);
     }
 
-    /// Sign `body` as `author` (and the helped robot for an Assist) and hand it to the
-    /// author's node.
-    fn submit(&mut self, author: u32, body: TxBody) {
-        let index = author as usize;
-        let (Some(key), Some(next)) = (self.keys.get(index), self.nonces.get(index).copied())
-        else {
-            return;
-        };
-        // Our own count, not the engine's: an engine may file `Evidence` under this robot's
-        // nonce; then one of the two transactions with that nonce applies and the other goes
-        // stale, and the sequence goes on. Following the engine's count instead would queue
-        // behind an `Evidence` that may never apply (a duplicate of another reporter's), a
-        // hole no later transaction of this robot could pass. Never below the chain's nonce:
-        // when an `Evidence` took a nonce, the chain is one ahead of our count, and a count
-        // left behind would make every later transaction of the robot stale.
-        let nonce = next.max(self.net.follower_state().next_nonce(author));
-        let tx = Transaction { nonce, body };
-        let cosigner = match &tx.body {
-            TxBody::Assist(assist) => self.keys.get(assist.helped as usize),
-            _ => None,
-        };
-        let signed = tx.sign(key, cosigner);
-        if let Some(slot) = self.nonces.get_mut(index) {
+    /// Sign each `(author, body)` as its author (and the helped robot for an Assist) and hand
+    /// it to the author's node, in order. Nonces are given out in order first; the signing,
+    /// the costly part with 10,000 robots, runs in parallel. Ed25519 signatures are
+    /// deterministic, so the transactions are exactly those of signing one by one.
+    fn submit_many(&mut self, batch: Vec<(u32, TxBody)>) {
+        let chain = self.net.follower_state();
+        let mut unsigned = Vec::with_capacity(batch.len());
+        for (author, body) in batch {
+            let index = author as usize;
+            let Some(slot) = self.nonces.get_mut(index) else {
+                continue;
+            };
+            // Our own count, not the engine's: an engine may file `Evidence` under this
+            // robot's nonce; then one of the two transactions with that nonce applies and the
+            // other goes stale, and the sequence goes on. Following the engine's count instead
+            // would queue behind an `Evidence` that may never apply (a duplicate of another
+            // reporter's), a hole no later transaction of this robot could pass. Never below
+            // the chain's nonce: when an `Evidence` took a nonce, the chain is one ahead of our
+            // count, and a count left behind would make every later transaction stale.
+            let nonce = (*slot).max(chain.next_nonce(author));
             *slot = nonce + 1;
+            unsigned.push((author, Transaction { nonce, body }));
         }
-        self.submitted.insert(signed.id());
-        self.in_flight.insert(signed.id(), (author, nonce));
-        self.net.submit(index, signed);
+        let keys = &self.keys;
+        let signed: Vec<(u32, SignedTx)> = unsigned
+            .into_par_iter()
+            .filter_map(|(author, tx)| {
+                let key = keys.get(author as usize)?;
+                let cosigner = match &tx.body {
+                    TxBody::Assist(assist) => keys.get(assist.helped as usize),
+                    _ => None,
+                };
+                Some((author, tx.sign(key, cosigner)))
+            })
+            .collect();
+        for (author, tx) in signed {
+            let id = tx.id();
+            self.submitted.insert(id);
+            self.in_flight.insert(id, (author, tx.tx.nonce));
+            self.net.submit(author as usize, tx);
+        }
     }
 
     /// Run the network through `tick` (inclusive).
@@ -376,4 +397,36 @@ impl LedgerHost {
             heights.iter().copied().max().unwrap_or(0),
         )
     }
+}
+
+/// An `Observe` of `recognitions` (at most the ledger's bound), qualities in fixed point.
+fn observe_body(robot: u32, tick: u64, recognitions: &[Seen]) -> TxBody {
+    let recognitions = recognitions
+        .iter()
+        .take(MAX_RECOGNITIONS as usize)
+        .map(|&(landmark, quality)| Recognition {
+            landmark,
+            quality: Quality((quality * QUALITY_UNITS).round() as u16),
+        })
+        .collect();
+    TxBody::Observe(Observe {
+        robot,
+        tick,
+        recognitions,
+    })
+}
+
+/// An `Assist` over the common `landmarks` (at most the ledger's bound); none without any.
+fn assist_body(helper: u32, helped: u32, tick: u64, landmarks: &[u32]) -> Option<TxBody> {
+    let landmarks: Vec<u32> = landmarks
+        .iter()
+        .copied()
+        .take(MAX_ASSIST_LANDMARKS as usize)
+        .collect();
+    (!landmarks.is_empty()).then_some(TxBody::Assist(Assist {
+        helper,
+        helped,
+        landmarks,
+        tick,
+    }))
 }

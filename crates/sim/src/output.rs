@@ -44,6 +44,7 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
         "recognition": t.recognition.as_secs_f64(),
         "scoring": t.scoring.as_secs_f64(),
         "ledger": t.ledger.as_secs_f64(),
+        "signing": t.signing.as_secs_f64(),
         "hooks": t.hooks.as_secs_f64(),
         "plots": plots.as_secs_f64(),
         "io": io.as_secs_f64(),

@@ -93,6 +93,8 @@ pub struct Timings {
     pub recognition: Duration,
     pub scoring: Duration,
     pub ledger: Duration,
+    /// Signing the robots' `Observe`s and `Assist`s (the robots' own work, not the ledger's).
+    pub signing: Duration,
     pub hooks: Duration,
 }
 
@@ -177,20 +179,21 @@ pub fn run(
             .map(|r| r.behaviour != Some(Behaviour::Silent) && !events.offline(loop_index, r.id))
             .collect();
         let clock = Instant::now();
-        let mut observes = 0;
-        for (robot, claim) in view.claimed.iter().enumerate() {
-            if active.get(robot).copied().unwrap_or(false) {
-                ledger.submit_observe(robot as u32, tick0, claim);
-                observes += 1;
-            }
-        }
-        timings.ledger += clock.elapsed();
+        let observes = ledger.submit_observes(
+            tick0,
+            view.claimed
+                .iter()
+                .enumerate()
+                .filter(|(robot, _)| active.get(*robot).copied().unwrap_or(false))
+                .map(|(robot, claim)| (robot as u32, claim.as_slice())),
+        );
+        timings.signing += clock.elapsed();
 
         let mut assists = 0;
         for step in 0..ticks_per_loop {
             let tick = tick0 + step;
-            let clock = Instant::now();
             if step == 1 || ticks_per_loop == 1 {
+                let clock = Instant::now();
                 assists = submit_assists(
                     &mut ledger,
                     &pairs,
@@ -198,7 +201,9 @@ pub fn run(
                     scenario.ledger.assist_min_common,
                     tick,
                 );
+                timings.signing += clock.elapsed();
             }
+            let clock = Instant::now();
             ledger.run_until(tick);
             timings.ledger += clock.elapsed();
             let clock = Instant::now();
@@ -278,18 +283,21 @@ fn submit_assists(
     min_common: u32,
     tick: u64,
 ) -> u32 {
-    let mut count = 0;
-    for pair in pairs {
-        let both_active = active.get(pair.a as usize).copied().unwrap_or(false)
-            && active.get(pair.b as usize).copied().unwrap_or(false);
-        if !both_active || (pair.landmarks.len() as u32) < min_common.max(1) {
-            continue;
-        }
-        ledger.submit_assist(pair.b, pair.a, tick, &pair.landmarks);
-        ledger.submit_assist(pair.a, pair.b, tick, &pair.landmarks);
-        count += 2;
-    }
-    count
+    let is_active = |robot: u32| active.get(robot as usize).copied().unwrap_or(false);
+    let assists = pairs
+        .iter()
+        .filter(|pair| {
+            is_active(pair.a)
+                && is_active(pair.b)
+                && pair.landmarks.len() as u32 >= min_common.max(1)
+        })
+        .flat_map(|pair| {
+            [
+                (pair.b, pair.a, pair.landmarks.as_slice()),
+                (pair.a, pair.b, pair.landmarks.as_slice()),
+            ]
+        });
+    ledger.submit_assists(tick, assists)
 }
 
 /// Pairs (a < b) that claim at least `min_common` (>= 1) common landmarks, by an inverted index

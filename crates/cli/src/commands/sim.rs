@@ -93,10 +93,11 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             report.safety_violations, report.honest_chains_agree
         );
         println!(
-            "time: setup {:.2}s, recognition {:.2}s, scoring {:.2}s, ledger {:.2}s, hooks {:.2}s, plots {:.2}s, other I/O {:.2}s, total {:.2}s",
+            "time: setup {:.2}s, recognition {:.2}s, scoring {:.2}s, signing {:.2}s, ledger {:.2}s, hooks {:.2}s, plots {:.2}s, other I/O {:.2}s, total {:.2}s",
             t.setup.as_secs_f64(),
             t.recognition.as_secs_f64(),
             t.scoring.as_secs_f64(),
+            t.signing.as_secs_f64(),
             t.ledger.as_secs_f64(),
             t.hooks.as_secs_f64(),
             written.plots.as_secs_f64(),
@@ -111,5 +112,8 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
         println!();
         print!("{}", report.comparison_table());
     }
+    // The process ends here: freeing a large run (a mempool and a state per engine) one
+    // allocation at a time took seconds at 10,000 robots, and the OS takes it back at once.
+    std::mem::forget(result);
     Ok(())
 }
