@@ -5,12 +5,10 @@
 
 mod node_support;
 
-use std::process::Command;
-
 use navchain_ledger::crypto::Hash;
 use navchain_node::host::parse_finalized_line;
 use navchain_store::Store;
-use node_support::navchain;
+use node_support::run_testnet;
 
 // Node 0 of a 4-node testnet under load is SIGKILLed at least 20 times at random points; every
 // (height, hash) it ever logged as final is in its store afterwards, the store verifies on open,
@@ -18,10 +16,9 @@ use node_support::navchain;
 #[test]
 fn sigkill_loses_no_reported_block() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("tn");
-    let output = Command::new(navchain())
-        .args([
-            "testnet",
+    let run = run_testnet(
+        dir.path(),
+        &[
             "--nodes",
             "4",
             "--duration",
@@ -32,19 +29,9 @@ fn sigkill_loses_no_reported_block() {
             "1",
             "--kill-node",
             "0",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "testnet failed: {stdout} {}",
-        String::from_utf8_lossy(&output.stderr)
+        ],
     );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("testnet.json")).unwrap()).unwrap();
+    let (out, report) = (&run.out, &run.report);
     assert!(report["kills"].as_u64().unwrap() >= 20, "{report}");
     assert_eq!(report["chains_agree"], true, "{report}");
 

@@ -7,37 +7,19 @@ mod node_support;
 
 use std::process::Command;
 
-use node_support::navchain;
+use node_support::{navchain, run_testnet};
 
 // A 4-node testnet fed transactions finalizes blocks on every node, the chains agree, and the
 // report carries throughput and finality figures.
 #[test]
 fn four_node_testnet_finalizes_and_agrees() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("tn");
-    let output = Command::new(navchain())
-        .args([
-            "testnet",
-            "--nodes",
-            "4",
-            "--duration",
-            "8",
-            "--rate",
-            "500",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(
-        output.status.success(),
-        "testnet failed: {stdout} {}",
-        String::from_utf8_lossy(&output.stderr)
+    let run = run_testnet(
+        dir.path(),
+        &["--nodes", "4", "--duration", "8", "--rate", "500"],
     );
+    let (stdout, report) = (&run.stdout, &run.report);
     assert!(stdout.contains("chains agree: true"), "{stdout}");
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("testnet.json")).unwrap()).unwrap();
     assert_eq!(report["nodes"], 4);
     assert_eq!(report["chains_agree"], true);
     let heights: Vec<u64> = report["finalized_height"]

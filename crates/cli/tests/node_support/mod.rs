@@ -16,6 +16,39 @@ pub fn navchain() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_navchain"))
 }
 
+/// A finished `navchain testnet` run: its stdout, its output directory and `testnet.json`.
+pub struct TestnetRun {
+    pub stdout: String,
+    pub out: PathBuf,
+    pub report: serde_json::Value,
+}
+
+/// Runs `navchain testnet <args> --out <dir>/tn`, asserts that it succeeded, and reads its
+/// report.
+pub fn run_testnet(dir: &Path, args: &[&str]) -> TestnetRun {
+    let out = dir.join("tn");
+    let output = Command::new(navchain())
+        .arg("testnet")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&output.stdout).to_string();
+    assert!(
+        output.status.success(),
+        "testnet failed: {stdout} {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report =
+        serde_json::from_str(&std::fs::read_to_string(out.join("testnet.json")).unwrap()).unwrap();
+    TestnetRun {
+        stdout,
+        out,
+        report,
+    }
+}
+
 /// A team of `nodes` set up in `dir` (keys, genesis, configs on free loopback ports).
 pub struct Team {
     pub dir: PathBuf,
