@@ -171,6 +171,19 @@ pub fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f6
 impl Figure for LineChart {
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let (x0, x1, y0, y1) = bounds(self.series.iter().flat_map(|s| s.points.iter()));
+        // Block heights and robot ids are whole numbers: label them "5", not "5.0".
+        let whole_x = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .all(|(x, _)| x.fract() == 0.0);
+        let x_format = |v: &f64| {
+            if whole_x && v.fract() == 0.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v}")
+            }
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(&self.title, (FONT, 26))
             .margin(16)
@@ -182,6 +195,7 @@ impl Figure for LineChart {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
+            .x_label_formatter(&x_format)
             .label_style((FONT, 16))
             .axis_desc_style((FONT, 18))
             .draw()
