@@ -53,6 +53,8 @@ pub enum DecodeError {
 pub enum LedgerError {
     #[error("decode error: {0}")]
     Decode(#[from] DecodeError),
+    #[error("state snapshot does not belong to this team: its {field} differs from the genesis")]
+    SnapshotMismatch { field: &'static str },
 
     // ---- crypto ----
     #[error("public key {key} is not a valid ed25519 point (or has small order)")]

@@ -35,7 +35,7 @@ use navchain_core::scoring::fast;
 use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
 
 use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round};
-use crate::codec::{Encode, put_list, put_option, put_u32, put_u64, put_version};
+use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u32, put_u64, put_version};
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
 use crate::crypto::{self, Hash, Namespace, PublicKey, Signature, signed_message};
 use crate::error::{LedgerError, Result};
@@ -887,6 +887,94 @@ impl State {
             put_u64(out, s.included_at);
             s.evidence_id.encode(out);
         }
+    }
+
+    /// The whole state as bytes, for a host to store and load instead of replaying the chain:
+    /// the state-root encoding (docs/FORMAT.md, "State root") followed by the state root of the
+    /// last applied header. Config, landmarks and keys come from the genesis on load.
+    pub fn snapshot_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(128 + self.accounts.len() * 64);
+        self.encode_state(&mut out);
+        self.committed_root.encode(&mut out);
+        out
+    }
+
+    /// The state that [`State::snapshot_bytes`] wrote, for the team of `genesis` and `config`.
+    /// Refuses bytes that do not decode, that belong to another genesis (hash, robot count or
+    /// keys differ) or that hold out-of-range robot ids. The caller must still check the
+    /// result against its chain (height, `last_hash` and `state_root` of the block there):
+    /// bytes that decode are not yet bytes that are right.
+    pub fn from_snapshot(genesis: &Genesis, config: &LedgerConfig, bytes: &[u8]) -> Result<State> {
+        let mut state = State::genesis(genesis, config)?;
+        let mut r = Reader::new(bytes);
+        r.version("state snapshot")?;
+        if Hash::decode(&mut r)? != state.genesis_hash {
+            return Err(LedgerError::SnapshotMismatch {
+                field: "genesis hash",
+            });
+        }
+        state.height = r.u64("snapshot height")?;
+        state.last_hash = Hash::decode(&mut r)?;
+        state.last_timestamp = r.u64("snapshot timestamp")?;
+        let robots = state.accounts.len();
+        if r.len(u32::MAX, "snapshot accounts")? != robots {
+            return Err(LedgerError::SnapshotMismatch {
+                field: "robot count",
+            });
+        }
+        for account in &mut state.accounts {
+            if PublicKey::decode(&mut r)? != account.key {
+                return Err(LedgerError::SnapshotMismatch { field: "robot key" });
+            }
+            account.stake = Stake::decode(&mut r)?;
+            account.next_nonce = r.u64("snapshot nonce")?;
+            account.observation = if r.bool("snapshot observation")? {
+                Some(Arc::new(Observation {
+                    tick: r.u64("observation tick")?,
+                    height: r.u64("observation height")?,
+                    recognitions: r.list(u32::MAX, "observation recognitions")?,
+                }))
+            } else {
+                None
+            };
+        }
+        let in_range = |id: RobotId| (id as usize) < robots;
+        let windows = r.len(u32::MAX, "snapshot assist window")?;
+        for _ in 0..windows {
+            let height = r.u64("assist block height")?;
+            let pairs: Vec<(RobotId, RobotId)> = r.list(u32::MAX, "assist pairs")?;
+            if !pairs.iter().all(|(i, j)| in_range(*i) && in_range(*j)) {
+                return Err(LedgerError::SnapshotMismatch {
+                    field: "assist robot id",
+                });
+            }
+            state.push_window(height, pairs);
+        }
+        let slashes = r.len(u32::MAX, "snapshot slashes")?;
+        for _ in 0..slashes {
+            let record = SlashRecord {
+                offender: r.u32("slash offender")?,
+                height: r.u64("slash height")?,
+                round: r.u32("slash round")?,
+                amount: Stake::decode(&mut r)?,
+                reporter: r.u32("slash reporter")?,
+                included_at: r.u64("slash included_at")?,
+                evidence_id: Hash::decode(&mut r)?,
+            };
+            if !in_range(record.offender) {
+                return Err(LedgerError::SnapshotMismatch {
+                    field: "slash offender",
+                });
+            }
+            state
+                .slashed
+                .insert((record.offender, record.height, record.round));
+            state.slashes.push(record);
+        }
+        state.committed_root = Hash::decode(&mut r)?;
+        r.finish("state snapshot")?;
+        state.committee = Committee::from_accounts(&state.accounts, state.config.committee_size);
+        Ok(state)
     }
 
     /// Checks the header fields that do not need execution.

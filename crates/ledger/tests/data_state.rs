@@ -509,3 +509,33 @@ fn apply_block_verified_skips_only_vouched_transactions() {
     );
     assert_eq!(other, s, "a refused block leaves the state untouched");
 }
+
+// Proves a state snapshot loads back to exactly the state that wrote it (stakes, nonces,
+// observations, the alpha window and committee included), and that bytes of another team, a
+// truncated snapshot and flipped bytes are refused or at least never load as the same state.
+#[test]
+fn state_snapshot_roundtrips_and_refuses_foreign_or_damaged_bytes() {
+    let mut s = state(4, 10);
+    commit(&mut s, vec![observe(0, 0, 1, &[(1, 9000), (2, 5000)])]);
+    commit(
+        &mut s,
+        vec![observe(1, 0, 2, &[(1, 8000)]), assist(0, 1, 1, &[1])],
+    );
+    let bytes = s.snapshot_bytes();
+    let config = LedgerConfig::default();
+    let loaded = State::from_snapshot(&genesis(4, 10), &config, &bytes).unwrap();
+    assert_eq!(loaded, s);
+    assert_eq!(loaded.state_root(), s.state_root());
+    assert!(matches!(
+        State::from_snapshot(&genesis(5, 10), &config, &bytes),
+        Err(LedgerError::SnapshotMismatch { .. })
+    ));
+    assert!(State::from_snapshot(&genesis(4, 10), &config, &bytes[..bytes.len() - 1]).is_err());
+    for i in 0..bytes.len() {
+        let mut bad = bytes.clone();
+        bad[i] ^= 0x40;
+        if let Ok(other) = State::from_snapshot(&genesis(4, 10), &config, &bad) {
+            assert_ne!(other, s, "a flipped byte {i} loaded as the same state");
+        }
+    }
+}
