@@ -39,6 +39,12 @@ fn sigkill_loses_no_reported_block() {
     let lives = log.lines().filter(|l| l.starts_with("started ")).count();
     // A life killed before it finished restoring and opening the transport logs nothing.
     assert!(lives >= 3, "node 0 logged only {lives} starts");
+    // Restarts load the newest full state snapshot instead of replaying the whole chain.
+    assert!(
+        log.lines()
+            .any(|l| l.starts_with("started ") && !l.contains("snapshot=none")),
+        "no restart of node 0 loaded a state snapshot"
+    );
     let reported: Vec<_> = log.lines().filter_map(parse_finalized_line).collect();
     assert!(!reported.is_empty(), "node 0 never reported a block final");
     let store = Store::open(&out.join("r0.redb")).unwrap();

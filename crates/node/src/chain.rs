@@ -2,15 +2,20 @@
 //!
 //! - [`persist`] writes a finalized block, its certificate and the state digest after it in one
 //!   store transaction.
-//! - [`restore`] opens (or creates) the store and rebuilds the ledger state by replaying every
-//!   stored block from the genesis. Each block is checked on the way: its hash against the
-//!   stored hash, its certificate against the committee of its height, and the block itself by
-//!   the ledger's `apply_block` (signatures, `tx_root`, `state_root`). The state root reached is
-//!   compared with the snapshot digest stored with the tip, so the state is checked on two paths.
+//! - [`restore`] opens (or creates) the store, loads the newest full state snapshot it holds
+//!   and replays the blocks after it (from the genesis when there is none, or when the snapshot
+//!   is refused). Each replayed block is checked on the way: its hash against the stored hash,
+//!   its certificate against the committee of its height, and the block itself by the ledger's
+//!   `apply_block` (signatures, `tx_root`, `state_root`). The state root reached is compared
+//!   with the snapshot digest stored with the tip, so the state is checked on two paths.
 //!
-//! The ledger's `State` has no byte encoding of its own, so the "snapshot" record holds the
-//! state's digest (height, state root, timestamp); the full state is rebuilt by replay. When the
-//! ledger grows a state encoding, the snapshot record can carry it and replay can start there.
+//! Snapshot records: version 1 is the state's digest (height, state root, timestamp); version 2
+//! is the digest followed by the whole state (`State::snapshot_bytes`), written every
+//! [`FULL_SNAPSHOT_EVERY`] heights (the store keeps the newest `SNAPSHOTS_RETAINED` records, so
+//! one full snapshot is always among them). A full snapshot is loaded only when it decodes for
+//! this team and its height, last hash and state root are those of the stored block at its
+//! height; otherwise the node logs why and replays from the genesis. A record whose checksum
+//! fails is store corruption, and the node refuses to start.
 
 use std::path::Path;
 
@@ -28,6 +33,13 @@ use crate::files::TeamGenesis;
 pub const STATE_DIGEST_VERSION: u8 = 1;
 /// Bytes of a state digest record: version, height, state root, timestamp.
 pub const STATE_DIGEST_BYTES: usize = 1 + 8 + 32 + 8;
+
+/// Version byte of a full snapshot record (the digest, then the whole state).
+pub const FULL_SNAPSHOT_VERSION: u8 = 2;
+/// A full snapshot is written at every height that is a multiple of this (a digest otherwise).
+/// Must stay below `SNAPSHOTS_RETAINED` so that the newest full snapshot is never pruned.
+pub const FULL_SNAPSHOT_EVERY: u64 = 4;
+const _: () = assert!(FULL_SNAPSHOT_EVERY <= navchain_store::SNAPSHOTS_RETAINED);
 
 /// The digest of the state after a block, as stored in the snapshot table.
 pub fn state_digest(state: &State) -> Vec<u8> {
@@ -49,7 +61,11 @@ pub fn persist(
     let header = &certified.block.header;
     let block = certified.block.to_bytes();
     let certificate = certified.certificate.to_bytes();
-    let digest = state_digest(state);
+    let mut digest = state_digest(state);
+    if header.height.is_multiple_of(FULL_SNAPSHOT_EVERY) {
+        digest[0] = FULL_SNAPSHOT_VERSION;
+        digest.extend_from_slice(&state.snapshot_bytes());
+    }
     store.put_finalized(&Finalized {
         height: header.height,
         hash: certified.block.hash().0,
@@ -103,11 +119,29 @@ pub fn anchor(team: &TeamGenesis) -> Link {
 
 /// Opens or creates the store at `path` and rebuilds the state at its tip (see the module docs).
 pub fn restore(path: &Path, team: &TeamGenesis) -> Result<(Store, State), NodeError> {
+    restore_from_snapshot(path, team).map(|(store, state, _)| (store, state))
+}
+
+/// [`restore`], also telling the height of the full snapshot it started from (`None`: it
+/// replayed from the genesis).
+pub fn restore_from_snapshot(
+    path: &Path,
+    team: &TeamGenesis,
+) -> Result<(Store, State, Option<u64>), NodeError> {
     let store = Store::open_or_create(path, anchor(team))?;
-    let mut state = State::genesis(&team.genesis, &team.ledger)
-        .map_err(|source| NodeError::Ledger { height: 0, source })?;
     let tip = store.tip().height;
-    for height in 1..=tip {
+    let (mut state, origin) = match load_snapshot(&store, team, tip)? {
+        Some(state) => {
+            let height = state.height();
+            (state, Some(height))
+        }
+        None => (
+            State::genesis(&team.genesis, &team.ledger)
+                .map_err(|source| NodeError::Ledger { height: 0, source })?,
+            None,
+        ),
+    };
+    for height in state.height() + 1..=tip {
         let certified = read_certified(&store, height)?.ok_or_else(|| {
             NodeError::Store(StoreError::Corrupt {
                 path: path.to_path_buf(),
@@ -121,7 +155,11 @@ pub fn restore(path: &Path, team: &TeamGenesis) -> Result<(Store, State), NodeEr
     }
     if tip > 0 {
         let digest = store.snapshot(tip)?.unwrap_or_default();
-        if digest != state_digest(&state) {
+        let expected = state_digest(&state);
+        let same = digest.len() >= STATE_DIGEST_BYTES
+            && matches!(digest[0], STATE_DIGEST_VERSION | FULL_SNAPSHOT_VERSION)
+            && digest[1..STATE_DIGEST_BYTES] == expected[1..];
+        if !same {
             return Err(NodeError::Store(StoreError::Corrupt {
                 path: path.to_path_buf(),
                 table: "snapshots",
@@ -133,7 +171,52 @@ pub fn restore(path: &Path, team: &TeamGenesis) -> Result<(Store, State), NodeEr
             }));
         }
     }
-    Ok((store, state))
+    Ok((store, state, origin))
+}
+
+/// The newest full snapshot among the retained records, checked against the stored block at
+/// its height (see the module docs); `None` when there is none or it is refused (logged).
+fn load_snapshot(store: &Store, team: &TeamGenesis, tip: u64) -> Result<Option<State>, NodeError> {
+    let oldest = tip
+        .saturating_sub(navchain_store::SNAPSHOTS_RETAINED)
+        .max(1);
+    for height in (oldest..=tip).rev() {
+        let Some(record) = store.snapshot(height)? else {
+            continue;
+        };
+        if record.first() != Some(&FULL_SNAPSHOT_VERSION) || record.len() < STATE_DIGEST_BYTES {
+            continue;
+        }
+        let refuse = |why: String| {
+            crate::host::log_line(&format!(
+                "snapshot height={height} refused ({why}); replaying from the genesis"
+            ));
+            Ok(None)
+        };
+        let state = match State::from_snapshot(
+            &team.genesis,
+            &team.ledger,
+            &record[STATE_DIGEST_BYTES..],
+        ) {
+            Ok(state) => state,
+            Err(e) => return refuse(e.to_string()),
+        };
+        let Some(certified) = read_certified(store, height)? else {
+            return refuse("no block at its height".into());
+        };
+        let header = &certified.block.header;
+        if state.height() != height
+            || state.last_hash() != certified.block.hash()
+            || state.state_root() != header.state_root
+            || record[1..STATE_DIGEST_BYTES] != state_digest(&state)[1..]
+        {
+            return refuse(format!(
+                "its height, last hash or state root differ from block {height}"
+            ));
+        }
+        return Ok(Some(state));
+    }
+    Ok(None)
 }
 
 /// Checks one certified block against `state` and applies it.

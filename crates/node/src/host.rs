@@ -131,13 +131,13 @@ pub fn run(config_path: &Path) -> Result<(), NodeError> {
             genesis_path: config.genesis_file.clone(),
         })?;
     let me = RobotId::try_from(me).unwrap_or(RobotId::MAX);
-    let (store, state) = chain::restore(&config.store_path, &team)?;
+    let (store, state, snapshot) = chain::restore_from_snapshot(&config.store_path, &team)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
-    runtime.block_on(serve(config, team, keypair, me, store, state))
+    runtime.block_on(serve(config, team, keypair, me, store, state, snapshot))
 }
 
 /// Decodes a consensus message, checking what can be checked without the engine: the envelope
@@ -237,6 +237,7 @@ async fn serve(
     me: RobotId,
     store: Store,
     state: State,
+    snapshot: Option<u64>,
 ) -> Result<(), NodeError> {
     let team_hash = team.hash();
     let robot = TeamGenesis::robot_name(me);
@@ -284,10 +285,11 @@ async fn serve(
         finalized_count: 0,
     };
     log_line(&format!(
-        "started robot={robot} height={tip} store={} abstain={}",
+        "started robot={robot} height={tip} store={} abstain={} snapshot={}",
         config.store_path.display(),
         host.abstain_height
-            .map_or("none".to_string(), |h| h.to_string())
+            .map_or("none".to_string(), |h| h.to_string()),
+        snapshot.map_or("none".to_string(), |h| h.to_string())
     ));
     let effects = host.engine.start(unix_ms() / tick_ms);
     host.apply(effects).await?;
