@@ -235,3 +235,86 @@ fn replay_one(
     certificate.verify(state.committee())?;
     state.apply_block(&certified.block)
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+mod tests {
+    use super::*;
+    use navchain_ledger::crypto::Keypair;
+    use navchain_ledger::fixed::Stake;
+    use navchain_ledger::genesis::{Genesis, GenesisRobot};
+    use navchain_ledger::messages::{Vote, VoteKind};
+
+    /// A one-robot team and `blocks` certified empty blocks on top of its genesis, persisted;
+    /// at height `stale_snapshot_at` the snapshot written is the state before the block.
+    fn chain(
+        dir: &Path,
+        blocks: u64,
+        stale_snapshot_at: Option<u64>,
+    ) -> (TeamGenesis, std::path::PathBuf, State) {
+        let key = Keypair::from_seed([9; 32]);
+        let team = TeamGenesis {
+            team: "t".into(),
+            genesis: Genesis {
+                robots: vec![GenesisRobot {
+                    key: key.public(),
+                    stake: Stake::from_units(10),
+                }],
+                landmark_count: 4,
+                distinctiveness_bps: Vec::new(),
+            },
+            ledger: navchain_ledger::config::LedgerConfig::default(),
+        };
+        let path = dir.join("s.redb");
+        let (mut store, mut state) = restore(&path, &team).unwrap();
+        for height in 1..=blocks {
+            let block = state.propose_block(0, 0, height, Vec::new());
+            let vote = Vote {
+                kind: VoteKind::Precommit,
+                height,
+                round: 0,
+                block: Some(block.hash()),
+                voter: 0,
+            }
+            .sign(&key);
+            let certificate = Certificate {
+                height,
+                round: 0,
+                block_hash: block.hash(),
+                votes: vec![vote],
+            };
+            let before = state.clone();
+            state.apply_block(&block).unwrap();
+            let written = if stale_snapshot_at == Some(height) {
+                &before
+            } else {
+                &state
+            };
+            persist(&mut store, &CertifiedBlock { block, certificate }, written).unwrap();
+        }
+        (team, path, state)
+    }
+
+    // A restart loads the newest full snapshot (height 8 of 10) and replays only the two blocks
+    // after it, reaching exactly the state that wrote the store.
+    #[test]
+    fn restore_starts_from_the_newest_full_snapshot() {
+        let dir = tempfile::tempdir().unwrap();
+        let (team, path, state) = chain(dir.path(), 10, None);
+        let (_, restored, origin) = restore_from_snapshot(&path, &team).unwrap();
+        assert_eq!(origin, Some(8));
+        assert_eq!(restored, state);
+    }
+
+    // A full snapshot that decodes but is not the state of its block (here: the state one
+    // block earlier) is refused, and the node replays the chain from the genesis instead,
+    // reaching the right state.
+    #[test]
+    fn restore_refuses_a_stale_snapshot_and_replays() {
+        let dir = tempfile::tempdir().unwrap();
+        let (team, path, state) = chain(dir.path(), 5, Some(4));
+        let (_, restored, origin) = restore_from_snapshot(&path, &team).unwrap();
+        assert_eq!(origin, None);
+        assert_eq!(restored, state);
+    }
+}
