@@ -8,6 +8,7 @@
 //! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::time::{Duration, Instant};
 
 use navchain_ledger::block::Block;
 use navchain_ledger::config::LedgerConfig;
@@ -50,6 +51,9 @@ pub struct LedgerHost {
     seen_height: usize,
     honest_nodes: Vec<usize>,
     config: LedgerConfig,
+    /// Wall-clock time spent signing the robots' transactions (a phase of its own in
+    /// timings.json: the robots' work, not the ledger's).
+    signing: Duration,
 }
 
 impl LedgerHost {
@@ -163,6 +167,7 @@ impl LedgerHost {
             seen_height: 0,
             honest_nodes,
             config,
+            signing: Duration::ZERO,
         })
     }
 
@@ -268,6 +273,7 @@ impl LedgerHost {
             *slot = nonce + 1;
             unsigned.push((author, Transaction { nonce, body }));
         }
+        let clock = Instant::now();
         let keys = &self.keys;
         let signed: Vec<(u32, SignedTx)> = unsigned
             .into_par_iter()
@@ -280,6 +286,7 @@ impl LedgerHost {
                 Some((author, tx.sign(key, cosigner)))
             })
             .collect();
+        self.signing += clock.elapsed();
         for (author, tx) in signed {
             let id = tx.id();
             self.submitted.insert(id);
@@ -304,6 +311,11 @@ impl LedgerHost {
             }
         }
         fresh
+    }
+
+    /// Wall-clock time spent signing so far.
+    pub fn signing_time(&self) -> Duration {
+        self.signing
     }
 
     /// Transactions submitted and not yet in a final block.

@@ -187,7 +187,7 @@ pub fn run(
                 .filter(|(robot, _)| active.get(*robot).copied().unwrap_or(false))
                 .map(|(robot, claim)| (robot as u32, claim.as_slice())),
         );
-        timings.signing += clock.elapsed();
+        timings.ledger += clock.elapsed();
 
         let mut assists = 0;
         for step in 0..ticks_per_loop {
@@ -201,7 +201,7 @@ pub fn run(
                     scenario.ledger.assist_min_common,
                     tick,
                 );
-                timings.signing += clock.elapsed();
+                timings.ledger += clock.elapsed();
             }
             let clock = Instant::now();
             ledger.run_until(tick);
@@ -254,6 +254,9 @@ pub fn run(
         meter.measure(&mut ledger, tick, &mut timings)?;
         tick += 1;
     }
+    // Submitting timed as ledger work above included the signing; count that apart.
+    timings.signing = ledger.signing_time();
+    timings.ledger = timings.ledger.saturating_sub(timings.signing);
     let hook_reports = hooks
         .iter()
         .filter_map(|hook| hook.report().map(|value| (hook.name().to_string(), value)))
