@@ -40,6 +40,10 @@ pub fn draw_all(run: &RunResult, dir: &Path) -> Result<Vec<PathBuf>, SimError> {
     Ok(files)
 }
 
+/// The maps of the world run this far past its width, so the legend (upper right) sits beside
+/// the world and never over a robot, a path or a landmark.
+const LEGEND_ROOM: f64 = 1.3;
+
 fn type_name(run: &RunResult, robot: usize) -> String {
     run.team
         .robots
@@ -63,7 +67,7 @@ struct Trajectories<'a> {
 
 impl Figure for Trajectories<'_> {
     fn size(&self) -> (u32, u32) {
-        (1000, 900)
+        (1250, 900)
     }
 
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -82,7 +86,7 @@ impl Figure for Trajectories<'_> {
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(60)
-            .build_cartesian_2d(0.0..world.width, 0.0..world.height)
+            .build_cartesian_2d(0.0..world.width * LEGEND_ROOM, 0.0..world.height)
             .map_err(err)?;
         chart
             .configure_mesh()
@@ -159,7 +163,7 @@ struct TeamLoops<'a> {
 
 impl Figure for TeamLoops<'_> {
     fn size(&self) -> (u32, u32) {
-        (1600, 820)
+        (2000, 820)
     }
 
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -191,7 +195,7 @@ impl TeamLoops<'_> {
             .margin(14)
             .x_label_area_size(45)
             .y_label_area_size(55)
-            .build_cartesian_2d(0.0..world.width, 0.0..world.height)
+            .build_cartesian_2d(0.0..world.width * LEGEND_ROOM, 0.0..world.height)
             .map_err(err)?;
         chart
             .configure_mesh()
