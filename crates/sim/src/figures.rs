@@ -96,7 +96,9 @@ impl Figure for Trajectories<'_> {
             .axis_desc_style((FONT, 18))
             .draw()
             .map_err(err)?;
-        draw_landmarks(&mut chart, &world.landmarks, world.landmarks.len() <= 2000)?;
+        let landmarks = landmarks_shown(&world.landmarks, self.run.loops.iter(), self.shown);
+        let label = (landmarks.len() <= 2000).then(|| landmark_label(&landmarks, world));
+        draw_landmarks(&mut chart, &landmarks, label)?;
         for (i, robot) in self.run.team.robots.iter().take(self.shown).enumerate() {
             let c = color(i);
             let points: Vec<(f64, f64)> = robot.trajectory.iter().map(|p| (p.x, p.y)).collect();
@@ -130,6 +132,41 @@ impl Figure for Trajectories<'_> {
     }
 }
 
+/// Most landmarks a map draws: past this (the `large` world has 100,000), a map draws only the
+/// landmarks the robots it shows claimed in `loops`, so it stays readable and small.
+const LANDMARKS_DRAWN_MAX: usize = 5_000;
+
+/// The landmarks a map draws: all of them in a small world, else those claimed by the first
+/// `shown` robots in `loops`.
+fn landmarks_shown<'a>(
+    landmarks: &[Point],
+    loops: impl Iterator<Item = &'a LoopRecord>,
+    shown: usize,
+) -> Vec<Point> {
+    if landmarks.len() <= LANDMARKS_DRAWN_MAX {
+        return landmarks.to_vec();
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for record in loops {
+        for row in record.claimed.iter().take(shown) {
+            seen.extend(row.iter().map(|&(landmark, _)| landmark as usize));
+        }
+    }
+    seen.iter()
+        .take(LANDMARKS_DRAWN_MAX)
+        .filter_map(|&id| landmarks.get(id).copied())
+        .collect()
+}
+
+/// The legend of the landmarks, saying when a map draws only some of them.
+fn landmark_label(drawn: &[Point], world: &crate::world::SimWorld) -> &'static str {
+    if drawn.len() < world.landmarks.len() {
+        "landmark seen by the robots shown"
+    } else {
+        "landmark"
+    }
+}
+
 fn draw_landmarks<DB: DrawingBackend>(
     chart: &mut ChartContext<
         '_,
@@ -137,7 +174,7 @@ fn draw_landmarks<DB: DrawingBackend>(
         Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
     >,
     landmarks: &[Point],
-    labelled: bool,
+    label: Option<&'static str>,
 ) -> Result<(), String> {
     let red = RGBColor(220, 30, 30);
     let series = chart
@@ -147,9 +184,9 @@ fn draw_landmarks<DB: DrawingBackend>(
                 .map(|p| Circle::new((p.x, p.y), 4, red.filled())),
         )
         .map_err(err)?;
-    if labelled {
+    if let Some(label) = label {
         series
-            .label("landmark")
+            .label(label)
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, red.filled()));
     }
     Ok(())
@@ -232,7 +269,12 @@ impl TeamLoops<'_> {
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], link.stroke_width(2))
             });
-        draw_landmarks(&mut chart, &world.landmarks, true)?;
+        let landmarks = landmarks_shown(&world.landmarks, std::iter::once(record), self.shown);
+        draw_landmarks(
+            &mut chart,
+            &landmarks,
+            Some(landmark_label(&landmarks, world)),
+        )?;
         let mut drawn_kinds = Vec::new();
         for robot in 0..self.shown.min(record.positions.len()) {
             let kind = kind_of(self.run, robot);
