@@ -72,6 +72,9 @@ pub const COMMITTEE: u32 = 7;
 pub const ASSIST_MIN_COMMON: u32 = 3;
 /// Loops per run: enough for about 50 blocks at the paper's cadence (`STAKE_TARGET_BLOCK`).
 pub const LOOPS: u32 = 30;
+/// Tasks from this loop on (the last third of a run) are also counted apart: success once the
+/// ledger has had time to find the liars out.
+pub const LATE_FROM_LOOP: u32 = 20;
 
 /// One cell of the sweep: a liar fraction, a planner and robust on or off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -111,6 +114,9 @@ pub struct RunStats {
     /// Failed routes whose contradicted claimant was honest (should be 0: honest claims are
     /// judged as of when they were made).
     pub honest_blamed: usize,
+    /// Tasks and reached goals from loop `LATE_FROM_LOOP` on.
+    pub late_tasks: usize,
+    pub late_reached: usize,
 }
 
 /// A cell's figures over all seeds.
@@ -134,6 +140,8 @@ pub struct CellResult {
     /// that blamed an honest robot (see [`RunStats`]).
     pub escaped_rate: f64,
     pub honest_blamed: usize,
+    /// Success rate of the tasks from loop `LATE_FROM_LOOP` on.
+    pub late_success_rate: f64,
 }
 
 /// The experiment's team: see the module docs.
@@ -250,6 +258,16 @@ pub fn run_loops(cell: Cell, seed: u64, loops: u32) -> Result<RunStats, SimError
                     .is_some_and(|c| !liars.contains(&(c as usize)))
             })
             .count(),
+        late_tasks: hook
+            .tasks
+            .iter()
+            .filter(|t| t.loop_index >= LATE_FROM_LOOP)
+            .count(),
+        late_reached: hook
+            .tasks
+            .iter()
+            .filter(|t| t.loop_index >= LATE_FROM_LOOP && t.reached)
+            .count(),
     })
 }
 
@@ -360,13 +378,17 @@ fn aggregate(cell: Cell, runs: &[RunStats]) -> CellResult {
         ),
         escaped_rate: ratio(runs.iter().map(|r| r.escaped).sum::<usize>() as f64, tasks),
         honest_blamed: runs.iter().map(|r| r.honest_blamed).sum(),
+        late_success_rate: ratio(
+            runs.iter().map(|r| r.late_reached).sum::<usize>() as f64,
+            runs.iter().map(|r| r.late_tasks).sum(),
+        ),
     }
 }
 
 /// `liars.csv`: one row per cell.
 pub fn results_csv(results: &[CellResult]) -> String {
     let mut out = String::from(
-        "liar_percent,planner,robust,seeds,tasks,success_rate,hops_mean,distance_mean,plan_us_median,liar_stake_at_block_50,blocks_mean,escaped_rate,honest_blamed\n",
+        "liar_percent,planner,robust,seeds,tasks,success_rate,hops_mean,distance_mean,plan_us_median,liar_stake_at_block_50,blocks_mean,escaped_rate,honest_blamed,late_success_rate\n",
     );
     for r in results {
         let stake = r
@@ -374,7 +396,7 @@ pub fn results_csv(results: &[CellResult]) -> String {
             .map_or_else(String::new, |v| format!("{v:.4}"));
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{:.4},{:.3},{:.2},{:.2},{},{:.1},{:.4},{}",
+            "{},{},{},{},{},{:.4},{:.3},{:.2},{:.2},{},{:.1},{:.4},{},{:.4}",
             r.cell.liar_percent,
             r.cell.planner.name(),
             r.cell.robust,
@@ -387,7 +409,8 @@ pub fn results_csv(results: &[CellResult]) -> String {
             stake,
             r.blocks_mean,
             r.escaped_rate,
-            r.honest_blamed
+            r.honest_blamed,
+            r.late_success_rate
         );
     }
     out
@@ -420,7 +443,7 @@ pub fn results_markdown(results: &[CellResult]) -> String {
         .map(|r| ((r.cell.planner, r.cell.robust), r.success_rate))
         .collect();
     let mut out = String::from(
-        "| liars | planner | success | vs. honest | hops | distance | plan us | liars' stake at block 50 | reached past a lie |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| liars | planner | success | vs. honest | hops | distance | plan us | liars' stake at block 50 | reached past a lie | success, loops 20-29 |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in results {
         let base = honest
@@ -437,7 +460,7 @@ pub fn results_markdown(results: &[CellResult]) -> String {
             .map_or_else(|| "-".to_string(), |v| format!("{:.1}%", 100.0 * v));
         let _ = writeln!(
             out,
-            "| {}% | {} | {:.1}% | {} | {:.2} | {:.1} | {:.1} | {} | {:.1}% |",
+            "| {}% | {} | {:.1}% | {} | {:.2} | {:.1} | {:.1} | {} | {:.1}% | {:.1}% |",
             r.cell.liar_percent,
             r.cell.label(),
             100.0 * r.success_rate,
@@ -446,7 +469,8 @@ pub fn results_markdown(results: &[CellResult]) -> String {
             r.distance_mean,
             r.plan_us_median,
             stake,
-            100.0 * r.escaped_rate
+            100.0 * r.escaped_rate,
+            100.0 * r.late_success_rate
         );
     }
     out
