@@ -322,12 +322,21 @@ fn navigability_chart(run: &RunResult) -> LineChart {
         .iter()
         .map(|b| (b.height as f64, b.navigability_mean))
         .collect();
-    LineChart::new(
+    let chart = LineChart::new(
         "Mean navigability over blocks",
         "block height",
         "mean of N_ij = alpha_ij C(r_i, r_j)",
     )
-    .line("mean navigability at block", points, true)
+    .line("mean navigability at block", points, true);
+    if run.baseline_navigability.is_empty() {
+        return chart;
+    }
+    let baseline = run
+        .baseline_navigability
+        .iter()
+        .map(|&(height, mean)| (height as f64, mean))
+        .collect();
+    chart.line("same seed without the scripted events", baseline, false)
 }
 
 fn stakes_chart(run: &RunResult, shown: usize) -> LineChart {

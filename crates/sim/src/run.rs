@@ -120,6 +120,11 @@ pub struct RunResult {
     pub end_tick: u64,
     pub timings: Timings,
     pub hook_reports: BTreeMap<String, serde_json::Value>,
+    /// (height, mean navigability) of the same scenario and seed run without its scripted
+    /// events, when a caller ran that too (`navchain sim` does for scenarios with events): the
+    /// navigability plot draws it beside this run, so an event's valley shows against what
+    /// the team would have had. Empty otherwise.
+    pub baseline_navigability: Vec<(u64, f64)>,
 }
 
 /// Run a scenario with hooks, reporting progress.
@@ -273,6 +278,7 @@ pub fn run(
         end_tick: tick,
         timings,
         hook_reports,
+        baseline_navigability: Vec::new(),
     })
 }
 

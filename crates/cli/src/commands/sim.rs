@@ -71,8 +71,25 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
         bar.set_position(p.tick.min(p.ticks));
         bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
     };
-    let result =
+    let mut result =
         run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?;
+    if !scenario.events.is_empty() && scenario.output.plots {
+        // The same seed without the scripted events, for the navigability plot only: a
+        // valley an event makes shows against what the team would have had.
+        bar.set_message("run without the scripted events");
+        let mut baseline = scenario.clone();
+        baseline.events.clear();
+        baseline.output.plots = false;
+        baseline.output.mcap = false;
+        let without =
+            run::run(&baseline, &source, seed, &mut [], &mut |_| {}).map_err(cli_error)?;
+        result.baseline_navigability = without
+            .blocks
+            .iter()
+            .map(|b| (b.height, b.navigability_mean))
+            .collect();
+        std::mem::forget(without);
+    }
     bar.finish_and_clear();
     let report = Report::from_run(&result);
     let written = output::write_all(&result, &report, &args.out).map_err(cli_error)?;
