@@ -572,3 +572,84 @@ fn equivocators_are_slashed_on_chain() {
         );
     }
 }
+
+// A node that missed every final precommit of height 1 still catches up: a late precommit of
+// the finished height gets no unasked block, but the next height's messages make the lagging
+// node ask with a SyncRequest, and the answer finalizes height 1 there.
+#[test]
+fn a_node_that_missed_the_final_precommits_catches_up() {
+    let leader = engine(0).0.leader(0).unwrap();
+    let mut others = (0..N as RobotId).filter(|r| *r != leader);
+    let (ahead_id, behind_id) = (others.next().unwrap(), others.next().unwrap());
+    let (mut ahead, _) = engine(ahead_id);
+    let (mut behind, _) = engine(behind_id);
+    let b = block(&genesis_state(), 0, leader, 100);
+    deliver(&mut ahead, leader, propose(0, b.clone(), None));
+    deliver(&mut behind, leader, propose(0, b.clone(), None));
+    for voter in (0..N as RobotId).filter(|v| *v != ahead_id) {
+        let precommit = vote(VoteKind::Precommit, 0, Some(b.hash()), voter);
+        deliver(&mut ahead, voter, Message::Vote(precommit));
+    }
+    assert_eq!(ahead.height(), 2, "the precommits finalized height 1");
+    assert_eq!(behind.height(), 1, "the lagging node got none of them");
+
+    let late = vote(VoteKind::Precommit, 0, Some(b.hash()), behind_id);
+    let answer = deliver(&mut ahead, behind_id, Message::Vote(late));
+    assert!(
+        !answer.iter().any(|e| matches!(
+            e,
+            Effect::Send {
+                message: Message::SyncResponse(_),
+                ..
+            }
+        )),
+        "a late vote of the height just finished is not answered with the block"
+    );
+
+    let timer = Timer {
+        kind: TimerKind::Propose,
+        height: 2,
+        round: 0,
+    };
+    let next = ahead.handle(Input::Timeout(timer));
+    let prevote = next
+        .iter()
+        .find_map(|e| match e {
+            Effect::Broadcast(m @ Message::Vote(_)) => Some(m.clone()),
+            _ => None,
+        })
+        .expect("the node ahead prevotes nil at height 2");
+    let asked = deliver(&mut behind, ahead_id, prevote);
+    let request = asked
+        .iter()
+        .find_map(|e| match e {
+            Effect::Send {
+                to,
+                message: m @ Message::SyncRequest(_),
+            } if *to == ahead_id => Some(m.clone()),
+            _ => None,
+        })
+        .expect("a message of the next height makes the lagging node ask");
+    let answered = deliver(&mut ahead, behind_id, request);
+    let response = answered
+        .iter()
+        .find_map(|e| match e {
+            Effect::Send {
+                to,
+                message: m @ Message::SyncResponse(_),
+            } if *to == behind_id => Some(m.clone()),
+            _ => None,
+        })
+        .expect("a SyncRequest is answered");
+    let caught_up = deliver(&mut behind, ahead_id, response);
+    assert!(
+        caught_up
+            .iter()
+            .any(|e| matches!(e, Effect::Finalized(c) if c.block == b))
+    );
+    assert_eq!(behind.height(), 2);
+    assert_eq!(
+        behind.app().state().last_hash(),
+        ahead.app().state().last_hash()
+    );
+}

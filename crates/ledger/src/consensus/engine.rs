@@ -616,8 +616,15 @@ impl<A: App> Engine<A> {
         self.future.push_back((from, message, verified));
     }
 
-    /// A message for a height we finished: the sender is behind (help it catch up), and the
+    /// A message for a height we finished: the sender may be behind (help it catch up), and the
     /// message may still prove an equivocation at that height.
+    ///
+    /// Only a sender more than one height behind gets blocks unasked. A message of the height we
+    /// just finished is most often a late vote of a peer that finishes in the same tick (with a
+    /// committee of 100, a third of the precommits arrive after our quorum), and answering each
+    /// one sent the whole block to ~33 peers per height. A peer that truly missed the final
+    /// precommits still catches up: our messages of the next height reach it, and it asks with a
+    /// `SyncRequest` (`on_message` -> `request_sync`), which `on_sync_request` answers.
     fn on_stale(
         &mut self,
         from: RobotId,
@@ -626,7 +633,9 @@ impl<A: App> Engine<A> {
         verified: bool,
         out: &mut Vec<Effect>,
     ) {
-        self.answer_sync(from, height, out);
+        if height.saturating_add(1) < self.height {
+            self.answer_sync(from, height, out);
+        }
         let Some(finished) = self.finished.as_mut() else {
             return;
         };
