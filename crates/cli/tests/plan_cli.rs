@@ -308,3 +308,26 @@ fn bad_input_exits_2_with_one_line() {
         assert!(err.contains(needle), "{err:?} should name {needle:?}");
     }
 }
+
+// `navchain experiment` refuses a seed count out of range and an unknown experiment with exit 2
+// and one line, before running anything.
+#[test]
+fn experiment_bad_input_exits_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().display().to_string();
+    for (args, needle) in [
+        (
+            vec!["experiment", "liars", "--seeds", "0", "--out", &out],
+            "--seeds 0",
+        ),
+        (
+            vec!["experiment", "liars", "--seeds", "10001", "--out", &out],
+            "--seeds 10001",
+        ),
+        (vec!["experiment", "honesty", "--out", &out], "honesty"),
+    ] {
+        let err = one_line_error(&navchain(&args));
+        assert!(err.contains(needle), "{err:?} should name {needle:?}");
+    }
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+}
