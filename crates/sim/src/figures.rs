@@ -98,6 +98,7 @@ impl Figure for Trajectories<'_> {
             .map_err(err)?;
         let landmarks = landmarks_shown(&world.landmarks, self.run.loops.iter(), self.shown);
         let label = (landmarks.len() <= 2000).then(|| landmark_label(&landmarks, world));
+        draw_walls(&mut chart, &world.walls)?;
         draw_landmarks(&mut chart, &landmarks, label)?;
         for (i, robot) in self.run.team.robots.iter().take(self.shown).enumerate() {
             let c = color(i);
@@ -156,6 +157,31 @@ fn landmarks_shown<'a>(
         .take(LANDMARKS_DRAWN_MAX)
         .filter_map(|&id| landmarks.get(id).copied())
         .collect()
+}
+
+/// Walls (they block line of sight) as thick dark segments, with a legend entry when any.
+fn draw_walls<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    walls: &[navchain_core::Wall],
+) -> Result<(), String> {
+    if walls.is_empty() {
+        return Ok(());
+    }
+    let ink = RGBColor(40, 40, 40);
+    chart
+        .draw_series(
+            walls.iter().map(|w| {
+                PathElement::new(vec![(w.a.x, w.a.y), (w.b.x, w.b.y)], ink.stroke_width(4))
+            }),
+        )
+        .map_err(err)?
+        .label("wall")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ink.stroke_width(4)));
+    Ok(())
 }
 
 /// The legend of the landmarks, saying when a map draws only some of them.
@@ -270,6 +296,7 @@ impl TeamLoops<'_> {
                 PathElement::new(vec![(x, y), (x + 20, y)], link.stroke_width(2))
             });
         let landmarks = landmarks_shown(&world.landmarks, std::iter::once(record), self.shown);
+        draw_walls(&mut chart, &world.walls)?;
         draw_landmarks(
             &mut chart,
             &landmarks,
