@@ -11,6 +11,10 @@
 //! - `state_root` commits to the state after applying this block ([`crate::state`]);
 //! - `timestamp` is a logical time given by the host (ticks), never before the parent's.
 
+use std::fmt;
+use std::ops::{Deref, DerefMut};
+use std::sync::{Arc, OnceLock};
+
 use crate::codec::{Decode, Encode, Reader, put_list, put_u8, put_u32, put_u64, put_version};
 use crate::crypto::Hash;
 use crate::error::DecodeError;
@@ -52,7 +56,106 @@ impl Header {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Block {
     pub header: Header,
-    pub txs: Vec<SignedTx>,
+    pub txs: Txs,
+}
+
+/// The transactions of a block, shared: a clone is a reference count, not a copy, and the
+/// transaction ids are computed at most once for all the clones ([`Txs::ids`]).
+///
+/// One block travels to every engine of a simulated network (its proposal, its certificate,
+/// every engine's chain and sync cache): before, each of those was a deep copy of every
+/// transaction, and each engine hashed every transaction again to clear its mempool. Reading
+/// goes through `Deref` to the `Vec`; writing (`DerefMut`, tests that tamper with a block)
+/// copies the list if it is shared and forgets the ids. The encoding is the list's; this type
+/// changes nothing on the wire.
+#[derive(Clone, Default)]
+pub struct Txs(Arc<TxList>);
+
+#[derive(Clone, Default)]
+struct TxList {
+    txs: Vec<SignedTx>,
+    ids: OnceLock<Vec<Hash>>,
+}
+
+impl Txs {
+    pub fn new(txs: Vec<SignedTx>) -> Txs {
+        Txs(Arc::new(TxList {
+            txs,
+            ids: OnceLock::new(),
+        }))
+    }
+
+    /// The id ([`SignedTx::id`]) of every transaction, in block order; computed on first use.
+    pub fn ids(&self) -> &[Hash] {
+        self.0
+            .ids
+            .get_or_init(|| self.0.txs.iter().map(SignedTx::id).collect())
+    }
+
+    /// Takes ids computed elsewhere from exactly these transactions (block validation hashes
+    /// each one while checking it). Ignored when the ids are known already or the count differs.
+    pub fn set_ids(&self, ids: Vec<Hash>) {
+        if ids.len() == self.0.txs.len() {
+            let _ = self.0.ids.set(ids);
+        }
+    }
+
+    /// Whether two lists are the same allocation (a clone of one another).
+    pub fn ptr_eq(a: &Txs, b: &Txs) -> bool {
+        Arc::ptr_eq(&a.0, &b.0)
+    }
+}
+
+impl Deref for Txs {
+    type Target = Vec<SignedTx>;
+
+    fn deref(&self) -> &Vec<SignedTx> {
+        &self.0.txs
+    }
+}
+
+impl DerefMut for Txs {
+    fn deref_mut(&mut self) -> &mut Vec<SignedTx> {
+        let list = Arc::make_mut(&mut self.0);
+        // The caller may change any transaction: ids computed before no longer hold.
+        list.ids = OnceLock::new();
+        &mut list.txs
+    }
+}
+
+impl From<Vec<SignedTx>> for Txs {
+    fn from(txs: Vec<SignedTx>) -> Txs {
+        Txs::new(txs)
+    }
+}
+
+impl FromIterator<SignedTx> for Txs {
+    fn from_iter<I: IntoIterator<Item = SignedTx>>(iter: I) -> Txs {
+        Txs::new(iter.into_iter().collect())
+    }
+}
+
+impl<'a> IntoIterator for &'a Txs {
+    type Item = &'a SignedTx;
+    type IntoIter = std::slice::Iter<'a, SignedTx>;
+
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.txs.iter()
+    }
+}
+
+impl PartialEq for Txs {
+    fn eq(&self, other: &Txs) -> bool {
+        Txs::ptr_eq(self, other) || self.0.txs == other.0.txs
+    }
+}
+
+impl Eq for Txs {}
+
+impl fmt::Debug for Txs {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.txs.fmt(f)
+    }
 }
 
 impl Block {
@@ -67,8 +170,7 @@ impl Block {
 
     /// The merkle root of this block's transaction ids (what `tx_root` must equal).
     pub fn compute_tx_root(&self) -> Hash {
-        let ids: Vec<Hash> = self.txs.iter().map(SignedTx::id).collect();
-        merkle_root(&ids)
+        merkle_root(self.txs.ids())
     }
 }
 
@@ -114,7 +216,7 @@ impl Decode for Block {
         r.version("block")?;
         Ok(Block {
             header: Header::decode(r)?,
-            txs: r.list(MAX_BLOCK_TXS, "block transactions")?,
+            txs: Txs::new(r.list(MAX_BLOCK_TXS, "block transactions")?),
         })
     }
 }

@@ -6,8 +6,14 @@
 //! when a finalized block includes them ([`Mempool::remove_included`]) or when the state makes
 //! them stale ([`Mempool::remove_stale`]). Hosts call `State::check_tx` before `insert`; the
 //! pool itself checks only capacity and duplicates.
+//!
+//! Each transaction is held with its id and behind an `Arc`: a host that hands one transaction
+//! to many pools (the simulated network's committee of engines) computes the id once and shares
+//! one copy ([`Mempool::insert_shared`]); a finalized block's ids are computed once for all its
+//! clones (`Txs::ids`), so clearing it from a pool hashes nothing.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
 use crate::block::Block;
 use crate::crypto::Hash;
@@ -20,7 +26,7 @@ use crate::tx::SignedTx;
 pub struct Mempool {
     capacity: usize,
     next_seq: u64,
-    by_seq: BTreeMap<u64, (Hash, SignedTx)>,
+    by_seq: BTreeMap<u64, (Hash, Arc<SignedTx>)>,
     by_id: BTreeMap<Hash, u64>,
 }
 
@@ -52,6 +58,13 @@ impl Mempool {
     /// Adds a transaction; refuses a duplicate (same id) and a full pool.
     pub fn insert(&mut self, tx: SignedTx) -> Result<Hash> {
         let id = tx.id();
+        self.insert_shared(id, Arc::new(tx))
+    }
+
+    /// [`Mempool::insert`] for a transaction whose id the caller computed (`id` must be
+    /// `tx.id()`; the simulated network computes it once for every pool it feeds).
+    pub fn insert_shared(&mut self, id: Hash, tx: Arc<SignedTx>) -> Result<Hash> {
+        debug_assert_eq!(id, tx.id(), "the id handed in is the transaction's");
         if self.by_id.contains_key(&id) {
             return Err(LedgerError::DuplicateTx { id });
         }
@@ -72,8 +85,13 @@ impl Mempool {
         self.by_seq
             .values()
             .take(max)
-            .map(|(_, tx)| tx.clone())
+            .map(|(_, tx)| SignedTx::clone(tx))
             .collect()
+    }
+
+    /// Every waiting transaction, oldest first, without copying.
+    pub fn iter(&self) -> impl Iterator<Item = &SignedTx> {
+        self.by_seq.values().map(|(_, tx)| tx.as_ref())
     }
 
     /// Removes one transaction by id; true when it was there.
@@ -86,8 +104,8 @@ impl Mempool {
 
     /// Removes every transaction the (finalized) block includes.
     pub fn remove_included(&mut self, block: &Block) {
-        for tx in &block.txs {
-            self.remove(&tx.id());
+        for id in block.txs.ids() {
+            self.remove(id);
         }
     }
 

@@ -246,9 +246,14 @@ enum Event {
         node: usize,
         timer: Timer,
     },
-    /// A follower's transaction, checked once at submission, reaches a member's mempool.
+    /// A follower's transaction, checked once at submission, reaches the mempools of the
+    /// members `to` (in this order) at one tick: one event for all the members it reaches at
+    /// that tick, not one per member (a committee of 100 made 100 queue entries per transaction).
+    /// Inserting makes no effects, so this runs exactly as one event per member in a row would.
     InsertTx {
-        to: usize,
+        to: Vec<usize>,
+        /// `tx.id()`, computed once for every member.
+        id: Hash,
         tx: Arc<SignedTx>,
     },
 }
@@ -522,6 +527,17 @@ impl Simnet {
     /// it); a follower sends it to every engine over the simulated network (checked once, at
     /// submission, against the follower state).
     pub fn submit(&mut self, index: usize, tx: SignedTx) {
+        self.submit_with(index, tx, false);
+    }
+
+    /// [`Simnet::submit`] for a transaction whose signatures the host verified already (for
+    /// example in a batch, on other threads: see `State::verify_tx_signatures`). A follower's
+    /// transaction then gets every check but the signatures; an engine's own checks as usual.
+    pub fn submit_verified(&mut self, index: usize, tx: SignedTx) {
+        self.submit_with(index, tx, true);
+    }
+
+    fn submit_with(&mut self, index: usize, tx: SignedTx, verified: bool) {
         self.start();
         let Some(slot) = self.slots.get(index) else {
             return;
@@ -529,14 +545,27 @@ impl Simnet {
         if slot.node.is_some() {
             self.deliver_input(index, Input::SubmitTx(tx));
         } else if SHARE_VERIFICATION {
-            if self.follower.check(&tx).is_err() {
+            let checked = if verified {
+                self.follower.check_unsigned(&tx)
+            } else {
+                self.follower.check(&tx)
+            };
+            if checked.is_err() {
                 return;
             }
+            let id = tx.id();
             let tx = Arc::new(tx);
+            // Members grouped by arrival tick, each group in member order (as one event per
+            // member, scheduled in this order, would run).
+            let mut arrivals: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
             for to in self.engine_nodes.clone() {
                 if let Some(at) = self.transit(index, to) {
-                    self.schedule(at, Event::InsertTx { to, tx: tx.clone() });
+                    arrivals.entry(at).or_default().push(to);
                 }
+            }
+            for (at, to) in arrivals {
+                let tx = tx.clone();
+                self.schedule(at, Event::InsertTx { to, id, tx });
             }
         } else {
             let robot = slot.robot;
@@ -578,12 +607,12 @@ impl Simnet {
                     self.deliver_input(to, input);
                 }
                 Event::Timer { node, timer } => self.deliver_input(node, Input::Timeout(timer)),
-                Event::InsertTx { to, tx } => {
-                    if let Some(node) = self.slots.get_mut(to).and_then(|s| s.node.as_mut()) {
-                        let _ = node
-                            .engine_mut()
-                            .app_mut()
-                            .insert_checked(SignedTx::clone(&tx));
+                Event::InsertTx { to, id, tx } => {
+                    for to in to {
+                        if let Some(node) = self.slots.get_mut(to).and_then(|s| s.node.as_mut()) {
+                            let app = node.engine_mut().app_mut();
+                            let _ = app.insert_checked_shared(id, tx.clone());
+                        }
                     }
                 }
             }

@@ -34,7 +34,7 @@ use ed25519_dalek::VerifyingKey;
 use navchain_core::scoring::fast;
 use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
 
-use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round};
+use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round, Txs};
 use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u32, put_u64, put_version};
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
 use crate::crypto::{self, Hash, Namespace, PublicKey, Signature, signed_message};
@@ -1102,6 +1102,8 @@ impl State {
                 computed,
             });
         }
+        // Every clone of this block (each engine's, the chain's) now knows its ids.
+        block.txs.set_ids(ids);
         crypto::verify_batch_prepared(&keys, &messages, signatures.iter(), || {
             // Name the culprit: re-check each transaction alone against the pre-block state
             // chain (signatures do not depend on state beyond the keys, which never change).
@@ -1225,7 +1227,7 @@ impl State {
         next.push_window(height, pairs);
         next.height = height;
         next.last_timestamp = timestamp;
-        let ids: Vec<Hash> = keep.iter().map(SignedTx::id).collect();
+        let txs = Txs::new(keep);
         Block {
             header: Header {
                 version: crate::codec::VERSION,
@@ -1233,11 +1235,11 @@ impl State {
                 parent: self.last_hash,
                 round,
                 proposer,
-                tx_root: merkle_root(&ids),
+                tx_root: merkle_root(txs.ids()),
                 state_root: next.compute_state_root(),
                 timestamp,
             },
-            txs: keep,
+            txs,
         }
     }
 

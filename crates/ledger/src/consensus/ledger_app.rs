@@ -16,6 +16,9 @@ use crate::tx::{Evidence, SignedTx, Transaction, TxBody};
 /// (a robot may submit several transactions per block; the block builder orders them).
 pub const MAX_NONCE_AHEAD: u64 = 64;
 
+/// The leader weights of one state, as `App::leader_weights` returns them.
+type LeaderWeights = Vec<(RobotId, u64)>;
+
 /// Blocks kept in a [`SharedVerdicts`] cache.
 pub const SHARED_VERDICTS_MAX: usize = 16;
 
@@ -23,9 +26,13 @@ pub const SHARED_VERDICTS_MAX: usize = 16;
 /// simulated network): a block hash commits to its parent hash, hence to the parent state, and
 /// validation is a pure function of (parent state, block), so one validation serves every node
 /// on the same parent. A real node never shares this with anyone.
+///
+/// It also shares the leader weights of a state (by its last block hash): every engine draws
+/// the leader from them at each height, and computing them scores every robot.
 #[derive(Debug, Clone, Default)]
 pub struct SharedVerdicts {
     states: Arc<Mutex<VecDeque<(Hash, State)>>>,
+    weights: Arc<Mutex<VecDeque<(Hash, LeaderWeights)>>>,
 }
 
 impl SharedVerdicts {
@@ -35,6 +42,23 @@ impl SharedVerdicts {
             .iter()
             .find(|(h, _)| h == hash)
             .map(|(_, s)| s.clone())
+    }
+
+    /// The leader weights of `state`, computed by the first node that asks at this block.
+    fn leader_weights(&self, state: &State) -> Vec<(RobotId, u64)> {
+        let hash = state.last_hash();
+        let Ok(mut weights) = self.weights.lock() else {
+            return state.leader_weights();
+        };
+        if let Some((_, w)) = weights.iter().find(|(h, _)| *h == hash) {
+            return w.clone();
+        }
+        let computed = state.leader_weights();
+        if weights.len() >= SHARED_VERDICTS_MAX {
+            weights.pop_front();
+        }
+        weights.push_back((hash, computed.clone()));
+        computed
     }
 
     fn put(&self, hash: Hash, state: &State) {
@@ -108,6 +132,12 @@ impl LedgerApp {
         self.mempool.insert(tx).map(|_| ())
     }
 
+    /// [`LedgerApp::insert_checked`] for a transaction shared with other nodes, with its id
+    /// (`tx.id()`) computed once by the host.
+    pub fn insert_checked_shared(&mut self, id: Hash, tx: Arc<SignedTx>) -> Result<()> {
+        self.mempool.insert_shared(id, tx).map(|_| ())
+    }
+
     pub fn state(&self) -> &State {
         &self.state
     }
@@ -120,7 +150,6 @@ impl LedgerApp {
     fn next_free_nonce(&self, robot: RobotId) -> u64 {
         let pending = self
             .mempool
-            .take(self.mempool.len())
             .iter()
             .filter(|tx| tx.tx.author() == robot)
             .map(|tx| tx.tx.nonce.saturating_add(1))
@@ -186,7 +215,10 @@ impl App for LedgerApp {
     }
 
     fn leader_weights(&self) -> Vec<(RobotId, u64)> {
-        self.state.leader_weights()
+        match &self.shared {
+            Some(shared) => shared.leader_weights(&self.state),
+            None => self.state.leader_weights(),
+        }
     }
 
     fn robot_key(&self, robot: RobotId) -> Option<PublicKey> {
