@@ -32,6 +32,11 @@ use crate::recognition::{QUALITY_UNITS, Seen};
 use crate::rng::{Purpose, stream};
 use crate::scenario::{Behaviour, Scenario};
 use crate::team::Team;
+
+/// Transactions per signature batch checked at submission (one ed25519 batch each; big enough
+/// that a batch is about twice as fast per signature as checking alone, small enough to share
+/// the work between threads).
+const SIGNATURE_BATCH: usize = 256;
 use crate::world::SimWorld;
 
 /// Parts per million, the simnet's unit for loss and duplication.
@@ -286,12 +291,29 @@ impl LedgerHost {
                 Some((author, tx.sign(key, cosigner)))
             })
             .collect();
+        // Check the signatures here, in parallel batches, so that the network's one check per
+        // transaction (against the shared follower state) skips them: at 10,000 robots that
+        // check was one ed25519 verification per signature on one core. A batch that fails
+        // goes in unvouched, and the network checks each of its transactions alone.
+        let state = self.net.follower_state();
+        let vouched: Vec<bool> = signed
+            .par_chunks(SIGNATURE_BATCH)
+            .flat_map_iter(|chunk| {
+                let txs: Vec<SignedTx> = chunk.iter().map(|(_, tx)| tx.clone()).collect();
+                let ok = state.verify_tx_signatures(&txs);
+                std::iter::repeat_n(ok, chunk.len())
+            })
+            .collect();
         self.signing += clock.elapsed();
-        for (author, tx) in signed {
+        for ((author, tx), vouched) in signed.into_iter().zip(vouched) {
             let id = tx.id();
             self.submitted.insert(id);
             self.in_flight.insert(id, (author, tx.tx.nonce));
-            self.net.submit(author as usize, tx);
+            if vouched {
+                self.net.submit_verified(author as usize, tx);
+            } else {
+                self.net.submit(author as usize, tx);
+            }
         }
     }
 
@@ -306,8 +328,8 @@ impl LedgerHost {
         let fresh: Vec<CertifiedBlock> = chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
         self.seen_height = chain.len();
         for certified in &fresh {
-            for tx in &certified.block.txs {
-                self.in_flight.remove(&tx.id());
+            for id in certified.block.txs.ids() {
+                self.in_flight.remove(id);
             }
         }
         fresh
