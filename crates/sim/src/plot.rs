@@ -168,9 +168,63 @@ pub fn bounds<'a>(points: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64, f6
     (x0, x1, y0, y1)
 }
 
+/// Pixels of a [`LineChart`] outside its plotting area: caption and margins above and below,
+/// axis labels and margins beside (see `LineChart::draw`).
+const CHART_FRAME_PX: (f64, f64) = (80.0 + 32.0, 42.0 + 50.0 + 32.0);
+/// The legend's size in pixels: rows of 16-pixel text, and a short line before each label.
+const LEGEND_ROW_PX: f64 = 21.0;
+const LEGEND_CHAR_PX: f64 = 9.0;
+
+impl LineChart {
+    /// The top of the y range, raised when needed so that the legend, drawn in an upper corner,
+    /// covers no point of any line. `size` is the figure's size in pixels.
+    fn y_top_clear_of_legend(&self, size: (u32, u32), x: (f64, f64), y: (f64, f64)) -> f64 {
+        let labels: Vec<&str> = self
+            .series
+            .iter()
+            .map(|s| s.label.as_str())
+            .filter(|l| !l.is_empty())
+            .collect();
+        let plot_w = (f64::from(size.0) - CHART_FRAME_PX.0).max(1.0);
+        let plot_h = (f64::from(size.1) - CHART_FRAME_PX.1).max(1.0);
+        let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+        let legend_w = 50.0 + LEGEND_CHAR_PX * longest as f64;
+        let legend_h = 16.0 + LEGEND_ROW_PX * labels.len() as f64;
+        // Past 60% of the height the lines would be squashed; let the legend cover them then.
+        let f = (legend_h / plot_h).min(0.6);
+        if labels.is_empty() || f <= 0.0 {
+            return y.1;
+        }
+        let span_x = x.1 - x.0;
+        let share = (legend_w / plot_w).min(1.0) * span_x;
+        let under = |px: f64| {
+            if self.legend_left {
+                px <= x.0 + share
+            } else {
+                px >= x.1 - share
+            }
+        };
+        let highest = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|(px, py)| px.is_finite() && py.is_finite() && under(*px))
+            .map(|&(_, py)| py)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let legend_bottom = y.1 - f * (y.1 - y.0);
+        if highest < legend_bottom {
+            return y.1;
+        }
+        // The top t such that t - f (t - y0) sits a little above the highest point.
+        let clear = highest + 0.02 * (y.1 - y.0);
+        (clear - f * y.0) / (1.0 - f)
+    }
+}
+
 impl Figure for LineChart {
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let (x0, x1, y0, y1) = bounds(self.series.iter().flat_map(|s| s.points.iter()));
+        let y1 = self.y_top_clear_of_legend(area.dim_in_pixel(), (x0, x1), (y0, y1));
         // Block heights and robot ids are whole numbers: label them "5", not "5.0".
         let whole_x = self
             .series
@@ -257,5 +311,48 @@ mod tests {
         assert!(svg.contains("x axis") && svg.contains("first"));
         let png = std::fs::read(&files[1]).unwrap();
         assert_eq!(&png[1..4], b"PNG");
+    }
+
+    // A legend in the upper right over flat lines that reach the right edge gets headroom: the
+    // y range grows until the highest point under the legend sits below it. A line that stays
+    // low, or a chart without labels, keeps its range.
+    #[test]
+    fn legend_gets_headroom_only_when_it_would_cover_a_line() {
+        let flat = |label: &str, y: f64| (label.to_string(), vec![(0.0, y), (50.0, y)]);
+        let chart = |lines: Vec<(String, Vec<(f64, f64)>)>| {
+            lines
+                .into_iter()
+                .fold(LineChart::new("t", "x", "y"), |c, (l, p)| {
+                    c.line(&l, p, false)
+                })
+        };
+        let size = (WIDTH, HEIGHT);
+        let high = chart(
+            (0..10)
+                .map(|i| flat(&format!("P{i} rover"), 60.0 + 4.0 * f64::from(i)))
+                .collect(),
+        );
+        let (x0, x1, y0, y1) = bounds(high.series.iter().flat_map(|s| s.points.iter()));
+        let top = high.y_top_clear_of_legend(size, (x0, x1), (y0, y1));
+        assert!(top > y1, "{top} should exceed {y1}");
+        let plot_h = f64::from(HEIGHT) - CHART_FRAME_PX.1;
+        let legend_h = 16.0 + LEGEND_ROW_PX * 10.0;
+        let legend_bottom = top - legend_h / plot_h * (top - y0);
+        assert!(
+            legend_bottom > 96.0,
+            "legend bottom {legend_bottom} covers the line at 96"
+        );
+
+        let low = chart(vec![
+            flat("a", 0.0),
+            ("b".to_string(), vec![(0.0, 10.0), (5.0, 0.0), (50.0, 0.0)]),
+        ]);
+        let (x0, x1, y0, y1) = bounds(low.series.iter().flat_map(|s| s.points.iter()));
+        assert_eq!(low.y_top_clear_of_legend(size, (x0, x1), (y0, y1)), y1);
+        let unlabelled = chart(vec![flat("", 1.0)]);
+        assert_eq!(
+            unlabelled.y_top_clear_of_legend(size, (0.0, 50.0), (0.0, 1.0)),
+            1.0
+        );
     }
 }
