@@ -74,12 +74,15 @@ impl Figure for Trajectories<'_> {
         let world = &self.run.world;
         let title = if self.shown < self.run.team.len() {
             format!(
-                "Robot trajectories (first {} of {} robots)",
+                "Robot trajectories (first {} of {} robots; dot: start, ring: end)",
                 self.shown,
                 self.run.team.len()
             )
         } else {
-            format!("Robot trajectories over {} loops", self.run.scenario.loops)
+            format!(
+                "Robot trajectories over {} loops (dot: start, ring: end)",
+                self.run.scenario.loops
+            )
         };
         let mut chart = ChartBuilder::on(area)
             .caption(title, (FONT, 26))
