@@ -32,12 +32,12 @@ use crate::recognition::{QUALITY_UNITS, Seen};
 use crate::rng::{Purpose, stream};
 use crate::scenario::{Behaviour, Scenario};
 use crate::team::Team;
+use crate::world::SimWorld;
 
 /// Transactions per signature batch checked at submission (one ed25519 batch each; big enough
 /// that a batch is about twice as fast per signature as checking alone, small enough to share
 /// the work between threads).
 const SIGNATURE_BATCH: usize = 256;
-use crate::world::SimWorld;
 
 /// Parts per million, the simnet's unit for loss and duplication.
 const PPM: f64 = 1_000_000.0;
