@@ -241,6 +241,26 @@ impl Exporter {
     /// Validates and applies `block`, checks the certificate (when given) against the
     /// committee that voted, and returns the block's line.
     pub fn line(&mut self, block: &Block, certificate: Option<&Certificate>) -> Result<String> {
+        self.line_checked(block, certificate, &|_| false)
+    }
+
+    /// [`Exporter::certified_line`] for a host whose own state machine has already verified the
+    /// signature of every transaction in the blocks it exports (the simulator replays the chain
+    /// its follower state applied): transaction signatures are not checked again, everything
+    /// else is (hashes, roots, nonces, the certificate's signatures and quorum).
+    pub fn certified_line_signatures_checked(
+        &mut self,
+        certified: &CertifiedBlock,
+    ) -> Result<String> {
+        self.line_checked(&certified.block, Some(&certified.certificate), &|_| true)
+    }
+
+    fn line_checked(
+        &mut self,
+        block: &Block,
+        certificate: Option<&Certificate>,
+        verified: &dyn Fn(&Hash) -> bool,
+    ) -> Result<String> {
         if let Some(c) = certificate {
             if c.block_hash != block.hash() || c.height != block.height() {
                 return Err(LedgerError::Export {
@@ -261,7 +281,7 @@ impl Exporter {
                 state.public_key(r)
             })?
         };
-        self.state.apply_block(block)?;
+        self.state.apply_block_verified(block, verified)?;
         Ok(line)
     }
 

@@ -8,7 +8,7 @@ use data_support::*;
 use navchain_ledger::block::Block;
 use navchain_ledger::crypto::Hash;
 use navchain_ledger::export::{Exporter, check_line};
-use navchain_ledger::messages::{Certificate, Vote, VoteKind};
+use navchain_ledger::messages::{Certificate, CertifiedBlock, Vote, VoteKind};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{ContradictedClaim, NavResult};
 use serde_json::Value;
@@ -307,4 +307,49 @@ fn signed_fields(v: &Value) -> Vec<String> {
         out.push(vote["public_key"].to_string());
     }
     out
+}
+
+// The simulator's export (`certified_line_signatures_checked`) skips only the transaction
+// signatures: on a valid chain it writes the very lines `certified_line` writes, and a block
+// whose state root was altered is still refused.
+#[test]
+fn export_without_signature_checks_still_validates_the_rest() {
+    let genesis_state = state(4, 10);
+    let mut s = genesis_state.clone();
+    let mut checked = Exporter::new(genesis_state.clone());
+    let mut trusted = Exporter::new(genesis_state);
+    for txs in [
+        vec![
+            observe(0, 0, 1, &[(1, 9000)]),
+            observe(1, 0, 1, &[(1, 8000)]),
+        ],
+        vec![assist(1, 0, 1, &[1])],
+    ] {
+        let block = s.propose_block(0, 2, s.last_timestamp() + 3, txs);
+        let certified = CertifiedBlock {
+            certificate: certificate(&s, &block),
+            block: block.clone(),
+        };
+        s.apply_block(&block).unwrap();
+        assert_eq!(
+            trusted
+                .certified_line_signatures_checked(&certified)
+                .unwrap(),
+            checked.certified_line(&certified).unwrap()
+        );
+    }
+    assert_eq!(trusted.state(), &s);
+
+    let mut block = s.propose_block(0, 2, s.last_timestamp() + 3, vec![observe(2, 0, 1, &[])]);
+    block.header.state_root = Hash::default();
+    let certified = CertifiedBlock {
+        certificate: certificate(&s, &block),
+        block,
+    };
+    assert!(
+        trusted
+            .certified_line_signatures_checked(&certified)
+            .is_err()
+    );
+    assert_eq!(trusted.state(), &s);
 }

@@ -178,7 +178,9 @@ impl LedgerHost {
 
     /// chain.jsonl: the ledger's export of every final block with its certificate, one line
     /// per block (docs/FORMAT.md), replayed from genesis so each certificate is checked against
-    /// the committee that voted.
+    /// the committee that voted. Transaction signatures are not checked a second time: each was
+    /// checked when it entered the simulated network, and every block was validated by the
+    /// engines that finalized it (at 10,000 robots the second check took most of the I/O time).
     pub fn chain_jsonl(&self) -> Result<String, SimError> {
         let fail = |context: String, error: navchain_ledger::error::LedgerError| SimError::Ledger {
             context,
@@ -192,7 +194,7 @@ impl LedgerHost {
         let mut out = String::new();
         for certified in self.chain() {
             let line = exporter
-                .certified_line(certified)
+                .certified_line_signatures_checked(certified)
                 .map_err(|e| fail(format!("export block {}", certified.block.height()), e))?;
             out.push_str(&line);
             out.push('\n');
