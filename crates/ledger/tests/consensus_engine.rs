@@ -620,27 +620,13 @@ fn a_node_that_missed_the_final_precommits_catches_up() {
         })
         .expect("the node ahead prevotes nil at height 2");
     let asked = deliver(&mut behind, ahead_id, prevote);
-    let request = asked
-        .iter()
-        .find_map(|e| match e {
-            Effect::Send {
-                to,
-                message: m @ Message::SyncRequest(_),
-            } if *to == ahead_id => Some(m.clone()),
-            _ => None,
-        })
+    let request = sent_to(&asked, ahead_id, |m| matches!(m, Message::SyncRequest(_)))
         .expect("a message of the next height makes the lagging node ask");
     let answered = deliver(&mut ahead, behind_id, request);
-    let response = answered
-        .iter()
-        .find_map(|e| match e {
-            Effect::Send {
-                to,
-                message: m @ Message::SyncResponse(_),
-            } if *to == behind_id => Some(m.clone()),
-            _ => None,
-        })
-        .expect("a SyncRequest is answered");
+    let response = sent_to(&answered, behind_id, |m| {
+        matches!(m, Message::SyncResponse(_))
+    })
+    .expect("a SyncRequest is answered");
     let caught_up = deliver(&mut behind, ahead_id, response);
     assert!(
         caught_up
@@ -652,4 +638,12 @@ fn a_node_that_missed_the_final_precommits_catches_up() {
         behind.app().state().last_hash(),
         ahead.app().state().last_hash()
     );
+}
+
+/// The first message among `effects` sent to `to` that `wanted` accepts.
+fn sent_to(effects: &[Effect], to: RobotId, wanted: fn(&Message) -> bool) -> Option<Message> {
+    effects.iter().find_map(|e| match e {
+        Effect::Send { to: t, message } if *t == to && wanted(message) => Some(message.clone()),
+        _ => None,
+    })
 }
