@@ -282,7 +282,7 @@ impl LedgerHost {
         }
         let clock = Instant::now();
         let keys = &self.keys;
-        let signed: Vec<(u32, SignedTx)> = unsigned
+        let (authors, signed): (Vec<u32>, Vec<SignedTx>) = unsigned
             .into_par_iter()
             .filter_map(|(author, tx)| {
                 let key = keys.get(author as usize)?;
@@ -292,7 +292,7 @@ impl LedgerHost {
                 };
                 Some((author, tx.sign(key, cosigner)))
             })
-            .collect();
+            .unzip();
         // Check the signatures here, in parallel batches, so that the network's one check per
         // transaction (against the shared follower state) skips them: at 10,000 robots that
         // check was one ed25519 verification per signature on one core. A batch that fails
@@ -301,13 +301,11 @@ impl LedgerHost {
         let vouched: Vec<bool> = signed
             .par_chunks(SIGNATURE_BATCH)
             .flat_map_iter(|chunk| {
-                let txs: Vec<SignedTx> = chunk.iter().map(|(_, tx)| tx.clone()).collect();
-                let ok = state.verify_tx_signatures(&txs);
-                std::iter::repeat_n(ok, chunk.len())
+                std::iter::repeat_n(state.verify_tx_signatures(chunk), chunk.len())
             })
             .collect();
         self.signing += clock.elapsed();
-        for ((author, tx), vouched) in signed.into_iter().zip(vouched) {
+        for ((author, tx), vouched) in authors.into_iter().zip(signed).zip(vouched) {
             let id = tx.id();
             self.submitted.insert(id);
             self.in_flight.insert(id, (author, tx.tx.nonce));
