@@ -31,46 +31,73 @@ pub const SHARED_VERDICTS_MAX: usize = 16;
 /// the leader from them at each height, and computing them scores every robot.
 #[derive(Debug, Clone, Default)]
 pub struct SharedVerdicts {
-    states: Arc<Mutex<VecDeque<(Hash, State)>>>,
-    weights: Arc<Mutex<VecDeque<(Hash, LeaderWeights)>>>,
+    states: SharedCache<State>,
+    weights: SharedCache<LeaderWeights>,
 }
 
 impl SharedVerdicts {
     fn get(&self, hash: &Hash) -> Option<State> {
-        let states = self.states.lock().ok()?;
-        states
-            .iter()
-            .find(|(h, _)| h == hash)
-            .map(|(_, s)| s.clone())
+        self.states.get(hash)
     }
 
     /// The leader weights of `state`, computed by the first node that asks at this block.
-    fn leader_weights(&self, state: &State) -> Vec<(RobotId, u64)> {
-        let hash = state.last_hash();
-        let Ok(mut weights) = self.weights.lock() else {
-            return state.leader_weights();
-        };
-        if let Some((_, w)) = weights.iter().find(|(h, _)| *h == hash) {
-            return w.clone();
-        }
-        let computed = state.leader_weights();
-        if weights.len() >= SHARED_VERDICTS_MAX {
-            weights.pop_front();
-        }
-        weights.push_back((hash, computed.clone()));
-        computed
+    fn leader_weights(&self, state: &State) -> LeaderWeights {
+        self.weights
+            .get_or_insert_with(state.last_hash(), || state.leader_weights())
     }
 
     fn put(&self, hash: Hash, state: &State) {
-        if let Ok(mut states) = self.states.lock() {
-            if states.iter().any(|(h, _)| *h == hash) {
-                return;
-            }
-            if states.len() >= SHARED_VERDICTS_MAX {
-                states.pop_front();
-            }
-            states.push_back((hash, state.clone()));
+        self.states.put(hash, || state.clone());
+    }
+}
+
+/// The last [`SHARED_VERDICTS_MAX`] values by block hash, oldest dropped first, shared by the
+/// nodes of one process. A poisoned lock only loses the sharing: values are computed anew.
+#[derive(Debug, Clone)]
+struct SharedCache<V>(Arc<Mutex<VecDeque<(Hash, V)>>>);
+
+impl<V> Default for SharedCache<V> {
+    fn default() -> Self {
+        SharedCache(Arc::default())
+    }
+}
+
+impl<V: Clone> SharedCache<V> {
+    fn get(&self, hash: &Hash) -> Option<V> {
+        let entries = self.0.lock().ok()?;
+        entries
+            .iter()
+            .find(|(h, _)| h == hash)
+            .map(|(_, v)| v.clone())
+    }
+
+    /// The value kept for `hash`, or `make()` kept (and returned) when there is none.
+    fn get_or_insert_with(&self, hash: Hash, make: impl FnOnce() -> V) -> V {
+        let Ok(mut entries) = self.0.lock() else {
+            return make();
+        };
+        if let Some((_, v)) = entries.iter().find(|(h, _)| *h == hash) {
+            return v.clone();
         }
+        let made = make();
+        Self::push(&mut entries, hash, made.clone());
+        made
+    }
+
+    /// Keeps `make()` for `hash` unless a value is kept already.
+    fn put(&self, hash: Hash, make: impl FnOnce() -> V) {
+        if let Ok(mut entries) = self.0.lock()
+            && !entries.iter().any(|(h, _)| *h == hash)
+        {
+            Self::push(&mut entries, hash, make());
+        }
+    }
+
+    fn push(entries: &mut VecDeque<(Hash, V)>, hash: Hash, value: V) {
+        if entries.len() >= SHARED_VERDICTS_MAX {
+            entries.pop_front();
+        }
+        entries.push_back((hash, value));
     }
 }
 
