@@ -27,7 +27,7 @@ fn restarted_node_catches_up() {
     team.wait_height(3, target, Duration::from_secs(20));
     let clean = team.stop_all();
     assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
-    let chains: Vec<Vec<[u8; 32]>> = (0..4)
+    let chains: Vec<Vec<navchain_core::Hash>> = (0..4)
         .map(|n| {
             let store = Store::open(&team.store(n)).unwrap();
             (1..=store.tip().height)

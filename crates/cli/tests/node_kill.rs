@@ -5,8 +5,7 @@
 
 mod node_support;
 
-use navchain_ledger::crypto::Hash;
-use navchain_node::host::parse_finalized_line;
+use navchain_node::log::parse_finalized_line;
 use navchain_store::Store;
 use node_support::run_testnet;
 
@@ -53,12 +52,7 @@ fn sigkill_loses_no_reported_block() {
             .block(line.height)
             .unwrap()
             .unwrap_or_else(|| panic!("reported height {} is missing from the store", line.height));
-        assert_eq!(
-            Hash(block.hash).to_hex(),
-            line.hash,
-            "height {}",
-            line.height
-        );
+        assert_eq!(block.hash.to_hex(), line.hash, "height {}", line.height);
     }
     // The node finalized blocks in many of its lives, not just the last one.
     let lives_with_blocks = log

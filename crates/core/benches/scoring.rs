@@ -33,7 +33,8 @@ use std::time::{Duration, Instant};
 use navchain_core::scoring::fast::{self, Strategy};
 use navchain_core::scoring::reference;
 use navchain_core::{
-    Alpha, IncrementalScorer, LandmarkId, Outputs, Point, Recognitions, RobotId, ScoreInput,
+    Alpha, IncrementalScorer, LandmarkId, Outputs, Point, QUALITY_ONE, Quality, Recognition,
+    Recognitions, RobotId, ScoreInput,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -132,15 +133,20 @@ fn point(rng: &mut ChaCha8Rng) -> Point {
 }
 
 /// Recognition by range with the quality of each entry drawn from U[0.5, 1].
-fn with_quality(q: &Recognitions, rng: &mut ChaCha8Rng) -> Vec<Vec<(LandmarkId, f64)>> {
+fn with_quality(q: &Recognitions, rng: &mut ChaCha8Rng) -> Vec<Vec<Recognition>> {
     q.rows()
         .iter()
         .map(|row| {
             row.iter()
-                .map(|&(l, _)| (l, rng.gen_range(0.5..=1.0)))
+                .map(|r| random_quality(r.landmark, rng))
                 .collect()
         })
         .collect()
+}
+
+/// A recognition of `landmark` with a quality drawn from U[0.5, 1].
+fn random_quality(landmark: LandmarkId, rng: &mut ChaCha8Rng) -> Recognition {
+    Recognition::new(landmark, Quality(rng.gen_range(5_000..=QUALITY_ONE)))
 }
 
 fn ledger_alpha(n: usize, rng: &mut ChaCha8Rng) -> Alpha {
@@ -171,13 +177,13 @@ struct Row {
 /// The rows that 1% of robots get after moving (teleport or a step), keeping the quality of
 /// landmarks they still see.
 fn moved_rows(
-    rows: &mut [Vec<(LandmarkId, f64)>],
+    rows: &mut [Vec<Recognition>],
     positions: &mut [Point],
     landmarks: &[Point],
     range: f64,
     step: Option<f64>,
     rng: &mut ChaCha8Rng,
-) -> Vec<(RobotId, Vec<(LandmarkId, f64)>)> {
+) -> Vec<(RobotId, Vec<Recognition>)> {
     let n = positions.len();
     let who: Vec<usize> = (0..(n / 100).max(1)).map(|_| rng.gen_range(0..n)).collect();
     let moved: Vec<Point> = who
@@ -203,10 +209,12 @@ fn moved_rows(
             let row = seen
                 .row(r)
                 .iter()
-                .map(|&(l, _)| match old.binary_search_by_key(&l, |e| e.0) {
-                    Ok(p) => old[p],
-                    Err(_) => (l, rng.gen_range(0.5..=1.0)),
-                })
+                .map(
+                    |r| match old.binary_search_by_key(&r.landmark, |e| e.landmark) {
+                        Ok(p) => old[p],
+                        Err(_) => random_quality(r.landmark, rng),
+                    },
+                )
                 .collect::<Vec<_>>();
             rows[i] = row.clone();
             (RobotId(i as u32), row)

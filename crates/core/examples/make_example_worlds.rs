@@ -9,7 +9,7 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use navchain_core::{Point, Recognitions, Wall, World, write_world};
+use navchain_core::{Point, Recognition, Recognitions, Wall, World, write_world};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -50,7 +50,10 @@ fn ledger_world(base: &World, rng: &mut ChaCha8Rng) -> World {
         .iter()
         .map(|row| {
             row.iter()
-                .map(|&(l, _)| (l, round(rng.gen_range(0.5..=1.0), 2)))
+                .map(|r| {
+                    let q = round(rng.gen_range(0.5..=1.0), 2);
+                    Recognition::from_f64(r.landmark, q).unwrap_or(*r)
+                })
                 .collect()
         })
         .collect();

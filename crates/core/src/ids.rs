@@ -1,7 +1,8 @@
-//! Typed indices for robots and landmarks.
+//! The identities every crate shares: robots, landmarks and digests.
 //!
-//! Both are 0-based positions in file order (the world file lists robots and landmarks as
-//! arrays; the index of an entry is its id).
+//! [`RobotId`] and [`LandmarkId`] are 0-based positions in file order (the world file and the
+//! genesis list robots and landmarks as arrays; the index of an entry is its id). [`Hash`] is a
+//! blake3-256 digest: block, transaction and state ids, and the team id.
 
 use serde::{Deserialize, Serialize};
 
@@ -36,5 +37,59 @@ impl std::fmt::Display for RobotId {
 impl std::fmt::Display for LandmarkId {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "l{}", self.0)
+    }
+}
+
+impl From<u32> for RobotId {
+    fn from(value: u32) -> RobotId {
+        RobotId(value)
+    }
+}
+
+impl From<u32> for LandmarkId {
+    fn from(value: u32) -> LandmarkId {
+        LandmarkId(value)
+    }
+}
+
+/// Length of a blake3 digest in bytes.
+pub const HASH_LEN: usize = 32;
+
+/// A blake3-256 digest.
+#[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
+pub struct Hash(pub [u8; HASH_LEN]);
+
+impl Hash {
+    /// All zeroes: the root of an empty merkle tree.
+    pub const ZERO: Hash = Hash([0; HASH_LEN]);
+
+    /// blake3 of `bytes`.
+    pub fn of(bytes: &[u8]) -> Hash {
+        Hash(*blake3::hash(bytes).as_bytes())
+    }
+
+    /// Lower-case hex, 64 characters.
+    pub fn to_hex(&self) -> String {
+        hex::encode(self.0)
+    }
+
+    /// Parses 64 hex characters.
+    pub fn from_hex(text: &str) -> Option<Hash> {
+        let mut out = [0u8; HASH_LEN];
+        hex::decode_to_slice(text, &mut out).ok()?;
+        Some(Hash(out))
+    }
+}
+
+impl std::fmt::Display for Hash {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.to_hex())
+    }
+}
+
+impl std::fmt::Debug for Hash {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let hex = self.to_hex();
+        write!(f, "Hash({})", hex.get(..16).unwrap_or(&hex))
     }
 }

@@ -2,11 +2,14 @@
 //! beyond reading a world file.
 //!
 //! # API
-//! - [`ids`]: [`RobotId`], [`LandmarkId`] (0-based, file order).
+//! - [`ids`]: [`RobotId`], [`LandmarkId`] (0-based, file order), [`Hash`] (blake3-256).
+//! - [`fixed`]: [`Quality`] (1/10000 units) and [`Stake`] (micro-units), the fixed-point
+//!   numbers that are hashed, signed and scored alike on every robot.
 //! - [`geometry`]: [`Point`], [`Wall`] (keeps the peer's `m`, `c`), [`line_of_sight`],
 //!   [`distance`].
-//! - [`recognition`]: [`Recognitions`], the matrix `Q` as sorted rows of
-//!   `(LandmarkId, quality in (0, 1])`; built validated by [`Recognitions::new`], or by
+//! - [`recognition`]: [`Recognition`] (a landmark and its quality, the one recognition type
+//!   of every crate) and [`Recognitions`], the matrix `Q` as sorted rows of recognitions with
+//!   quality in (0, 1]; built validated by [`Recognitions::new`], or by
 //!   distance and walls by [`Recognitions::by_range`] (grid + rayon, 10,000 x 100,000 in
 //!   well under a second).
 //! - [`world`]: [`World`] with the navchain extensions (range, stakes, recognitions,
@@ -44,6 +47,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod error;
+pub mod fixed;
 pub mod geometry;
 pub mod ids;
 pub mod recognition;
@@ -53,8 +57,9 @@ pub mod world;
 pub mod worldfile;
 
 pub use error::{CoreError, Result};
+pub use fixed::{QUALITY_ONE, Quality, STAKE_UNIT, Stake};
 pub use geometry::{Point, Wall, distance, line_of_sight};
-pub use ids::{LandmarkId, RobotId};
+pub use ids::{HASH_LEN, Hash, LandmarkId, RobotId};
 pub use recognition::{Recognition, Recognitions};
 pub use scoring::incremental::IncrementalScorer;
 pub use scoring::{Alpha, Outputs, ScoreInput, Scores, stake_weight};

@@ -1,17 +1,50 @@
 //! Which robot recognizes which landmark, and how well.
 //!
+//! [`Recognition`] is one robot's recognition of one landmark, the one type every crate uses
+//! (the ledger's `Observe`, the simulator's perception, the planners, the robot API).
 //! [`Recognitions`] is the sparse matrix `Q` of DESIGN.md section 1: for each robot, the sorted
-//! list of `(landmark, quality)` with quality in (0, 1]. A quality of 0 means "not recognized"
-//! and is never stored, so `row(i)` lists exactly the landmarks robot i recognizes.
+//! list of recognitions with quality in (0, 1]. A quality of 0 means "not recognized" and is
+//! never stored, so `row(i)` lists exactly the landmarks robot i recognizes.
+//!
+//! Qualities are fixed point ([`Quality`], 1/10000 units): what the ledger signs is exactly what
+//! every node scores, and a float quality from a world file is rounded to 1/10000 on entry.
 
 use rayon::prelude::*;
 
 use crate::error::{CoreError, Result};
+use crate::fixed::Quality;
 use crate::geometry::{Point, Wall, distance, line_of_sight};
 use crate::ids::{LandmarkId, RobotId};
 
-/// One robot's recognition of one landmark: the landmark and the match quality in (0, 1].
-pub type Recognition = (LandmarkId, f64);
+/// One robot's recognition of one landmark: the landmark and the match quality `q_ik` in
+/// (0, 1] (fixed point).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Recognition {
+    pub landmark: LandmarkId,
+    pub quality: Quality,
+}
+
+impl Recognition {
+    pub fn new(landmark: LandmarkId, quality: Quality) -> Recognition {
+        Recognition { landmark, quality }
+    }
+
+    /// A recognition from a float quality, rounded to 1/10000; `None` when the quality is NaN
+    /// or outside [0, 1].
+    pub fn from_f64(landmark: LandmarkId, quality: f64) -> Option<Recognition> {
+        Quality::from_f64(quality).map(|quality| Recognition { landmark, quality })
+    }
+
+    /// `q_ik` as a float, for the scoring equations.
+    pub fn q(&self) -> f64 {
+        self.quality.to_f64()
+    }
+
+    /// `(landmark, q_ik as a float)`, the form the scoring loops read.
+    pub fn pair(&self) -> (LandmarkId, f64) {
+        (self.landmark, self.q())
+    }
+}
 
 /// The recognition matrix `Q`: n robots by m landmarks, stored as sorted rows.
 #[derive(Clone, Debug, PartialEq)]
@@ -135,8 +168,8 @@ impl Recognitions {
     /// `q_ik`: robot i's quality for landmark k, 0 when not recognized.
     pub fn quality(&self, robot: usize, landmark: usize) -> f64 {
         let row = self.row(robot);
-        match row.binary_search_by_key(&landmark, |(l, _)| l.index()) {
-            Ok(pos) => row.get(pos).map_or(0.0, |(_, q)| *q),
+        match row.binary_search_by_key(&landmark, |r| r.landmark.index()) {
+            Ok(pos) => row.get(pos).map_or(0.0, Recognition::q),
             Err(_) => 0.0,
         }
     }
@@ -160,8 +193,8 @@ impl Recognitions {
     pub fn by_landmark(&self) -> Vec<Vec<(RobotId, f64)>> {
         let mut counts = vec![0usize; self.landmarks];
         for row in &self.rows {
-            for (l, _) in row {
-                if let Some(c) = counts.get_mut(l.index()) {
+            for r in row {
+                if let Some(c) = counts.get_mut(r.landmark.index()) {
                     *c += 1;
                 }
             }
@@ -169,9 +202,9 @@ impl Recognitions {
         let mut index: Vec<Vec<(RobotId, f64)>> =
             counts.into_iter().map(Vec::with_capacity).collect();
         for (i, row) in self.rows.iter().enumerate() {
-            for &(l, q) in row {
-                if let Some(list) = index.get_mut(l.index()) {
-                    list.push((RobotId(i as u32), q));
+            for r in row {
+                if let Some(list) = index.get_mut(r.landmark.index()) {
+                    list.push((RobotId(i as u32), r.q()));
                 }
             }
         }
@@ -185,28 +218,31 @@ pub(crate) fn normalize_row(
     landmarks: usize,
     mut row: Vec<Recognition>,
 ) -> Result<Vec<Recognition>> {
-    for &(l, q) in &row {
-        if l.index() >= landmarks {
+    for r in &row {
+        if r.landmark.index() >= landmarks {
             return Err(CoreError::LandmarkOutOfRange {
                 robot,
-                landmark: l.0,
+                landmark: r.landmark.0,
                 landmarks,
             });
         }
-        if !(q.is_finite() && (0.0..=1.0).contains(&q)) {
+        if !r.quality.is_valid() {
             return Err(CoreError::InvalidQuality {
                 robot,
-                landmark: l.0,
-                quality: q,
+                landmark: r.landmark.0,
+                quality: r.q(),
             });
         }
     }
-    row.sort_by_key(|(l, _)| *l);
-    if let Some(pair) = row.windows(2).find(|w| matches!(w, [a, b] if a.0 == b.0)) {
-        let landmark = pair.first().map_or(0, |(l, _)| l.0);
+    row.sort_by_key(|r| r.landmark);
+    if let Some(pair) = row
+        .windows(2)
+        .find(|w| matches!(w, [a, b] if a.landmark == b.landmark))
+    {
+        let landmark = pair.first().map_or(0, |r| r.landmark.0);
         return Err(CoreError::DuplicateLandmark { robot, landmark });
     }
-    row.retain(|(_, q)| *q > 0.0);
+    row.retain(|r| r.quality.0 > 0);
     Ok(row)
 }
 
@@ -369,11 +405,11 @@ impl Grid {
                     continue;
                 };
                 if distance(p, l) <= range && line_of_sight(p, l, &near) {
-                    seen.push((LandmarkId(k), 1.0));
+                    seen.push(Recognition::new(LandmarkId(k), Quality::ONE));
                 }
             }
         }
-        seen.sort_unstable_by_key(|(l, _)| *l);
+        seen.sort_unstable_by_key(|r| r.landmark);
         seen
     }
 }
@@ -382,38 +418,35 @@ impl Grid {
 mod tests {
     use super::*;
 
+    fn rec(landmark: u32, quality: f64) -> Recognition {
+        Recognition::new(LandmarkId(landmark), Quality::from_f64(quality).unwrap())
+    }
+
     // Validation rejects each kind of bad entry and normalizes good rows.
     #[test]
     fn new_validates_rows() {
-        let l = LandmarkId;
-        let ok = Recognitions::new(
-            2,
-            3,
-            vec![vec![(l(2), 0.5), (l(0), 1.0), (l(1), 0.0)], vec![]],
-        )
-        .unwrap();
-        assert_eq!(ok.row(0), &[(l(0), 1.0), (l(2), 0.5)]);
+        let l = rec;
+        let ok =
+            Recognitions::new(2, 3, vec![vec![l(2, 0.5), l(0, 1.0), l(1, 0.0)], vec![]]).unwrap();
+        assert_eq!(ok.row(0), &[l(0, 1.0), l(2, 0.5)]);
         assert_eq!(ok.nnz(), 2);
         assert_eq!(ok.quality(0, 2), 0.5);
         assert_eq!(ok.quality(0, 1), 0.0);
         assert!(matches!(
-            Recognitions::new(1, 3, vec![vec![(l(3), 0.5)]]),
+            Recognitions::new(1, 3, vec![vec![l(3, 0.5)]]),
             Err(CoreError::LandmarkOutOfRange {
                 robot: 0,
                 landmark: 3,
                 landmarks: 3
             })
         ));
+        let too_good = Recognition::new(LandmarkId(1), Quality(10_001));
         assert!(matches!(
-            Recognitions::new(1, 3, vec![vec![(l(1), 1.5)]]),
+            Recognitions::new(1, 3, vec![vec![too_good]]),
             Err(CoreError::InvalidQuality { .. })
         ));
         assert!(matches!(
-            Recognitions::new(1, 3, vec![vec![(l(1), f64::NAN)]]),
-            Err(CoreError::InvalidQuality { .. })
-        ));
-        assert!(matches!(
-            Recognitions::new(1, 3, vec![vec![(l(1), 0.5), (l(1), 0.0)]]),
+            Recognitions::new(1, 3, vec![vec![l(1, 0.5), l(1, 0.0)]]),
             Err(CoreError::DuplicateLandmark {
                 robot: 0,
                 landmark: 1
@@ -441,7 +474,7 @@ mod tests {
                     .iter()
                     .enumerate()
                     .filter(|(_, l)| distance(p, **l) <= range && line_of_sight(p, **l, &walls))
-                    .map(|(k, _)| (LandmarkId(k as u32), 1.0))
+                    .map(|(k, _)| Recognition::new(LandmarkId(k as u32), Quality::ONE))
                     .collect();
                 assert_eq!(fast.row(i), brute.as_slice(), "robot {i} range {range}");
             }
@@ -456,13 +489,9 @@ mod tests {
     // The transpose lists each landmark's viewers in robot order.
     #[test]
     fn by_landmark_is_the_transpose() {
-        let l = LandmarkId;
-        let q = Recognitions::new(
-            2,
-            2,
-            vec![vec![(l(1), 0.5)], vec![(l(0), 0.25), (l(1), 1.0)]],
-        )
-        .unwrap();
+        let l = rec;
+        let q =
+            Recognitions::new(2, 2, vec![vec![l(1, 0.5)], vec![l(0, 0.25), l(1, 1.0)]]).unwrap();
         let t = q.by_landmark();
         assert_eq!(t[0], vec![(RobotId(1), 0.25)]);
         assert_eq!(t[1], vec![(RobotId(0), 0.5), (RobotId(1), 1.0)]);

@@ -8,7 +8,8 @@
 //!
 //! `robots` and `landmarks` are required; everything else is optional (walls none, range 50,
 //! stakes 1, recognition by range with quality 1, distinctiveness 1, alpha 1 off the
-//! diagonal). Indices are 0-based in file order. A wall may also be given as 4 numbers, then
+//! diagonal). A quality is rounded to 1/10000 on reading (the fixed point every robot scores).
+//! Indices are 0-based in file order. A wall may also be given as 4 numbers, then
 //! m and c are computed. Unknown keys are ignored so that peer files with extra data load.
 //! Every error names the source, the field (`stakes[3]`, `recognitions[2][0][1]`) and what is
 //! wrong; a JSON syntax error gives its line and column.
@@ -18,9 +19,10 @@ use std::path::Path;
 use serde_json::{Map, Value};
 
 use crate::error::{CoreError, Result};
+use crate::fixed::Quality;
 use crate::geometry::{Point, Wall};
 use crate::ids::LandmarkId;
-use crate::recognition::Recognitions;
+use crate::recognition::{Recognition, Recognitions};
 use crate::world::{DEFAULT_RANGE, World};
 
 /// Reads and validates a world file.
@@ -232,17 +234,17 @@ impl Parser<'_> {
                     }
                 };
                 let q = self.number(quality, &format!("{f}[1]"))?;
-                if !(0.0..=1.0).contains(&q) {
+                let Some(q) = Quality::from_f64(q) else {
                     return Err(
                         self.err(&format!("{f}[1]"), format!("quality {q} is not in [0, 1]"))
                     );
-                }
+                };
                 if !seen.insert(index) {
                     return Err(
                         self.err(&f, format!("landmark {index} is listed twice in this row"))
                     );
                 }
-                parsed.push((LandmarkId(index), q));
+                parsed.push(Recognition::new(LandmarkId(index), q));
             }
             out.push(parsed);
         }
@@ -371,7 +373,7 @@ pub fn write_world(world: &World) -> String {
             .map(|row| {
                 Value::Array(
                     row.iter()
-                        .map(|(l, q)| Value::Array(vec![Value::from(l.0), Value::from(*q)]))
+                        .map(|r| Value::Array(vec![Value::from(r.landmark.0), Value::from(r.q())]))
                         .collect(),
                 )
             })

@@ -8,7 +8,7 @@
 use navchain_core::scoring::fast::{self, Strategy as Path};
 use navchain_core::scoring::reference;
 use navchain_core::{
-    Alpha, IncrementalScorer, LandmarkId, Outputs, Recognitions, RobotId, ScoreInput,
+    Alpha, IncrementalScorer, LandmarkId, Outputs, Recognition, Recognitions, RobotId, ScoreInput,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,11 +19,12 @@ fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= RELATIVE * a.abs().max(b.abs())
 }
 
-fn random_row(rng: &mut ChaCha8Rng, m: usize, p: f64) -> Vec<(LandmarkId, f64)> {
+fn random_row(rng: &mut ChaCha8Rng, m: usize, p: f64) -> Vec<Recognition> {
     let mut row = Vec::new();
     for k in 0..m {
         if rng.gen_bool(p) {
-            row.push((LandmarkId(k as u32), rng.gen_range(0.05..=1.0)));
+            let q = rng.gen_range(0.05..=1.0);
+            row.extend(Recognition::from_f64(LandmarkId(k as u32), q));
         }
     }
     row
@@ -151,7 +152,7 @@ fn incremental_large_updates_equal_full() {
         let mut rows = w.q.rows().to_vec();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for round in 0..6 {
-            let changed: Vec<(RobotId, Vec<(LandmarkId, f64)>)> = (0..3)
+            let changed: Vec<(RobotId, Vec<Recognition>)> = (0..3)
                 .map(|_| {
                     let c = rng.gen_range(0..120);
                     let row = if round % 2 == 0 {
@@ -163,8 +164,8 @@ fn incremental_large_updates_equal_full() {
                             row.remove(rng.gen_range(0..row.len()));
                         }
                         let k = rng.gen_range(0..150u32);
-                        if !row.iter().any(|e| e.0 == LandmarkId(k)) {
-                            row.push((LandmarkId(k), 0.7));
+                        if !row.iter().any(|e| e.landmark == LandmarkId(k)) {
+                            row.extend(Recognition::from_f64(LandmarkId(k), 0.7));
                         }
                         row
                     };

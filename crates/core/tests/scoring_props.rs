@@ -6,12 +6,23 @@
 use navchain_core::scoring::fast::{self, Strategy as Path};
 use navchain_core::scoring::reference;
 use navchain_core::{
-    Alpha, CoreError, IncrementalScorer, LandmarkId, Outputs, Recognitions, RobotId, ScoreInput,
-    Scores,
+    Alpha, CoreError, IncrementalScorer, LandmarkId, Outputs, Quality, Recognition, Recognitions,
+    RobotId, ScoreInput, Scores,
 };
 use proptest::prelude::*;
 
 const RELATIVE: f64 = 1e-9;
+
+/// Float rows (as the generators draw them) as recognitions, rounded to 1/10000.
+fn recs(rows: Vec<Vec<(LandmarkId, f64)>>) -> Vec<Vec<Recognition>> {
+    rows.into_iter().map(recs_row).collect()
+}
+
+fn recs_row(row: Vec<(LandmarkId, f64)>) -> Vec<Recognition> {
+    row.into_iter()
+        .map(|(l, q)| Recognition::from_f64(l, q).unwrap())
+        .collect()
+}
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= RELATIVE * a.abs().max(b.abs())
@@ -61,7 +72,7 @@ struct Problem {
 
 impl Problem {
     fn recognitions(&self) -> Recognitions {
-        Recognitions::new(self.rows.len(), self.landmarks, self.rows.clone()).unwrap()
+        Recognitions::new(self.rows.len(), self.landmarks, recs(self.rows.clone())).unwrap()
     }
 }
 
@@ -192,7 +203,7 @@ proptest! {
                 let (c, f) = (who.index(n), from.index(n + 1));
                 let new_row = if f == n { Vec::new() } else { current[f].clone() };
                 current[c] = new_row.clone();
-                scorer.update(&[(RobotId(c as u32), new_row)]).unwrap();
+                scorer.update(&[(RobotId(c as u32), recs_row(new_row))]).unwrap();
             }
         }
         let mut stakes = p.stakes.clone();
@@ -200,7 +211,7 @@ proptest! {
             stakes.iter_mut().enumerate().for_each(|(i, s)| *s += i as f64);
             scorer.set_stakes(&stakes).unwrap();
         }
-        let q2 = Recognitions::new(n, p.landmarks, current).unwrap();
+        let q2 = Recognitions::new(n, p.landmarks, recs(current)).unwrap();
         let input2 = ScoreInput::new(&stakes, &p.distinctiveness, &q2, &p.alpha).unwrap();
         let full = reference::navigability(&input2);
         assert_close_vec("incremental", scorer.navigability(), &full);
@@ -221,7 +232,7 @@ fn input_parts(rows: Vec<Vec<(LandmarkId, f64)>>, m: usize) -> (Vec<f64>, Vec<f6
     (
         vec![1.0; n],
         vec![1.0; m],
-        Recognitions::new(n, m, rows).unwrap(),
+        Recognitions::new(n, m, recs(rows)).unwrap(),
     )
 }
 
@@ -294,7 +305,9 @@ fn zero_alpha() {
     let input = ScoreInput::new(&s, &d, &q, &alpha).unwrap();
     let mut scorer = IncrementalScorer::new(&input);
     assert_eq!(scorer.navigability(), &[0.0, 0.0]);
-    scorer.update(&[(RobotId(1), vec![(l(0), 1.0)])]).unwrap();
+    scorer
+        .update(&[(RobotId(1), recs_row(vec![(l(0), 1.0)]))])
+        .unwrap();
     assert_eq!(scorer.navigability(), &[0.0, 0.0]);
     for strategy in [Path::Sparse, Path::Dense] {
         let scores = fast::score_with(&input, Outputs::ALL, strategy);
@@ -359,7 +372,10 @@ fn bad_inputs_are_typed_errors() {
         })
     ));
     assert!(matches!(
-        scorer.update(&[(RobotId(0), vec![(LandmarkId(0), 1.5)])]),
+        scorer.update(&[(
+            RobotId(0),
+            vec![Recognition::new(LandmarkId(0), Quality(15_000))]
+        )]),
         Err(CoreError::InvalidQuality { .. })
     ));
     assert!(matches!(
@@ -387,7 +403,7 @@ fn thread_count_does_not_change_bits() {
         .collect();
     let stakes: Vec<f64> = (0..n).map(|_| rng.gen_range(0.5..2.0)).collect();
     let d: Vec<f64> = (0..m).map(|_| rng.gen_range(0.1..1.0)).collect();
-    let q = Recognitions::new(n, m, rows).unwrap();
+    let q = Recognitions::new(n, m, recs(rows)).unwrap();
     let alpha = Alpha::Dense(
         (0..n)
             .map(|_| (0..n).map(|_| rng.gen_range(0.0..1.0)).collect())

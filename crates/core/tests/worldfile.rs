@@ -3,7 +3,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use navchain_core::{CoreError, LandmarkId, Point, World, parse_world, read_world, write_world};
+use navchain_core::{
+    CoreError, LandmarkId, Point, Recognition, World, parse_world, read_world, write_world,
+};
+
+fn rec(landmark: u32, quality: f64) -> Recognition {
+    Recognition::from_f64(LandmarkId(landmark), quality).unwrap()
+}
 
 const PEER: &str = r#"{"robots": [[10, 20], [30.5, 40]], "landmarks": [[12, 22], [100, 100], [31, 41]],
  "walls": [[0, 0, 0, 50, 0, 0], [15, 40, 25, 20, -2, 70]]}"#;
@@ -46,14 +52,11 @@ fn peer_format_round_trips() {
     // Recognition by range: both robots are within 50 of landmarks 0 and 2, but wall 1
     // crosses the sight lines r0-l2 and r1-l0; landmark 1 is out of range.
     let q = w.recognitions();
-    assert_eq!(q.row(0), &[(LandmarkId(0), 1.0)]);
-    assert_eq!(q.row(1), &[(LandmarkId(2), 1.0)]);
+    assert_eq!(q.row(0), &[rec(0, 1.0)]);
+    assert_eq!(q.row(1), &[rec(2, 1.0)]);
     let mut open = w.clone();
     open.walls.clear();
-    assert_eq!(
-        open.recognitions().row(1),
-        &[(LandmarkId(0), 1.0), (LandmarkId(2), 1.0)]
-    );
+    assert_eq!(open.recognitions().row(1), &[rec(0, 1.0), rec(2, 1.0)]);
 }
 
 // Every extension is read, and written back so that reading again gives the same world.
@@ -66,7 +69,7 @@ fn extensions_round_trip() {
     assert_eq!(w.range, 7.5);
     assert_eq!(w.stakes, vec![2.0, 0.5]);
     let q = w.recognitions.clone().unwrap();
-    assert_eq!(q.row(0), &[(LandmarkId(0), 1.0), (LandmarkId(1), 0.5)]);
+    assert_eq!(q.row(0), &[rec(0, 1.0), rec(1, 0.5)]);
     assert_eq!(w.alpha, Some(vec![vec![0.0, 0.3], vec![1.0, 0.0]]));
     assert_eq!(w.walls[0].m, 1.0); // computed from 4 numbers
     let again: World = parse_world(&write_world(&w), "again").unwrap();

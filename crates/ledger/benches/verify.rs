@@ -1,6 +1,8 @@
-//! Transactions verified and applied per second (`State::apply_block`, one ed25519 batch per
-//! block), against this machine's raw ed25519-dalek batch-verify rate on the same signed bytes,
-//! measured in the same run. Target: the ledger reaches at least 80% of the raw rate.
+//! Transactions verified and applied per second (the ledger path a node takes for a received
+//! block: `KeyBook::verify` of the block, one ed25519 batch per block, then
+//! `State::apply_block` of the `Verified` block), against this machine's raw ed25519-dalek
+//! batch-verify rate on the same signed bytes, measured in the same run. Target: the ledger
+//! reaches at least 80% of the raw rate.
 //!
 //! Run: `cargo bench -p navchain-ledger --bench verify` (optional args: robots, block size,
 //! blocks, repeats).
@@ -9,13 +11,13 @@
 
 use std::time::Instant;
 
+use navchain_core::{LandmarkId, Quality, Recognition, RobotId, Stake};
 use navchain_ledger::block::Block;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
-use navchain_ledger::fixed::{Quality, Stake};
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{Assist, Observe, Recognition, Transaction, TxBody};
+use navchain_ledger::tx::{Assist, Observe, Transaction, TxBody};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -33,6 +35,7 @@ fn median(mut xs: Vec<f64>) -> f64 {
 struct Workload {
     name: &'static str,
     genesis_state: State,
+    /// The blocks as a node receives them: bytes decoded, signatures not yet checked.
     blocks: Vec<Block>,
     txs: usize,
     signatures: usize,
@@ -62,7 +65,7 @@ fn workload(
         distinctiveness_bps: Vec::new(),
     };
     let config = LedgerConfig {
-        block_max_txs: block_txs as u32,
+        block_txs_max: block_txs as u32,
         ..LedgerConfig::default()
     };
     let genesis_state = State::genesis(&genesis, &config).unwrap();
@@ -81,9 +84,9 @@ fn workload(
                 Transaction {
                     nonce,
                     body: TxBody::Assist(Assist {
-                        helper: robot,
-                        helped,
-                        landmarks: vec![rng.gen_range(0..landmarks)],
+                        helper: RobotId(robot),
+                        helped: RobotId(helped),
+                        landmarks: vec![LandmarkId(rng.gen_range(0..landmarks))],
                         tick: b as u64,
                     }),
                 }
@@ -95,13 +98,15 @@ fn workload(
                 Transaction {
                     nonce,
                     body: TxBody::Observe(Observe {
-                        robot,
+                        robot: RobotId(robot),
                         tick: b as u64,
                         recognitions: seen
                             .into_iter()
-                            .map(|landmark| Recognition {
-                                landmark,
-                                quality: Quality(rng.gen_range(1..=10_000)),
+                            .map(|landmark| {
+                                Recognition::new(
+                                    LandmarkId(landmark),
+                                    Quality(rng.gen_range(1..=10_000)),
+                                )
                             })
                             .collect(),
                     }),
@@ -110,13 +115,20 @@ fn workload(
             };
             candidates.push(tx);
         }
+        let candidates = state
+            .keys()
+            .verify_all(candidates)
+            .into_iter()
+            .map(|tx| tx.expect("every generated tx is signed"))
+            .collect();
         let proposer = state.committee().members[0].id;
         let block = state.propose_block(0, proposer, b as u64 + 1, candidates);
         assert_eq!(block.txs.len(), block_txs, "every generated tx must apply");
         txs += block.txs.len();
         signatures += block.txs.iter().map(|t| t.signatures.len()).sum::<usize>();
         state.apply_block(&block).unwrap();
-        out.push(block);
+        // Kept unverified: each timed run checks its signatures again, as a follower does.
+        out.push(block.into_inner());
     }
     Workload {
         name,
@@ -127,12 +139,15 @@ fn workload(
     }
 }
 
-/// Seconds to apply every block to a fresh copy of the genesis state.
+/// Seconds to verify (one batch per block, through the key book: no cache) and apply every
+/// block to a fresh copy of the genesis state.
 fn time_apply(w: &Workload) -> f64 {
     let mut state = w.genesis_state.clone();
+    let keys = state.keys().clone();
     let start = Instant::now();
     for block in &w.blocks {
-        state.apply_block(block).unwrap();
+        let block = keys.verify(block.clone()).unwrap();
+        state.apply_block(&block).unwrap();
     }
     start.elapsed().as_secs_f64()
 }

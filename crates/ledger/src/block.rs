@@ -16,21 +16,25 @@ use std::ops::{Deref, DerefMut};
 use std::sync::{Arc, OnceLock};
 
 use crate::codec::{Decode, Encode, Reader, put_list, put_u8, put_u32, put_u64, put_version};
-use crate::crypto::Hash;
 use crate::error::DecodeError;
 use crate::merkle::merkle_root;
-use crate::tx::{RobotId, SignedTx};
+use navchain_core::Hash;
+use navchain_core::RobotId;
+
+use crate::error::{LedgerError, Result};
+use crate::tx::SignedTx;
+use crate::votes::Certificate;
 
 /// A block height (the genesis is 0, the first block 1).
 pub type Height = u64;
 /// A consensus round within a height (from 0).
 pub type Round = u32;
 
-/// Most transactions a block encoding may hold (the config's `block_max_txs` is at most this).
-pub const MAX_BLOCK_TXS: u32 = 65_536;
+/// Most transactions a block encoding may hold (the config's `block_txs_max` is at most this).
+pub const BLOCK_TXS_MAX: u32 = 65_536;
 /// Most bytes the transactions of one block may take (encoded, signatures included). Kept
-/// below the consensus layer's proposal message bound (`messages::MAX_PROPOSAL_BYTES`).
-pub const MAX_BLOCK_TX_BYTES: usize = 16 << 20;
+/// below the consensus layer's proposal message bound (`messages::PROPOSAL_BYTES_MAX`).
+pub const BLOCK_TX_BYTES_MAX: usize = 16 << 20;
 
 /// A block header.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -168,6 +172,11 @@ impl Block {
         self.header.height
     }
 
+    /// The length of the block's canonical encoding, in bytes.
+    pub fn encoded_len(&self) -> usize {
+        self.to_bytes().len()
+    }
+
     /// The merkle root of this block's transaction ids (what `tx_root` must equal).
     pub fn compute_tx_root(&self) -> Hash {
         merkle_root(self.txs.ids())
@@ -181,7 +190,7 @@ impl Encode for Header {
         put_u64(out, self.height);
         self.parent.encode(out);
         put_u32(out, self.round);
-        put_u32(out, self.proposer);
+        self.proposer.encode(out);
         self.tx_root.encode(out);
         self.state_root.encode(out);
         put_u64(out, self.timestamp);
@@ -195,7 +204,7 @@ impl Decode for Header {
             height: r.u64("header height")?,
             parent: Hash::decode(r)?,
             round: r.u32("header round")?,
-            proposer: r.u32("header proposer")?,
+            proposer: RobotId(r.u32("header proposer")?),
             tx_root: Hash::decode(r)?,
             state_root: Hash::decode(r)?,
             timestamp: r.u64("header timestamp")?,
@@ -216,7 +225,46 @@ impl Decode for Block {
         r.version("block")?;
         Ok(Block {
             header: Header::decode(r)?,
-            txs: Txs::new(r.list(MAX_BLOCK_TXS, "block transactions")?),
+            txs: Txs::new(r.list(BLOCK_TXS_MAX, "block transactions")?),
+        })
+    }
+}
+
+/// A finalized block and the certificate that makes it final.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CertifiedBlock {
+    pub block: Block,
+    pub certificate: Certificate,
+}
+
+impl CertifiedBlock {
+    /// Checks that the certificate is for this block: its hash and height.
+    pub fn check_matches(&self) -> Result<()> {
+        let hash = self.block.hash();
+        if self.certificate.block_hash != hash || self.certificate.height != self.block.height() {
+            return Err(LedgerError::CertificateMismatch {
+                block: hash,
+                height: self.block.height(),
+                certified: self.certificate.block_hash,
+                certified_height: self.certificate.height,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Encode for CertifiedBlock {
+    fn encode(&self, out: &mut Vec<u8>) {
+        self.block.encode(out);
+        self.certificate.encode(out);
+    }
+}
+
+impl Decode for CertifiedBlock {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(CertifiedBlock {
+            block: Block::decode(r)?,
+            certificate: Certificate::decode(r)?,
         })
     }
 }

@@ -6,27 +6,29 @@
 //! - `bool` is one byte, 0 or 1 (anything else is refused);
 //! - an optional value is a presence byte 0 or 1, then the value;
 //! - a list is a `u32` element count, then the elements; each list has a named maximum
-//!   ([`MAX_LIST_DEFAULT`] and the constants beside each type) and decoding refuses a count
+//!   ([`LIST_LEN_MAX`] and the constants beside each type) and decoding refuses a count
 //!   above it, or above the bytes left in the input, before allocating anything;
 //! - maps are encoded as lists sorted by key, so no hash-map order reaches a hash;
 //! - every top-level structure (transaction, header, block, genesis, consensus message) starts
 //!   with a version byte, [`VERSION`];
 //! - `from_bytes` refuses trailing bytes, so each value has exactly one encoding.
 //!
-//! Contract with the consensus layer (L2): [`Encode`], [`Decode`], [`Reader`], [`from_bytes`],
-//! and the helpers [`put_list`], [`Reader::list`], [`put_version`], [`Reader::version`].
+//! The consensus crate builds its messages with the same primitives: [`Encode`], [`Decode`],
+//! [`Reader`], [`from_bytes`], [`put_list`], [`Reader::list`], [`put_version`],
+//! [`Reader::version`].
 
-use crate::crypto::{HASH_LEN, Hash, PublicKey, SIGNATURE_LEN, Signature};
+use navchain_core::{HASH_LEN, Hash, LandmarkId, Quality, Recognition, RobotId, Stake};
+
 use crate::error::DecodeError;
 
 /// The encoding version written in front of every top-level structure.
 pub const VERSION: u8 = 1;
 
 /// The maximum element count of a list that has no tighter named bound.
-pub const MAX_LIST_DEFAULT: u32 = 1 << 16;
+pub const LIST_LEN_MAX: u32 = 1 << 16;
 
 /// Most list elements reserved before any is decoded.
-pub const MAX_PREALLOCATED_ELEMENTS: usize = 1024;
+pub const PREALLOCATED_ELEMENTS_MAX: usize = 1024;
 
 /// Writes a value in canonical form.
 pub trait Encode {
@@ -171,7 +173,7 @@ impl<'a> Reader<'a> {
     /// times a large element type would otherwise reserve many times the input's size.
     pub fn list<T: Decode>(&mut self, max: u32, what: &'static str) -> Result<Vec<T>, DecodeError> {
         let len = self.len(max, what)?;
-        let mut out = Vec::with_capacity(len.min(MAX_PREALLOCATED_ELEMENTS));
+        let mut out = Vec::with_capacity(len.min(PREALLOCATED_ELEMENTS_MAX));
         for _ in 0..len {
             out.push(T::decode(self)?);
         }
@@ -271,6 +273,75 @@ int_codec!(u32, put_u32, u32);
 int_codec!(u64, put_u64, u64);
 int_codec!(bool, put_bool, bool);
 
+/// A robot id is its `u32` position in the genesis.
+impl Encode for RobotId {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u32(out, self.0);
+    }
+}
+
+impl Decode for RobotId {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(RobotId(r.u32("robot id")?))
+    }
+}
+
+/// A landmark id is its `u32` index in the world.
+impl Encode for LandmarkId {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u32(out, self.0);
+    }
+}
+
+impl Decode for LandmarkId {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(LandmarkId(r.u32("landmark id")?))
+    }
+}
+
+/// A quality is its `u16` count of 1/10000 units.
+impl Encode for Quality {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u16(out, self.0);
+    }
+}
+
+impl Decode for Quality {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Quality(r.u16("quality")?))
+    }
+}
+
+/// A stake is its `u64` count of micro-units.
+impl Encode for Stake {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_u64(out, self.0);
+    }
+}
+
+impl Decode for Stake {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Stake(r.u64("stake")?))
+    }
+}
+
+/// A recognition: landmark `u32`, then quality `u16`.
+impl Encode for Recognition {
+    fn encode(&self, out: &mut Vec<u8>) {
+        self.landmark.encode(out);
+        self.quality.encode(out);
+    }
+}
+
+impl Decode for Recognition {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Recognition {
+            landmark: LandmarkId(r.u32("recognition landmark")?),
+            quality: Quality::decode(r)?,
+        })
+    }
+}
+
 impl Encode for Hash {
     fn encode(&self, out: &mut Vec<u8>) {
         out.extend_from_slice(&self.0);
@@ -280,30 +351,6 @@ impl Encode for Hash {
 impl Decode for Hash {
     fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
         Ok(Hash(r.array::<HASH_LEN>("hash")?))
-    }
-}
-
-impl Encode for PublicKey {
-    fn encode(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.0);
-    }
-}
-
-impl Decode for PublicKey {
-    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
-        Ok(PublicKey(r.array::<HASH_LEN>("public key")?))
-    }
-}
-
-impl Encode for Signature {
-    fn encode(&self, out: &mut Vec<u8>) {
-        out.extend_from_slice(&self.0);
-    }
-}
-
-impl Decode for Signature {
-    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
-        Ok(Signature(r.array::<SIGNATURE_LEN>("signature")?))
     }
 }
 
@@ -357,7 +404,7 @@ mod tests {
         bytes.extend_from_slice(&[0; 10]);
         let mut r = Reader::new(&bytes);
         assert!(matches!(
-            r.list::<u64>(MAX_LIST_DEFAULT, "xs"),
+            r.list::<u64>(LIST_LEN_MAX, "xs"),
             Err(DecodeError::LengthBeyondInput { .. })
         ));
         let mut r = Reader::new(&bytes);

@@ -7,17 +7,16 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::block::MAX_BLOCK_TXS;
+use crate::block::BLOCK_TXS_MAX;
 use crate::codec::{Decode, Encode, Reader, put_u16, put_u32, put_u64, put_version};
+use crate::committee::COMMITTEE_SIZE_MAX;
 use crate::error::{DecodeError, LedgerError, Result};
-use crate::fixed::{QUALITY_ONE, Quality, Stake};
+use navchain_core::fixed::{QUALITY_ONE, Quality, Stake};
 
-/// Largest committee the config may ask for.
-pub const MAX_COMMITTEE_SIZE: u32 = 10_000;
 /// Largest mempool the config may ask for.
-pub const MAX_MEMPOOL_CAPACITY: u32 = 1_000_000;
+pub const MEMPOOL_CAPACITY_MAX: u32 = 1_000_000;
 /// Longest alpha window the config may ask for, in blocks.
-pub const MAX_ALPHA_WINDOW_BLOCKS: u64 = 100_000;
+pub const ALPHA_WINDOW_BLOCKS_MAX: u64 = 100_000;
 /// The cap on the Assist count in alpha: `alpha_ij = min(count, ALPHA_LEVELS) / ALPHA_LEVELS`.
 pub const ALPHA_LEVELS: u32 = 10;
 
@@ -32,7 +31,7 @@ pub struct LedgerConfig {
     /// Most transactions a mempool holds.
     pub mempool_capacity: u32,
     /// B: most transactions in one block; a block is proposed when the mempool holds B.
-    pub block_max_txs: u32,
+    pub block_txs_max: u32,
     /// T: a block is proposed after this many ticks even when fewer than B transactions wait.
     pub block_interval_ticks: u64,
     /// Alpha counts confirmed Assist transactions in the last this-many blocks.
@@ -51,7 +50,7 @@ impl Default for LedgerConfig {
             committee_size: 100,
             beta_bps: 5_000,
             mempool_capacity: 10_000,
-            block_max_txs: 1_000,
+            block_txs_max: 1_000,
             block_interval_ticks: 10,
             alpha_window_blocks: 100,
             reward_helper_micro: 10_000,
@@ -81,7 +80,7 @@ impl LedgerConfig {
     /// Checks every bound; names the first field that is wrong.
     pub fn validate(&self) -> Result<()> {
         let bad = |field, reason| Err(LedgerError::InvalidConfig { field, reason });
-        if self.committee_size == 0 || self.committee_size > MAX_COMMITTEE_SIZE {
+        if self.committee_size == 0 || self.committee_size > COMMITTEE_SIZE_MAX {
             return bad("committee_size", "must be within 1..=10000");
         }
         if self.beta_bps > QUALITY_ONE {
@@ -90,16 +89,16 @@ impl LedgerConfig {
         if self.slash_bps > QUALITY_ONE {
             return bad("slash_bps", "must be within 0..=10000");
         }
-        if self.mempool_capacity == 0 || self.mempool_capacity > MAX_MEMPOOL_CAPACITY {
+        if self.mempool_capacity == 0 || self.mempool_capacity > MEMPOOL_CAPACITY_MAX {
             return bad("mempool_capacity", "must be within 1..=1000000");
         }
-        if self.block_max_txs == 0 || self.block_max_txs > MAX_BLOCK_TXS {
-            return bad("block_max_txs", "must be within 1..=65536");
+        if self.block_txs_max == 0 || self.block_txs_max > BLOCK_TXS_MAX {
+            return bad("block_txs_max", "must be within 1..=65536");
         }
         if self.block_interval_ticks == 0 {
             return bad("block_interval_ticks", "must be at least 1");
         }
-        if self.alpha_window_blocks == 0 || self.alpha_window_blocks > MAX_ALPHA_WINDOW_BLOCKS {
+        if self.alpha_window_blocks == 0 || self.alpha_window_blocks > ALPHA_WINDOW_BLOCKS_MAX {
             return bad("alpha_window_blocks", "must be within 1..=100000");
         }
         Ok(())
@@ -112,7 +111,7 @@ impl Encode for LedgerConfig {
         put_u32(out, self.committee_size);
         put_u16(out, self.beta_bps);
         put_u32(out, self.mempool_capacity);
-        put_u32(out, self.block_max_txs);
+        put_u32(out, self.block_txs_max);
         put_u64(out, self.block_interval_ticks);
         put_u64(out, self.alpha_window_blocks);
         put_u64(out, self.reward_helper_micro);
@@ -128,7 +127,7 @@ impl Decode for LedgerConfig {
             committee_size: r.u32("committee_size")?,
             beta_bps: r.u16("beta_bps")?,
             mempool_capacity: r.u32("mempool_capacity")?,
-            block_max_txs: r.u32("block_max_txs")?,
+            block_txs_max: r.u32("block_txs_max")?,
             block_interval_ticks: r.u64("block_interval_ticks")?,
             alpha_window_blocks: r.u64("alpha_window_blocks")?,
             reward_helper_micro: r.u64("reward_helper_micro")?,

@@ -5,7 +5,7 @@
 //! a mismatch, the field. The consensus layer (engine, messages) uses the same enum; engineer L2
 //! may ask for more variants (consensus variants live in their own marked block below).
 
-use crate::crypto::Hash;
+use navchain_core::{Hash, RobotId};
 
 /// Why a byte string is not a valid canonical encoding. Decoders return this and never panic.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -69,16 +69,16 @@ pub enum LedgerError {
 
     // ---- transactions ----
     #[error("unknown robot {robot} (the genesis has {robot_count} robots)")]
-    UnknownRobot { robot: u32, robot_count: u32 },
+    UnknownRobot { robot: RobotId, robot_count: u32 },
     #[error("replayed transaction from robot {robot}: nonce {nonce}, next expected {expected}")]
     Replay {
-        robot: u32,
+        robot: RobotId,
         nonce: u64,
         expected: u64,
     },
     #[error("transaction from robot {robot} skips ahead: nonce {nonce}, next expected {expected}")]
     FutureNonce {
-        robot: u32,
+        robot: RobotId,
         nonce: u64,
         expected: u64,
     },
@@ -96,21 +96,27 @@ pub enum LedgerError {
         value: u64,
     },
     #[error("invalid transaction from robot {robot}: {reason}")]
-    InvalidTx { robot: u32, reason: &'static str },
+    InvalidTx {
+        robot: RobotId,
+        reason: &'static str,
+    },
     #[error("robot {robot} is both {first} and {second} of one transaction")]
     SameRobotTwice {
-        robot: u32,
+        robot: RobotId,
         first: &'static str,
         second: &'static str,
     },
     #[error("evidence against robot {offender} at height {height} round {round} was already used")]
     DuplicateEvidence {
-        offender: u32,
+        offender: RobotId,
         height: u64,
         round: u32,
     },
     #[error("invalid evidence against robot {offender}: {reason}")]
-    InvalidEvidence { offender: u32, reason: &'static str },
+    InvalidEvidence {
+        offender: RobotId,
+        reason: &'static str,
+    },
 
     // ---- blocks ----
     #[error("block height {block_height} does not follow state height {state_height}")]
@@ -126,7 +132,7 @@ pub enum LedgerError {
     #[error("block version {found} is not {expected}")]
     InvalidBlockVersion { found: u8, expected: u8 },
     #[error("block proposer {proposer} is not a committee member")]
-    ProposerNotInCommittee { proposer: u32 },
+    ProposerNotInCommittee { proposer: RobotId },
     #[error("block timestamp {block_timestamp} is before the parent's {parent_timestamp}")]
     TimestampBeforeParent {
         block_timestamp: u64,
@@ -165,7 +171,7 @@ pub enum LedgerError {
     // ---- export ----
     #[error("export: {reason}")]
     Export { reason: String },
-    // ---- consensus (engineer L2 owns the variants from here on) ----
+    // ---- votes, certificates and equivocations ----
     #[error(
         "{what}: vote is for height {vote_height} round {vote_round}, expected height {expected_height} round {expected_round}"
     )]
@@ -177,13 +183,13 @@ pub enum LedgerError {
         expected_round: u32,
     },
     #[error("{what}: voter {voter} is not a member of the committee")]
-    UnknownVoter { what: &'static str, voter: u32 },
+    UnknownVoter { what: &'static str, voter: RobotId },
     #[error("{what}: voter {voter} appears twice")]
-    DuplicateVoter { what: &'static str, voter: u32 },
+    DuplicateVoter { what: &'static str, voter: RobotId },
     #[error("{what}: vote of {voter} is not a precommit for block {expected}")]
     VoteNotForBlock {
         what: &'static str,
-        voter: u32,
+        voter: RobotId,
         expected: Hash,
     },
     #[error("{what}: votes carry power {power} of {total_power}, not more than 2/3")]
@@ -192,32 +198,17 @@ pub enum LedgerError {
         power: u64,
         total_power: u64,
     },
+    #[error(
+        "certificate for block {certified} at height {certified_height} does not certify block {block} at height {height}"
+    )]
+    CertificateMismatch {
+        block: Hash,
+        height: u64,
+        certified: Hash,
+        certified_height: u64,
+    },
     #[error("not an equivocation: {reason}")]
     NotEquivocation { reason: &'static str },
-    #[error("{kind} message of {len} bytes exceeds its maximum {max}")]
-    MessageTooLarge {
-        kind: &'static str,
-        len: usize,
-        max: usize,
-    },
-    #[error("message for team {found} but this node is in team {expected}")]
-    WrongTeam { found: Hash, expected: Hash },
-    #[error(
-        "proposal for height {proposal_height} round {proposal_round} is signed by {signer}, but the leader is {leader}"
-    )]
-    WrongProposer {
-        proposal_height: u64,
-        proposal_round: u32,
-        signer: u32,
-        leader: u32,
-    },
-    #[error("proposal block hash {block} does not match the signed hash {signed}")]
-    ProposalBlockMismatch { block: Hash, signed: Hash },
-    #[error("sync: block at height {block_height} does not follow height {expected_height}")]
-    SyncOutOfOrder {
-        block_height: u64,
-        expected_height: u64,
-    },
 }
 
 /// Shorthand used across the crate.

@@ -20,21 +20,25 @@
 
 use serde_json::{Value, json};
 
+use navchain_core::{Hash, RobotId};
+
 use crate::block::Block;
+use crate::block::CertifiedBlock;
 use crate::codec::Encode;
-use crate::crypto::Hash;
+use crate::committee::Committee;
 use crate::crypto::PublicKey;
 use crate::error::{LedgerError, Result};
-use crate::messages::{Certificate, CertifiedBlock, Equivocation, SignedProposalId, SignedVote};
-use crate::state::{Committee, State};
+use crate::state::State;
 use crate::tx::{NavResult, SignedTx, TxBody};
+use crate::verify::Verified;
+use crate::votes::{Certificate, Equivocation, SignedProposalId, SignedVote};
 
 /// The JSON of one block, given the committee that voted on it and a key lookup for signers.
 pub fn block_json(
     block: &Block,
     certificate: Option<&Certificate>,
     committee: &Committee,
-    key_of: impl Fn(u32) -> Option<PublicKey>,
+    key_of: impl Fn(RobotId) -> Option<PublicKey>,
 ) -> Result<Value> {
     let header = &block.header;
     let transactions = block
@@ -67,14 +71,14 @@ pub fn block_line(
     block: &Block,
     certificate: Option<&Certificate>,
     committee: &Committee,
-    key_of: impl Fn(u32) -> Option<PublicKey>,
+    key_of: impl Fn(RobotId) -> Option<PublicKey>,
 ) -> Result<String> {
     Ok(block_json(block, certificate, committee, key_of)?.to_string())
 }
 
 fn tx_json(
     stx: &SignedTx,
-    key_of: &impl Fn(u32) -> Option<PublicKey>,
+    key_of: &impl Fn(RobotId) -> Option<PublicKey>,
     index: usize,
 ) -> Result<Value> {
     let tx = &stx.tx;
@@ -238,28 +242,13 @@ impl Exporter {
         &self.state
     }
 
-    /// Validates and applies `block`, checks the certificate (when given) against the
-    /// committee that voted, and returns the block's line.
-    pub fn line(&mut self, block: &Block, certificate: Option<&Certificate>) -> Result<String> {
-        self.line_checked(block, certificate, &|_| false)
-    }
-
-    /// [`Exporter::certified_line`] for a host whose own state machine has already verified the
-    /// signature of every transaction in the blocks it exports (the simulator replays the chain
-    /// its follower state applied): transaction signatures are not checked again, everything
-    /// else is (hashes, roots, nonces, the certificate's signatures and quorum).
-    pub fn certified_line_signatures_checked(
+    /// Validates and applies `block`, checks that the certificate (when given) is a quorum of
+    /// the committee that voted, and returns the block's line. Signatures were checked where
+    /// the values were made `Verified` (by the host that read or received them).
+    pub fn line(
         &mut self,
-        certified: &CertifiedBlock,
-    ) -> Result<String> {
-        self.line_checked(&certified.block, Some(&certified.certificate), &|_| true)
-    }
-
-    fn line_checked(
-        &mut self,
-        block: &Block,
-        certificate: Option<&Certificate>,
-        verified: &dyn Fn(&Hash) -> bool,
+        block: &Verified<Block>,
+        certificate: Option<&Verified<Certificate>>,
     ) -> Result<String> {
         if let Some(c) = certificate {
             if c.block_hash != block.hash() || c.height != block.height() {
@@ -273,21 +262,26 @@ impl Exporter {
                     ),
                 });
             }
-            c.verify(self.state.committee())?;
+            c.check_quorum(self.state.committee())?;
         }
         let line = {
             let state = &self.state;
-            block_line(block, certificate, state.committee(), |r| {
-                state.public_key(r)
-            })?
+            block_line(
+                block,
+                certificate.map(|c| c.get()),
+                state.committee(),
+                |r| state.public_key(r),
+            )?
         };
-        self.state.apply_block_verified(block, verified)?;
+        self.state.apply_block(block)?;
         Ok(line)
     }
 
-    /// [`Exporter::line`] for a block and its certificate as the consensus layer hands them out.
-    pub fn certified_line(&mut self, certified: &CertifiedBlock) -> Result<String> {
-        self.line(&certified.block, Some(&certified.certificate))
+    /// [`Exporter::line`] for a block and its certificate as the consensus engine hands them
+    /// out.
+    pub fn certified_line(&mut self, certified: &Verified<CertifiedBlock>) -> Result<String> {
+        let (block, certificate) = certified.clone().into_parts();
+        self.line(&block, Some(&certificate))
     }
 }
 
@@ -474,8 +468,16 @@ fn ed25519_check(
     let signature: [u8; 64] = signature
         .try_into()
         .map_err(|_| "signature is not 64 bytes".to_string())?;
-    let key = ed25519_dalek::VerifyingKey::from_bytes(&key)
-        .map_err(|_| "public_key is not a curve point".to_string())?;
-    key.verify_strict(message, &ed25519_dalek::Signature::from_bytes(&signature))
-        .map_err(|_| "signature does not verify".to_string())
+    let namespace = crate::crypto::Namespace::ALL
+        .into_iter()
+        .find(|ns| message.starts_with(ns.tag()))
+        .ok_or_else(|| "message does not start with a namespace tag".to_string())?;
+    let body = message.get(namespace.tag().len()..).unwrap_or_default();
+    crate::crypto::verify_signature(
+        &PublicKey(key),
+        namespace,
+        body,
+        &crate::crypto::Signature(signature),
+    )
+    .map_err(|e| e.to_string())
 }

@@ -8,14 +8,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::codec::{Decode, Encode, Reader, put_list, put_u32, put_version};
 use crate::config::LedgerConfig;
-use crate::crypto::{Hash, PublicKey};
+use crate::crypto::PublicKey;
 use crate::error::{DecodeError, LedgerError, Result};
-use crate::fixed::{Quality, Stake};
+use navchain_core::Hash;
+use navchain_core::fixed::{Quality, Stake};
 
 /// Most robots a genesis may list.
-pub const MAX_ROBOTS: u32 = 65_536;
+pub const ROBOTS_MAX: u32 = 65_536;
 /// Most landmarks a world may have.
-pub const MAX_LANDMARKS: u32 = 1 << 20;
+pub const LANDMARKS_MAX: u32 = 1 << 20;
 
 /// One robot at genesis.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -43,15 +44,15 @@ impl Genesis {
     /// Checks counts, keys, stakes and distinctiveness; names what is wrong.
     pub fn validate(&self) -> Result<()> {
         let bad = |reason: String| Err(LedgerError::InvalidGenesis { reason });
-        if self.robots.is_empty() || self.robots.len() > MAX_ROBOTS as usize {
+        if self.robots.is_empty() || self.robots.len() > ROBOTS_MAX as usize {
             return bad(format!(
-                "robots: {} listed, need 1..={MAX_ROBOTS}",
+                "robots: {} listed, need 1..={ROBOTS_MAX}",
                 self.robots.len()
             ));
         }
-        if self.landmark_count > MAX_LANDMARKS {
+        if self.landmark_count > LANDMARKS_MAX {
             return bad(format!(
-                "landmark_count {} exceeds {MAX_LANDMARKS}",
+                "landmark_count {} exceeds {LANDMARKS_MAX}",
                 self.landmark_count
             ));
         }
@@ -137,9 +138,9 @@ impl Decode for Genesis {
     fn decode(r: &mut Reader<'_>) -> std::result::Result<Self, DecodeError> {
         r.version("genesis")?;
         Ok(Genesis {
-            robots: r.list(MAX_ROBOTS, "genesis robots")?,
+            robots: r.list(ROBOTS_MAX, "genesis robots")?,
             landmark_count: r.u32("landmark_count")?,
-            distinctiveness_bps: r.list(MAX_LANDMARKS, "distinctiveness_bps")?,
+            distinctiveness_bps: r.list(LANDMARKS_MAX, "distinctiveness_bps")?,
         })
     }
 }

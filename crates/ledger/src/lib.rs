@@ -1,26 +1,34 @@
-//! navchain-ledger: signed transactions, blocks, the state transition, and Proof-of-Navigation
-//! BFT consensus, as a pure state machine.
+//! navchain-ledger: the data and the state of a team's chain.
 //!
-//! This crate never touches a clock, a socket, a thread, a random source or a file. Hosts (the
-//! simulator and the node) hand those in as inputs and carry out the effects.
+//! - [`codec`]: the canonical encoding of everything hashed, signed or sent;
+//! - [`crypto`]: keys and namespaced signatures;
+//! - [`verify`]: [`verify::Verified`], the one way a signature is checked, and the proof that
+//!   it was;
+//! - [`tx`]: the transactions (`Observe`, `Assist`, `NavOutcome`, `Evidence`);
+//! - [`block`], [`merkle`]: headers, blocks, certified blocks and the transaction root;
+//! - [`votes`]: votes, proposal ids, certificates and equivocation proofs (what makes a block
+//!   final, and what proves misbehaviour); [`committee`]: who votes, and what a quorum is;
+//! - [`state`]: the state transition and the stake rules, a pure function of the chain;
+//! - [`scoring`]: the one conversion from the state to the paper's scoring inputs (stake
+//!   weight, consensus score, navigability) that leader draws and planners read;
+//! - [`mempool`], [`genesis`], [`config`], [`export`].
 //!
-//! The data layer (encoding, crypto, transactions, blocks, state, mempool, export) and the
-//! consensus layer (engine, simulated network, Byzantine mocks) are documented in
-//! docs/FORMAT.md and docs/PROTOCOL.md.
+//! This crate never touches a clock, a socket, a thread, a random source or a file, and it
+//! knows nothing of consensus: the engine (navchain-consensus) orders blocks on top of it.
+//! Byte layouts are in docs/FORMAT.md, the rules in docs/PROTOCOL.md.
 
 pub mod block;
 pub mod codec;
+pub mod committee;
 pub mod config;
-pub mod consensus;
 pub mod crypto;
 pub mod error;
 pub mod export;
-pub mod fixed;
 pub mod genesis;
 pub mod mempool;
 pub mod merkle;
-pub mod messages;
-pub mod mocks;
-pub mod simnet;
+pub mod scoring;
 pub mod state;
 pub mod tx;
+pub mod verify;
+pub mod votes;

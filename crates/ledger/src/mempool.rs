@@ -4,8 +4,9 @@
 //! every replay of the same inputs; no hash-map order). `take(max)` copies the oldest `max`
 //! without removing them: a proposed block may fail to finalize, so transactions leave only
 //! when a finalized block includes them ([`Mempool::remove_included`]) or when the state makes
-//! them stale ([`Mempool::remove_stale`]). Hosts call `State::check_tx` before `insert`; the
-//! pool itself checks only capacity and duplicates.
+//! them stale ([`Mempool::remove_stale`]). The pool holds only verified transactions
+//! (`crypto::Verified`); hosts call `State::check_tx` before `insert`, and the pool itself
+//! checks only capacity and duplicates.
 //!
 //! Each transaction is held with its id and behind an `Arc`: a host that hands one transaction
 //! to many pools (the simulated network's committee of engines) computes the id once and shares
@@ -15,18 +16,38 @@
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
+use navchain_core::Hash;
+
 use crate::block::Block;
-use crate::crypto::Hash;
 use crate::error::{LedgerError, Result};
 use crate::state::State;
 use crate::tx::SignedTx;
+use crate::verify::Verified;
+
+/// A verified transaction with its id, shared: every pool and message that holds it holds one
+/// copy (the simulated network hands one transaction to a whole committee).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pooled {
+    pub id: Hash,
+    pub tx: Arc<Verified<SignedTx>>,
+}
+
+impl Pooled {
+    /// Computes the id once.
+    pub fn new(tx: Verified<SignedTx>) -> Pooled {
+        Pooled {
+            id: tx.id(),
+            tx: Arc::new(tx),
+        }
+    }
+}
 
 /// A bounded transaction pool.
 #[derive(Clone, Debug, Default)]
 pub struct Mempool {
     capacity: usize,
     next_seq: u64,
-    by_seq: BTreeMap<u64, (Hash, Arc<SignedTx>)>,
+    by_seq: BTreeMap<u64, (Hash, Arc<Verified<SignedTx>>)>,
     by_id: BTreeMap<Hash, u64>,
 }
 
@@ -56,14 +77,8 @@ impl Mempool {
     }
 
     /// Adds a transaction; refuses a duplicate (same id) and a full pool.
-    pub fn insert(&mut self, tx: SignedTx) -> Result<Hash> {
-        let id = tx.id();
-        self.insert_shared(id, Arc::new(tx))
-    }
-
-    /// [`Mempool::insert`] for a transaction whose id the caller computed (`id` must be
-    /// `tx.id()`; the simulated network computes it once for every pool it feeds).
-    pub fn insert_shared(&mut self, id: Hash, tx: Arc<SignedTx>) -> Result<Hash> {
+    pub fn insert(&mut self, pooled: Pooled) -> Result<Hash> {
+        let Pooled { id, tx } = pooled;
         debug_assert_eq!(id, tx.id(), "the id handed in is the transaction's");
         if self.by_id.contains_key(&id) {
             return Err(LedgerError::DuplicateTx { id });
@@ -81,17 +96,17 @@ impl Mempool {
     }
 
     /// Copies of the oldest `max` transactions, oldest first; the pool keeps them.
-    pub fn take(&self, max: usize) -> Vec<SignedTx> {
+    pub fn take(&self, max: usize) -> Vec<Verified<SignedTx>> {
         self.by_seq
             .values()
             .take(max)
-            .map(|(_, tx)| SignedTx::clone(tx))
+            .map(|(_, tx)| Verified::clone(tx))
             .collect()
     }
 
     /// Every waiting transaction, oldest first, without copying.
     pub fn iter(&self) -> impl Iterator<Item = &SignedTx> {
-        self.by_seq.values().map(|(_, tx)| tx.as_ref())
+        self.by_seq.values().map(|(_, tx)| tx.get())
     }
 
     /// Removes one transaction by id; true when it was there.

@@ -8,7 +8,7 @@
 //!   different transaction lists never share a root);
 //! - the root of no transactions is 32 zero bytes ([`Hash::ZERO`]).
 
-use crate::crypto::Hash;
+use navchain_core::Hash;
 
 const LEAF_DOMAIN: u8 = 0;
 const NODE_DOMAIN: u8 = 1;

@@ -5,13 +5,14 @@
 //! `alpha` comes); and the slashing records. The committee (top K robots by stake) is derived
 //! from the stakes after every block.
 //!
-//! Transitions:
-//! - [`State::check_tx`] checks one transaction against the state (signatures one by one);
+//! Transitions take values whose signatures are checked already (`crypto::Verified`, made where
+//! they entered the node); the state itself checks no signature:
+//! - [`State::check_tx`] checks one transaction against the state (known robots, nonce, ranges);
 //! - [`State::propose_block`] builds a block from candidates, keeping those that apply in order;
 //! - [`State::validate_block`] / [`State::apply_block`] check a block (height, parent, proposer,
-//!   timestamp, size, `tx_root`, every transaction with one batch signature verification, and
-//!   `state_root`) and, for `apply_block`, move to the new state. A failed block leaves the
-//!   state untouched: blocks execute on a copy that replaces the state only on success.
+//!   timestamp, size, `tx_root`, every transaction, and `state_root`) and, for `apply_block`,
+//!   move to the new state. A failed block leaves the state untouched: blocks execute on a copy
+//!   that replaces the state only on success.
 //!
 //! The stake rules (constants in [`LedgerConfig`], explained in docs/PROTOCOL.md (section "State and stake rules")):
 //! - `NavOutcome` `Reached`: every helper `chain[h]` whose latest on-chain observation lists
@@ -22,34 +23,27 @@
 //! - `Evidence`: the offender loses `slash_bps` of its stake, once per (offender, height, round),
 //!   and a [`SlashRecord`] is kept.
 //!
-//! Leader weights (Proof of Navigation, DESIGN.md section 2):
-//! `weight_i = (1-beta) W(r_i) + beta N(r_i) / sum N` over the committee, quantized to integers
-//! (see [`State::leader_weights`]).
+//! Navigability and the leader weights read the state through one conversion, in
+//! [`crate::scoring`].
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::Arc;
 
-use ed25519_dalek::VerifyingKey;
+use navchain_core::{Hash, LandmarkId, QUALITY_ONE, Quality, Recognition, RobotId, Stake};
 
-use navchain_core::scoring::fast;
-use navchain_core::{Alpha, Outputs, Recognitions, ScoreInput};
-
-use crate::block::{Block, Header, Height, MAX_BLOCK_TX_BYTES, Round, Txs};
+use crate::block::{BLOCK_TX_BYTES_MAX, Block, Header, Height, Round};
 use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u32, put_u64, put_version};
+use crate::committee::Committee;
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
-use crate::crypto::{self, Hash, Namespace, PublicKey, Signature, signed_message};
+use crate::crypto::{PublicKey, SIGNATURE_LEN};
 use crate::error::{LedgerError, Result};
-use crate::fixed::{QUALITY_ONE, Quality, Stake};
 use crate::genesis::{Genesis, genesis_hash};
 use crate::merkle::merkle_root;
-use crate::messages::VoterSet;
 use crate::tx::{
-    Assist, Evidence, LandmarkId, MAX_ASSIST_LANDMARKS, MAX_CHAIN_LEN, MAX_RECOGNITIONS,
-    NavOutcome, NavResult, Observe, Recognition, RobotId, SignedTx, TxBody,
+    ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, Evidence, NavOutcome, NavResult, Observe,
+    RECOGNITIONS_MAX, SignedTx, TxBody,
 };
-
-/// Leader weights are fixed-point with this many units for a weight of 1.
-pub const LEADER_WEIGHT_SCALE: u64 = 1 << 40;
+use crate::verify::{KeyBook, Verified};
 
 /// A robot's latest observation as the chain holds it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -94,94 +88,13 @@ pub struct SlashRecord {
     pub evidence_id: Hash,
 }
 
-/// A voting committee member.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Member {
-    pub id: RobotId,
-    pub key: PublicKey,
-    pub power: u64,
-}
-
-/// The top K robots by stake (ties: lower id first), listed by id ascending. Only robots with a
-/// positive stake are members.
-#[derive(Clone, Debug, PartialEq, Eq, Default)]
-pub struct Committee {
-    pub members: Vec<Member>,
-    pub total_power: u64,
-}
-
-impl Committee {
-    fn from_accounts(accounts: &[Account], size: u32) -> Committee {
-        let mut ranked: Vec<(RobotId, &Account)> = accounts
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.stake.0 > 0)
-            .map(|(i, a)| (i as RobotId, a))
-            .collect();
-        ranked.sort_by(|(ia, a), (ib, b)| b.stake.cmp(&a.stake).then(ia.cmp(ib)));
-        ranked.truncate(size as usize);
-        ranked.sort_by_key(|(id, _)| *id);
-        let members: Vec<Member> = ranked
-            .into_iter()
-            .map(|(id, a)| Member {
-                id,
-                key: a.key,
-                power: a.stake.0,
-            })
-            .collect();
-        let total_power = members
-            .iter()
-            .fold(0u64, |sum, m| sum.saturating_add(m.power));
-        Committee {
-            members,
-            total_power,
-        }
-    }
-
-    pub fn member(&self, id: RobotId) -> Option<&Member> {
-        self.members
-            .binary_search_by_key(&id, |m| m.id)
-            .ok()
-            .and_then(|i| self.members.get(i))
-    }
-
-    pub fn is_member(&self, id: RobotId) -> bool {
-        self.member(id).is_some()
-    }
-
-    /// Voting power of `id` (0 for non-members).
-    pub fn power_of(&self, id: RobotId) -> u64 {
-        self.member(id).map_or(0, |m| m.power)
-    }
-
-    /// The least power that is more than 2/3 of the total: `floor(2 total / 3) + 1`.
-    pub fn quorum(&self) -> u64 {
-        let two_thirds = u128::from(self.total_power) * 2 / 3;
-        u64::try_from(two_thirds + 1).unwrap_or(u64::MAX)
-    }
-
-    /// True when `power` is more than 2/3 of the total.
-    pub fn is_quorum(&self, power: u64) -> bool {
-        u128::from(power) * 3 > u128::from(self.total_power) * 2
-    }
-
-    pub fn len(&self) -> usize {
-        self.members.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.members.is_empty()
-    }
-}
-
-impl VoterSet for Committee {
-    fn member(&self, voter: RobotId) -> Option<(PublicKey, u64)> {
-        Committee::member(self, voter).map(|m| (m.key, m.power))
-    }
-
-    fn total_power(&self) -> u64 {
-        self.total_power
-    }
+/// The committee of the robots' accounts (robot id = position).
+fn committee_of(accounts: &[Account], size: u32) -> Committee {
+    let robots = accounts
+        .iter()
+        .enumerate()
+        .map(|(i, a)| (RobotId(i as u32), a.key, a.stake));
+    Committee::top_by_stake(robots, size)
 }
 
 /// The confirmed Assist pairs `(helped, helper)` carried by one block.
@@ -209,9 +122,9 @@ pub struct State {
     slashes: Vec<SlashRecord>,
     slashed: BTreeSet<(RobotId, Height, Round)>,
     committee: Committee,
-    /// Each robot's key decoded once at genesis (keys never change), shared by every copy of
-    /// the state: decoding a point costs as much as a third of a batch verification.
-    verifying_keys: Arc<Vec<VerifyingKey>>,
+    /// Each robot's key, decoded once at genesis (keys never change) and shared by every copy
+    /// of the state: hosts build their `crypto::Verifier` from it.
+    keys: KeyBook,
     /// The state root in the last applied header (not part of the encoding it hashes).
     committed_root: Hash,
 }
@@ -231,11 +144,9 @@ impl State {
                 observation: None,
             })
             .collect();
-        let committee = Committee::from_accounts(&accounts, config.committee_size);
-        let verifying_keys = accounts
-            .iter()
-            .map(|a| a.key.to_verifying_key())
-            .collect::<Result<Vec<_>>>()?;
+        let committee = committee_of(&accounts, config.committee_size);
+        let public_keys: Vec<PublicKey> = accounts.iter().map(|a| a.key).collect();
+        let keys = KeyBook::new(&public_keys)?;
         let distinctiveness = (0..genesis.landmark_count)
             .map(|k| genesis.distinctiveness(k))
             .collect();
@@ -254,7 +165,7 @@ impl State {
             slashes: Vec::new(),
             slashed: BTreeSet::new(),
             committee,
-            verifying_keys: Arc::new(verifying_keys),
+            keys,
             committed_root: Hash::ZERO,
         };
         state.committed_root = state.compute_state_root();
@@ -299,7 +210,37 @@ impl State {
     }
 
     pub fn account(&self, robot: RobotId) -> Option<&Account> {
-        self.accounts.get(robot as usize)
+        self.accounts.get(robot.index())
+    }
+
+    /// Every robot's account, by robot id.
+    pub fn accounts(&self) -> &[Account] {
+        &self.accounts
+    }
+
+    /// The robots' keys (never change), for hosts that verify signatures (`crypto::Verifier`).
+    pub fn keys(&self) -> &KeyBook {
+        &self.keys
+    }
+
+    /// The genesis distinctiveness `d_k` of every landmark.
+    pub fn distinctiveness(&self) -> &[Quality] {
+        &self.distinctiveness
+    }
+
+    /// Every `(helped i, helper j)` pair with a confirmed Assist in the window, with its count,
+    /// in pair order.
+    pub fn alpha_counts(&self) -> impl Iterator<Item = ((RobotId, RobotId), u32)> + '_ {
+        self.alpha_counts
+            .iter()
+            .map(|(pair, count)| (*pair, *count))
+    }
+
+    /// The pairs of [`State::alpha_counts`] whose helped robot is `i`.
+    pub fn alpha_partners(&self, i: RobotId) -> impl Iterator<Item = (RobotId, u32)> + '_ {
+        self.alpha_counts
+            .range((i, RobotId(0))..=(i, RobotId(u32::MAX)))
+            .map(|(&(_, j), &count)| (j, count))
     }
 
     pub fn public_key(&self, robot: RobotId) -> Option<PublicKey> {
@@ -345,135 +286,11 @@ impl State {
         f64::from(self.alpha_count(i, j).min(ALPHA_LEVELS)) / f64::from(ALPHA_LEVELS)
     }
 
-    /// `N(r_i)` (eq. 3) for every robot, from the latest observations, the genesis
-    /// distinctiveness and alpha, by navchain-core's `fast::score`. A robot without stake has
-    /// `W = 0` (eq. 1), so `N = 0`; in the scoring input it counts as 1 micro-unit of stake,
-    /// because core needs every stake > 0 (the others' W change by less than one part in the
-    /// total stake in micro-units).
-    pub fn navigability(&self) -> Vec<f64> {
-        let all: Vec<usize> = (0..self.accounts.len()).collect();
-        let mut out = self.score_robots(&all);
-        for (value, account) in out.iter_mut().zip(&self.accounts) {
-            if account.stake.0 == 0 {
-                *value = 0.0;
-            }
-        }
-        out
-    }
-
-    /// Eq. (3) over the robots `scored` (global ids, ascending) alone: N for each, in order.
-    /// Terms to robots outside `scored` are dropped, and W is relative to the stake of `scored`
-    /// only, which scales every N alike: callers that need only ratios of N among robots whose
-    /// alpha partners are all in `scored` get them exactly.
-    fn score_robots(&self, scored: &[usize]) -> Vec<f64> {
-        let mut local = vec![usize::MAX; self.accounts.len()];
-        for (l, &g) in scored.iter().enumerate() {
-            if let Some(slot) = local.get_mut(g) {
-                *slot = l;
-            }
-        }
-        let stakes: Vec<f64> = scored
-            .iter()
-            .map(|&g| self.accounts.get(g).map_or(1, |a| a.stake.0.max(1)) as f64)
-            .collect();
-        let distinctiveness: Vec<f64> = self.distinctiveness.iter().map(|d| d.to_f64()).collect();
-        let rows: Vec<Vec<navchain_core::Recognition>> = scored
-            .iter()
-            .map(|&g| {
-                self.accounts
-                    .get(g)
-                    .and_then(|a| a.observation.as_ref())
-                    .map(|o| {
-                        o.recognitions
-                            .iter()
-                            .map(|r| (navchain_core::LandmarkId(r.landmark), r.quality.to_f64()))
-                            .collect()
-                    })
-                    .unwrap_or_default()
-            })
-            .collect();
-        let mut alpha_rows: Vec<Vec<(navchain_core::RobotId, f64)>> =
-            vec![Vec::new(); scored.len()];
-        for &(i, j) in self.alpha_counts.keys() {
-            let li = local.get(i as usize).copied().unwrap_or(usize::MAX);
-            let lj = local.get(j as usize).copied().unwrap_or(usize::MAX);
-            if li != usize::MAX && lj != usize::MAX && li != lj {
-                alpha_rows[li].push((navchain_core::RobotId(lj as u32), self.alpha(i, j)));
-            }
-        }
-        let zeros = vec![0.0; scored.len()];
-        // Inputs built from a validated state always pass core's checks; if one ever did not,
-        // every node would fall back alike to N = 0 (stake alone), never to a split decision.
-        let Ok(recognitions) = Recognitions::new(scored.len(), self.distinctiveness.len(), rows)
-        else {
-            return zeros;
-        };
-        let Ok(alpha) = Alpha::sparse(alpha_rows, scored.len()) else {
-            return zeros;
-        };
-        let Ok(input) = ScoreInput::new(&stakes, &distinctiveness, &recognitions, &alpha) else {
-            return zeros;
-        };
-        fast::score(&input, Outputs::NAVIGABILITY)
-            .navigability
-            .into_iter()
-            .map(|v| if v.is_finite() && v > 0.0 { v } else { 0.0 })
-            .collect()
-    }
-
-    /// Proof-of-Navigation leader weights over the committee, in committee (id) order:
-    /// `weight_i = (1-beta) W(r_i) + beta N(r_i) / sum N` (W alone when every N is 0), with W the
-    /// stake share within the committee. Quantized so every node draws the same leader: the W
-    /// part is exact integer arithmetic, `N_i / sum N` is rounded down to units of
-    /// 1/[`LEADER_WEIGHT_SCALE`] once, and every member keeps a weight of at least 1.
-    ///
-    /// Only the committee and the robots its members relied on (their alpha partners) are
-    /// scored: that gives every member's N exactly up to one common factor, which the ratio
-    /// `N_i / sum N` cancels, at a cost independent of the team size.
-    pub fn leader_weights(&self) -> Vec<(RobotId, u64)> {
-        let members = &self.committee.members;
-        let mut scored: BTreeSet<usize> = members.iter().map(|m| m.id as usize).collect();
-        for m in members {
-            let partners = self.alpha_counts.range((m.id, 0)..=(m.id, RobotId::MAX));
-            scored.extend(partners.map(|(&(_, helper), _)| helper as usize));
-        }
-        let scored: Vec<usize> = scored.into_iter().collect();
-        let values = self.score_robots(&scored);
-        let n_of = |id: RobotId| {
-            scored
-                .binary_search(&(id as usize))
-                .ok()
-                .and_then(|l| values.get(l))
-                .copied()
-                .unwrap_or(0.0)
-        };
-        let n_sum: f64 = members.iter().map(|m| n_of(m.id)).sum();
-        let beta = u128::from(self.config.beta_bps.min(QUALITY_ONE));
-        let one = u128::from(QUALITY_ONE);
-        let scale = u128::from(LEADER_WEIGHT_SCALE);
-        let total = u128::from(self.committee.total_power.max(1));
-        let use_n = n_sum.is_finite() && n_sum > 0.0;
-        members
-            .iter()
-            .map(|m| {
-                let w_fixed = u128::from(m.power) * scale / total;
-                let weight = if use_n {
-                    let share = (n_of(m.id) / n_sum).clamp(0.0, 1.0);
-                    let n_fixed = (share * LEADER_WEIGHT_SCALE as f64) as u128;
-                    ((one - beta) * w_fixed + beta * n_fixed) / one
-                } else {
-                    w_fixed
-                };
-                (m.id, u64::try_from(weight).unwrap_or(u64::MAX).max(1))
-            })
-            .collect()
-    }
-
     // ------------------------------------------------------------ transactions
 
     fn known(&self, robot: RobotId) -> Result<&Account> {
         self.accounts
-            .get(robot as usize)
+            .get(robot.index())
             .ok_or(LedgerError::UnknownRobot {
                 robot,
                 robot_count: self.robot_count(),
@@ -481,10 +298,10 @@ impl State {
     }
 
     fn check_landmark(&self, field: &'static str, landmark: LandmarkId) -> Result<()> {
-        if landmark >= self.landmark_count {
+        if landmark.0 >= self.landmark_count {
             return Err(LedgerError::OutOfRange {
                 field,
-                value: u64::from(landmark),
+                value: u64::from(landmark.0),
                 min: 0,
                 max: u64::from(self.landmark_count).saturating_sub(1),
             });
@@ -505,8 +322,8 @@ impl State {
             {
                 return Err(LedgerError::NotStrictlyIncreasing {
                     field,
-                    previous: u64::from(p),
-                    value: u64::from(landmark),
+                    previous: u64::from(p.0),
+                    value: u64::from(landmark.0),
                 });
             }
             previous = Some(landmark);
@@ -528,7 +345,7 @@ impl State {
 
     fn check_observe(&self, o: &Observe) -> Result<()> {
         let account = self.known(o.robot)?;
-        Self::check_len("recognitions", o.recognitions.len(), 0, MAX_RECOGNITIONS)?;
+        Self::check_len("recognitions", o.recognitions.len(), 0, RECOGNITIONS_MAX)?;
         self.check_sorted_landmarks(
             "recognition landmark",
             o.recognitions.iter().map(|r| r.landmark),
@@ -570,7 +387,7 @@ impl State {
             "assist landmarks",
             a.landmarks.len(),
             1,
-            MAX_ASSIST_LANDMARKS,
+            ASSIST_LANDMARKS_MAX,
         )?;
         self.check_sorted_landmarks("assist landmark", a.landmarks.iter().copied())
     }
@@ -578,7 +395,7 @@ impl State {
     fn check_nav_outcome(&self, n: &NavOutcome) -> Result<()> {
         self.known(n.robot)?;
         self.check_landmark("navoutcome goal", n.goal)?;
-        Self::check_len("navoutcome chain", n.chain.len(), 0, MAX_CHAIN_LEN)?;
+        Self::check_len("navoutcome chain", n.chain.len(), 0, CHAIN_LEN_MAX)?;
         Self::check_len(
             "navoutcome landmarks",
             n.landmarks.len(),
@@ -631,7 +448,7 @@ impl State {
     fn check_evidence(&self, e: &Evidence) -> Result<()> {
         self.known(e.reporter)?;
         let offender = e.equivocation.offender();
-        let account = self.known(offender)?;
+        self.known(offender)?;
         let (height, round) = (e.equivocation.height(), e.equivocation.round());
         if height == 0 || height > self.height.saturating_add(1) {
             return Err(LedgerError::InvalidEvidence {
@@ -646,11 +463,17 @@ impl State {
                 round,
             });
         }
-        e.equivocation.verify(&account.key)
+        e.equivocation.check_conflict()
     }
 
-    /// Everything but the signatures: known robots, nonce, value ranges, signature count.
-    pub(crate) fn check_tx_unsigned(&self, stx: &SignedTx) -> Result<()> {
+    /// Checks one transaction against this state: known robots, the nonce (a replay and a gap
+    /// are both refused), value ranges and the signature count. Its signatures were checked
+    /// where it entered the node (the `Verified` it comes in).
+    pub fn check_tx(&self, tx: &Verified<SignedTx>) -> Result<()> {
+        self.check_tx_fields(tx)
+    }
+
+    fn check_tx_fields(&self, stx: &SignedTx) -> Result<()> {
         let tx = &stx.tx;
         let author = tx.author();
         let account = self.known(author)?;
@@ -692,57 +515,22 @@ impl State {
         Ok(())
     }
 
-    /// The (key, signed bytes, signature) triples of a transaction whose signers are known.
-    fn signature_items(
-        &self,
+    /// Applies a checked transaction (`id` is its id) at block height `height`; records Assist
+    /// pairs in `pairs`.
+    fn apply_tx(
+        &mut self,
         stx: &SignedTx,
-        tx_bytes: &[u8],
-    ) -> Result<Vec<(VerifyingKey, Vec<u8>, Signature)>> {
-        stx.tx
-            .signers()
-            .as_slice()
-            .iter()
-            .zip(&stx.signatures)
-            .map(|((robot, ns), sig)| {
-                Ok((
-                    *self.verifying_key(*robot)?,
-                    signed_message(*ns, tx_bytes),
-                    *sig,
-                ))
-            })
-            .collect()
-    }
-
-    /// The robot's key, decoded and checked once at genesis, for [`crypto::verify_prepared`].
-    pub fn verifying_key(&self, robot: RobotId) -> Result<&VerifyingKey> {
-        self.verifying_keys
-            .get(robot as usize)
-            .ok_or(LedgerError::UnknownRobot {
-                robot,
-                robot_count: self.robot_count(),
-            })
-    }
-
-    /// Checks one transaction against this state: known robots, the nonce (a replay and a gap
-    /// are both refused), value ranges, and every signature (one by one).
-    pub fn check_tx(&self, stx: &SignedTx) -> Result<()> {
-        self.check_tx_unsigned(stx)?;
-        let bytes = stx.tx.to_bytes();
-        for ((robot, ns), sig) in stx.tx.signers().as_slice().iter().zip(&stx.signatures) {
-            crypto::verify_prepared(self.verifying_key(*robot)?, *ns, &bytes, sig)?;
-        }
-        Ok(())
-    }
-
-    /// Applies a checked transaction at block height `height`; records Assist pairs in `pairs`.
-    fn apply_tx(&mut self, stx: &SignedTx, height: Height, pairs: &mut Vec<(RobotId, RobotId)>) {
+        id: Hash,
+        height: Height,
+        pairs: &mut Vec<(RobotId, RobotId)>,
+    ) {
         let tx = &stx.tx;
-        if let Some(account) = self.accounts.get_mut(tx.author() as usize) {
+        if let Some(account) = self.accounts.get_mut(tx.author().index()) {
             account.next_nonce = tx.nonce.saturating_add(1);
         }
         match &tx.body {
             TxBody::Observe(o) => {
-                if let Some(account) = self.accounts.get_mut(o.robot as usize) {
+                if let Some(account) = self.accounts.get_mut(o.robot.index()) {
                     account.observation = Some(Arc::new(Observation {
                         tick: o.tick,
                         height,
@@ -752,7 +540,7 @@ impl State {
             }
             TxBody::Assist(a) => pairs.push((a.helped, a.helper)),
             TxBody::NavOutcome(n) => self.apply_nav_outcome(n),
-            TxBody::Evidence(e) => self.apply_evidence(e, height, stx.id()),
+            TxBody::Evidence(e) => self.apply_evidence(e, height, id),
         }
     }
 
@@ -766,7 +554,7 @@ impl State {
                 let reward = self.config.reward_helper();
                 for (&helper, &landmark) in n.chain.iter().zip(&n.landmarks) {
                     if self.claims(helper, landmark)
-                        && let Some(account) = self.accounts.get_mut(helper as usize)
+                        && let Some(account) = self.accounts.get_mut(helper.index())
                     {
                         account.stake = account.stake.saturating_add(reward);
                     }
@@ -778,7 +566,7 @@ impl State {
             } => {
                 if self.claims(claim.claimant, claim.landmark) {
                     let penalty = self.config.penalty_contradicted();
-                    if let Some(account) = self.accounts.get_mut(claim.claimant as usize) {
+                    if let Some(account) = self.accounts.get_mut(claim.claimant.index()) {
                         account.stake = account.stake.saturating_sub(penalty);
                     }
                 }
@@ -793,7 +581,7 @@ impl State {
         let offender = e.equivocation.offender();
         let (height, round) = (e.equivocation.height(), e.equivocation.round());
         let fraction = self.config.slash_fraction();
-        let Some(account) = self.accounts.get_mut(offender as usize) else {
+        let Some(account) = self.accounts.get_mut(offender.index()) else {
             return;
         };
         let amount = fraction.of_stake(account.stake);
@@ -879,11 +667,11 @@ impl State {
         }
         put_u32(out, self.slashes.len() as u32);
         for s in &self.slashes {
-            put_u32(out, s.offender);
+            s.offender.encode(out);
             put_u64(out, s.height);
             put_u32(out, s.round);
             s.amount.encode(out);
-            put_u32(out, s.reporter);
+            s.reporter.encode(out);
             put_u64(out, s.included_at);
             s.evidence_id.encode(out);
         }
@@ -938,7 +726,7 @@ impl State {
                 None
             };
         }
-        let in_range = |id: RobotId| (id as usize) < robots;
+        let in_range = |id: RobotId| id.index() < robots;
         let windows = r.len(u32::MAX, "snapshot assist window")?;
         for _ in 0..windows {
             let height = r.u64("assist block height")?;
@@ -953,11 +741,11 @@ impl State {
         let slashes = r.len(u32::MAX, "snapshot slashes")?;
         for _ in 0..slashes {
             let record = SlashRecord {
-                offender: r.u32("slash offender")?,
+                offender: RobotId(r.u32("slash offender")?),
                 height: r.u64("slash height")?,
                 round: r.u32("slash round")?,
                 amount: Stake::decode(&mut r)?,
-                reporter: r.u32("slash reporter")?,
+                reporter: RobotId(r.u32("slash reporter")?),
                 included_at: r.u64("slash included_at")?,
                 evidence_id: Hash::decode(&mut r)?,
             };
@@ -973,7 +761,7 @@ impl State {
         }
         state.committed_root = Hash::decode(&mut r)?;
         r.finish("state snapshot")?;
-        state.committee = Committee::from_accounts(&state.accounts, state.config.committee_size);
+        state.committee = committee_of(&state.accounts, state.config.committee_size);
         Ok(state)
     }
 
@@ -1008,7 +796,7 @@ impl State {
                 parent_timestamp: self.last_timestamp,
             });
         }
-        let max = self.config.block_max_txs as usize;
+        let max = self.config.block_txs_max as usize;
         if tx_count > max {
             return Err(LedgerError::TooManyTxs {
                 count: tx_count,
@@ -1019,9 +807,7 @@ impl State {
     }
 
     /// Executes `block` on a copy of the state and returns the copy; `self` is untouched.
-    /// Transactions for which `verified(id)` holds skip the signature batch (the caller checked
-    /// exactly these signed bytes before: the id covers the signatures).
-    fn execute(&self, block: &Block, verified: &dyn Fn(&Hash) -> bool) -> Result<State> {
+    fn execute(&self, block: &Block) -> Result<State> {
         let header = &block.header;
         self.check_header(header, block.txs.len())?;
         let height = header.height;
@@ -1029,71 +815,36 @@ impl State {
         next.slide_window(height);
         let mut pairs = Vec::new();
         let mut ids = Vec::with_capacity(block.txs.len());
-        let mut keys = Vec::with_capacity(block.txs.len());
-        let mut messages = Vec::with_capacity(block.txs.len());
-        let mut signatures = Vec::with_capacity(block.txs.len());
         let mut block_bytes = 0usize;
+        let mut tx_bytes = Vec::with_capacity(256);
         for (index, stx) in block.txs.iter().enumerate() {
             let wrap = |source: LedgerError| LedgerError::InvalidBlockTx {
                 height,
                 index,
                 source: Box::new(source),
             };
-            next.check_tx_unsigned(stx).map_err(wrap)?;
-            // Encode once, straight after the first signer's tag: the signed message of the
-            // first signature is this buffer, and the transaction bytes are its tail.
-            let first_tag = Namespace::Tx.tag();
-            let mut first_message = Vec::with_capacity(first_tag.len() + 128);
-            first_message.extend_from_slice(first_tag);
-            stx.tx.encode(&mut first_message);
-            let tx_bytes = &first_message[first_tag.len()..];
+            next.check_tx_fields(stx).map_err(wrap)?;
+            // Encode once: the bytes bound the block's size and, with the signatures, hash to
+            // the transaction's id (what `tx_root` commits to).
+            tx_bytes.clear();
+            stx.tx.encode(&mut tx_bytes);
             block_bytes = block_bytes
                 .saturating_add(tx_bytes.len())
-                .saturating_add(stx.signatures.len() * crate::crypto::SIGNATURE_LEN);
-            if block_bytes > MAX_BLOCK_TX_BYTES {
+                .saturating_add(stx.signatures.len() * SIGNATURE_LEN);
+            if block_bytes > BLOCK_TX_BYTES_MAX {
                 return Err(LedgerError::BlockTooLarge {
                     bytes: block_bytes,
-                    max: MAX_BLOCK_TX_BYTES,
+                    max: BLOCK_TX_BYTES_MAX,
                 });
             }
             let mut hasher = blake3::Hasher::new();
-            hasher.update(tx_bytes);
+            hasher.update(&tx_bytes);
             for sig in &stx.signatures {
                 hasher.update(&sig.0);
             }
             let id = Hash(*hasher.finalize().as_bytes());
             ids.push(id);
-            if verified(&id) {
-                next.apply_tx(stx, height, &mut pairs);
-                continue;
-            }
-            let signers = stx.tx.signers();
-            let mut rest = Vec::new();
-            for ((robot, ns), sig) in signers.as_slice().iter().zip(&stx.signatures).skip(1) {
-                rest.push((
-                    *next.verifying_key(*robot).map_err(wrap)?,
-                    signed_message(*ns, tx_bytes),
-                    *sig,
-                ));
-            }
-            if let (Some((robot, ns)), Some(sig)) =
-                (signers.as_slice().first(), stx.signatures.first())
-            {
-                debug_assert_eq!(
-                    *ns,
-                    Namespace::Tx,
-                    "the first signer signs under the Tx tag"
-                );
-                keys.push(*next.verifying_key(*robot).map_err(wrap)?);
-                messages.push(first_message);
-                signatures.push(*sig);
-            }
-            for (key, message, sig) in rest {
-                keys.push(key);
-                messages.push(message);
-                signatures.push(sig);
-            }
-            next.apply_tx(stx, height, &mut pairs);
+            next.apply_tx(stx, id, height, &mut pairs);
         }
         let computed = merkle_root(&ids);
         if computed != header.tx_root {
@@ -1104,24 +855,6 @@ impl State {
         }
         // Every clone of this block (each engine's, the chain's) now knows its ids.
         block.txs.set_ids(ids);
-        crypto::verify_batch_prepared(&keys, &messages, signatures.iter(), || {
-            // Name the culprit: re-check each transaction alone against the pre-block state
-            // chain (signatures do not depend on state beyond the keys, which never change).
-            for (index, stx) in block.txs.iter().enumerate() {
-                let bytes = stx.tx.to_bytes();
-                for ((robot, ns), sig) in stx.tx.signers().as_slice().iter().zip(&stx.signatures) {
-                    let key = self.verifying_key(*robot)?;
-                    crypto::verify_prepared(key, *ns, &bytes, sig).map_err(|source| {
-                        LedgerError::InvalidBlockTx {
-                            height,
-                            index,
-                            source: Box::new(source),
-                        }
-                    })?;
-                }
-            }
-            Ok(())
-        })?;
         next.push_window(height, pairs);
         next.height = height;
         next.last_timestamp = header.timestamp;
@@ -1135,163 +868,86 @@ impl State {
         }
         next.last_hash = header.hash();
         next.committed_root = computed;
-        next.committee = Committee::from_accounts(&next.accounts, next.config.committee_size);
+        next.committee = committee_of(&next.accounts, next.config.committee_size);
         Ok(next)
     }
 
-    /// Checks `block` as the next block: header fields, size, `tx_root`, every transaction (one
-    /// batch signature verification) and `state_root`.
-    pub fn validate_block(&self, block: &Block) -> Result<()> {
-        self.execute(block, &|_| false).map(|_| ())
+    /// Checks `block` as the next block: header fields, size, `tx_root`, every transaction and
+    /// `state_root`. Its signatures were checked where it entered the node.
+    pub fn validate_block(&self, block: &Verified<Block>) -> Result<()> {
+        self.execute(block).map(|_| ())
     }
 
     /// Validates `block` (as [`State::validate_block`]) and moves to the state after it. On an
     /// error the state is unchanged.
-    pub fn apply_block(&mut self, block: &Block) -> Result<()> {
-        *self = self.execute(block, &|_| false)?;
+    pub fn apply_block(&mut self, block: &Verified<Block>) -> Result<()> {
+        *self = self.execute(block)?;
         Ok(())
     }
 
-    /// [`State::apply_block`], skipping the signatures of the transactions whose id `verified`
-    /// accepts (a host passes its mempool: those were verified on admission). Every other
-    /// check is made; the verdict is the same as `apply_block`'s, because a signature that
-    /// verified alone also passes in a batch.
-    pub fn apply_block_verified(
-        &mut self,
-        block: &Block,
-        verified: &dyn Fn(&Hash) -> bool,
-    ) -> Result<()> {
-        *self = self.execute(block, verified)?;
-        Ok(())
+    /// The state after `block`, leaving `self` as it is (a host that validates a block and
+    /// keeps the result for when it is final).
+    pub fn after_block(&self, block: &Verified<Block>) -> Result<State> {
+        self.execute(block)
     }
 
     /// Builds the next block from `candidates`: sorts them by nonce (stable, so each author's
     /// transactions keep their order), keeps each one that applies after those kept before it,
-    /// up to `block_max_txs`, and fills `tx_root` and `state_root`. A timestamp before the
-    /// parent's is raised to it. Signatures are batch-checked; when the batch fails, the
-    /// transactions with a bad signature are dropped one by one.
+    /// up to `block_txs_max` and the block's byte bound, and fills `tx_root` and `state_root`.
+    /// A timestamp before the parent's is raised to it.
     pub fn propose_block(
         &self,
         round: Round,
         proposer: RobotId,
         timestamp: u64,
-        candidates: Vec<SignedTx>,
-    ) -> Block {
-        self.build_block(round, proposer, timestamp, candidates, false)
-    }
-
-    /// [`State::propose_block`] for candidates whose signatures were all verified already (a
-    /// mempool that checks on admission): no signature is checked again.
-    pub fn propose_block_checked(
-        &self,
-        round: Round,
-        proposer: RobotId,
-        timestamp: u64,
-        candidates: Vec<SignedTx>,
-    ) -> Block {
-        self.build_block(round, proposer, timestamp, candidates, true)
-    }
-
-    /// Batch-verifies the signatures of `txs` against the robots' keys; false when one is
-    /// missing, its signer unknown, or the batch fails. Hosts use it to admit a burst of
-    /// transactions with one batch (`Input::Verified`).
-    pub fn verify_tx_signatures(&self, txs: &[SignedTx]) -> bool {
-        txs.iter()
-            .all(|stx| stx.signatures.len() == stx.tx.signers().as_slice().len())
-            && self.signatures_ok(txs)
-    }
-
-    fn build_block(
-        &self,
-        round: Round,
-        proposer: RobotId,
-        timestamp: u64,
-        mut candidates: Vec<SignedTx>,
-        signatures_checked: bool,
-    ) -> Block {
+        mut candidates: Vec<Verified<SignedTx>>,
+    ) -> Verified<Block> {
         candidates.sort_by_key(|stx| stx.tx.nonce);
-        let keep = self.select_txs(&candidates, false);
-        let keep = if signatures_checked || self.signatures_ok(&keep) {
-            keep
-        } else {
-            self.select_txs(&keep, true)
-        };
         let height = self.height.saturating_add(1);
         let timestamp = timestamp.max(self.last_timestamp);
+        let max = self.config.block_txs_max as usize;
         let mut next = self.clone();
         next.slide_window(height);
         let mut pairs = Vec::new();
-        for stx in &keep {
-            next.apply_tx(stx, height, &mut pairs);
-        }
-        next.push_window(height, pairs);
-        next.height = height;
-        next.last_timestamp = timestamp;
-        let txs = Txs::new(keep);
-        Block {
-            header: Header {
-                version: crate::codec::VERSION,
-                height,
-                parent: self.last_hash,
-                round,
-                proposer,
-                tx_root: merkle_root(txs.ids()),
-                state_root: next.compute_state_root(),
-                timestamp,
-            },
-            txs,
-        }
-    }
-
-    /// The candidates that apply in order on top of this state, at most `block_max_txs`;
-    /// with `check_signatures`, each signature is checked too.
-    fn select_txs(&self, candidates: &[SignedTx], check_signatures: bool) -> Vec<SignedTx> {
-        let height = self.height.saturating_add(1);
-        let max = self.config.block_max_txs as usize;
-        let mut scratch = self.clone();
-        scratch.slide_window(height);
-        let mut pairs = Vec::new();
         let mut keep = Vec::new();
-        let mut ids = BTreeSet::new();
+        let mut ids = Vec::new();
+        let mut seen = BTreeSet::new();
         let mut block_bytes = 0usize;
         for stx in candidates {
             if keep.len() >= max {
                 break;
             }
-            let ok = if check_signatures {
-                scratch.check_tx(stx)
-            } else {
-                scratch.check_tx_unsigned(stx)
-            };
-            if ok.is_err() {
+            if next.check_tx_fields(&stx).is_err() {
                 continue;
             }
             let bytes = stx.to_bytes();
-            if block_bytes.saturating_add(bytes.len()) > MAX_BLOCK_TX_BYTES {
+            if block_bytes.saturating_add(bytes.len()) > BLOCK_TX_BYTES_MAX {
                 continue;
             }
-            if ids.insert(Hash::of(&bytes)) {
+            let id = Hash::of(&bytes);
+            if seen.insert(id) {
                 block_bytes += bytes.len();
-                scratch.apply_tx(stx, height, &mut pairs);
-                keep.push(stx.clone());
+                next.apply_tx(&stx, id, height, &mut pairs);
+                ids.push(id);
+                keep.push(stx);
             }
         }
-        keep
-    }
-
-    fn signatures_ok(&self, txs: &[SignedTx]) -> bool {
-        let mut items = Vec::new();
-        for stx in txs {
-            let bytes = stx.tx.to_bytes();
-            match self.signature_items(stx, &bytes) {
-                Ok(list) => items.extend(list),
-                Err(_) => return false,
-            }
-        }
-        let keys: Vec<VerifyingKey> = items.iter().map(|(k, _, _)| *k).collect();
-        let messages: Vec<Vec<u8>> = items.iter().map(|(_, m, _)| m.clone()).collect();
-        crypto::verify_batch_prepared(&keys, &messages, items.iter().map(|(_, _, s)| s), || Ok(()))
-            .is_ok()
+        next.push_window(height, pairs);
+        next.height = height;
+        next.last_timestamp = timestamp;
+        let header = Header {
+            version: crate::codec::VERSION,
+            height,
+            parent: self.last_hash,
+            round,
+            proposer,
+            tx_root: merkle_root(&ids),
+            state_root: next.compute_state_root(),
+            timestamp,
+        };
+        let block = Verified::<Block>::assemble(header, keep);
+        block.txs.set_ids(ids);
+        block
     }
 }
 

@@ -11,32 +11,19 @@
 //! module only defines, encodes and signs. Robots are numbered by their position in the genesis
 //! (`RobotId`), landmarks by their index in the world (`LandmarkId`).
 
-use crate::codec::{
-    Decode, Encode, Reader, put_list, put_option, put_u8, put_u32, put_u64, put_version,
-};
-use crate::crypto::{Hash, Keypair, Namespace, Signature, sign, signed_message};
-use crate::error::DecodeError;
-use crate::fixed::Quality;
-use crate::messages::Equivocation;
+use navchain_core::{Hash, LandmarkId, Recognition, RobotId};
 
-/// A robot: its index in the genesis robot list.
-pub type RobotId = u32;
-/// A landmark: its index in the world's landmark list.
-pub type LandmarkId = u32;
+use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u8, put_u64, put_version};
+use crate::crypto::{Keypair, Namespace, Signature, sign, signed_message};
+use crate::error::DecodeError;
+use crate::votes::Equivocation;
 
 /// Most recognitions one `Observe` may carry.
-pub const MAX_RECOGNITIONS: u32 = 4096;
+pub const RECOGNITIONS_MAX: u32 = 4096;
 /// Most shared landmarks one `Assist` may name.
-pub const MAX_ASSIST_LANDMARKS: u32 = 1024;
+pub const ASSIST_LANDMARKS_MAX: u32 = 1024;
 /// Most robots in one navigation chain (and most hop landmarks).
-pub const MAX_CHAIN_LEN: u32 = 64;
-
-/// One recognized landmark with its match quality `q_ik`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct Recognition {
-    pub landmark: LandmarkId,
-    pub quality: Quality,
-}
+pub const CHAIN_LEN_MAX: u32 = 64;
 
 /// Robot `robot`'s current recognitions at logical tick `tick`, sorted by landmark, no repeats.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -231,34 +218,18 @@ impl SignedTx {
 
 // ---------------------------------------------------------------- encoding
 
-impl Encode for Recognition {
-    fn encode(&self, out: &mut Vec<u8>) {
-        put_u32(out, self.landmark);
-        self.quality.encode(out);
-    }
-}
-
-impl Decode for Recognition {
-    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
-        Ok(Recognition {
-            landmark: r.u32("recognition landmark")?,
-            quality: Quality::decode(r)?,
-        })
-    }
-}
-
 impl Encode for ContradictedClaim {
     fn encode(&self, out: &mut Vec<u8>) {
-        put_u32(out, self.claimant);
-        put_u32(out, self.landmark);
+        self.claimant.encode(out);
+        self.landmark.encode(out);
     }
 }
 
 impl Decode for ContradictedClaim {
     fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
         Ok(ContradictedClaim {
-            claimant: r.u32("claimant")?,
-            landmark: r.u32("claimed landmark")?,
+            claimant: RobotId(r.u32("claimant")?),
+            landmark: LandmarkId(r.u32("claimed landmark")?),
         })
     }
 }
@@ -266,33 +237,33 @@ impl Decode for ContradictedClaim {
 fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
     match body {
         TxBody::Observe(o) => {
-            put_u32(out, o.robot);
+            o.robot.encode(out);
             put_u64(out, o.tick);
             put_list(out, &o.recognitions);
         }
         TxBody::Assist(a) => {
-            put_u32(out, a.helper);
-            put_u32(out, a.helped);
+            a.helper.encode(out);
+            a.helped.encode(out);
             put_list(out, &a.landmarks);
             put_u64(out, a.tick);
         }
         TxBody::NavOutcome(n) => {
-            put_u32(out, n.robot);
-            put_u32(out, n.goal);
+            n.robot.encode(out);
+            n.goal.encode(out);
             put_list(out, &n.chain);
             put_list(out, &n.landmarks);
             match n.result {
                 NavResult::Reached => put_u8(out, 0),
                 NavResult::Failed { hop, contradicted } => {
                     put_u8(out, 1);
-                    put_u32(out, hop);
+                    crate::codec::put_u32(out, hop);
                     put_option(out, &contradicted);
                 }
             }
             put_u64(out, n.tick);
         }
         TxBody::Evidence(e) => {
-            put_u32(out, e.reporter);
+            e.reporter.encode(out);
             e.equivocation.encode(out);
         }
     }
@@ -301,21 +272,21 @@ fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
 fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
     Ok(match tag {
         1 => TxBody::Observe(Observe {
-            robot: r.u32("observe robot")?,
+            robot: RobotId(r.u32("observe robot")?),
             tick: r.u64("observe tick")?,
-            recognitions: r.list(MAX_RECOGNITIONS, "recognitions")?,
+            recognitions: r.list(RECOGNITIONS_MAX, "recognitions")?,
         }),
         2 => TxBody::Assist(Assist {
-            helper: r.u32("assist helper")?,
-            helped: r.u32("assist helped")?,
-            landmarks: r.list(MAX_ASSIST_LANDMARKS, "assist landmarks")?,
+            helper: RobotId(r.u32("assist helper")?),
+            helped: RobotId(r.u32("assist helped")?),
+            landmarks: r.list(ASSIST_LANDMARKS_MAX, "assist landmarks")?,
             tick: r.u64("assist tick")?,
         }),
         3 => {
-            let robot = r.u32("navoutcome robot")?;
-            let goal = r.u32("navoutcome goal")?;
-            let chain = r.list(MAX_CHAIN_LEN, "navoutcome chain")?;
-            let landmarks = r.list(MAX_CHAIN_LEN, "navoutcome landmarks")?;
+            let robot = RobotId(r.u32("navoutcome robot")?);
+            let goal = LandmarkId(r.u32("navoutcome goal")?);
+            let chain = r.list(CHAIN_LEN_MAX, "navoutcome chain")?;
+            let landmarks = r.list(CHAIN_LEN_MAX, "navoutcome landmarks")?;
             let result = match r.u8("navoutcome result")? {
                 0 => NavResult::Reached,
                 1 => NavResult::Failed {
@@ -340,7 +311,7 @@ fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
             })
         }
         4 => TxBody::Evidence(Evidence {
-            reporter: r.u32("evidence reporter")?,
+            reporter: RobotId(r.u32("evidence reporter")?),
             equivocation: Equivocation::decode(r)?,
         }),
         tag => {

@@ -5,36 +5,39 @@
 mod data_support;
 
 use data_support::*;
+use navchain_core::Hash;
 use navchain_ledger::block::Block;
-use navchain_ledger::crypto::Hash;
+use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::export::{Exporter, check_line};
-use navchain_ledger::messages::{Certificate, CertifiedBlock, Vote, VoteKind};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{ContradictedClaim, NavResult};
+use navchain_ledger::tx::{ContradictedClaim, NavResult, SignedTx};
+use navchain_ledger::verify::Verified;
+use navchain_ledger::votes::{Certificate, SignedVote, Vote, VoteKind};
 use serde_json::Value;
 
-fn certificate(state: &State, block: &Block) -> Certificate {
-    let votes = state
+/// Every committee member's precommit for `block`, each signed as its member signs its own vote.
+fn certificate(state: &State, block: &Block) -> Verified<Certificate> {
+    let votes: Vec<Verified<SignedVote>> = state
         .committee()
         .members
         .iter()
         .map(|m| {
-            Vote {
+            let vote = Vote {
                 kind: VoteKind::Precommit,
                 height: block.height(),
                 round: block.header.round,
                 block: Some(block.hash()),
                 voter: m.id,
-            }
-            .sign(&keypair(m.id))
+            };
+            Verified::<SignedVote>::sign(vote, &keypair(m.id.0), state.keys()).unwrap()
         })
         .collect();
-    Certificate {
-        height: block.height(),
-        round: block.header.round,
-        block_hash: block.hash(),
-        votes,
-    }
+    Verified::<Certificate>::assemble(block.height(), block.header.round, block.hash(), votes)
+}
+
+/// `txs` as the host admits them: each checked against the team's keys.
+fn admitted(state: &State, txs: Vec<SignedTx>) -> Vec<Verified<SignedTx>> {
+    txs.into_iter().map(|tx| checked(state, tx)).collect()
 }
 
 /// Builds a 3-block chain with every non-evidence kind and exports it.
@@ -58,8 +61,8 @@ fn export_chain() -> Vec<String> {
                 NavResult::Failed {
                     hop: 0,
                     contradicted: Some(ContradictedClaim {
-                        claimant: 1,
-                        landmark: 3,
+                        claimant: r(1),
+                        landmark: l(3),
                     }),
                 },
             ),
@@ -68,7 +71,8 @@ fn export_chain() -> Vec<String> {
     let mut exporter = Exporter::new(genesis_state);
     let mut lines = Vec::new();
     for txs in batches {
-        let block = s.propose_block(0, 2, s.last_timestamp() + 3, txs);
+        let txs = admitted(&s, txs);
+        let block = s.propose_block(0, r(2), s.last_timestamp() + 3, txs);
         let cert = certificate(&s, &block);
         s.apply_block(&block).unwrap();
         lines.push(exporter.line(&block, Some(&cert)).unwrap());
@@ -309,14 +313,16 @@ fn signed_fields(v: &Value) -> Vec<String> {
     out
 }
 
-// The simulator's export (`certified_line_signatures_checked`) skips only the transaction
-// signatures: on a valid chain it writes the very lines `certified_line` writes, and a block
-// whose state root was altered is still refused.
+// The exporter checks no signature (they are checked where values become `Verified`): a chain
+// assembled from transactions admitted one by one and votes signed by their voters (the
+// simulator's path) exports the very lines a reader writes after verifying each whole certified
+// block through the key book; a forged vote is refused by that verifier; and a block whose state
+// root was altered is still refused by the exporter, which keeps its state.
 #[test]
-fn export_without_signature_checks_still_validates_the_rest() {
+fn export_of_verified_values_still_validates_the_rest() {
     let genesis_state = state(4, 10);
     let mut s = genesis_state.clone();
-    let mut checked = Exporter::new(genesis_state.clone());
+    let mut reader = Exporter::new(genesis_state.clone());
     let mut trusted = Exporter::new(genesis_state);
     for txs in [
         vec![
@@ -325,31 +331,40 @@ fn export_without_signature_checks_still_validates_the_rest() {
         ],
         vec![assist(1, 0, 1, &[1])],
     ] {
-        let block = s.propose_block(0, 2, s.last_timestamp() + 3, txs);
-        let certified = CertifiedBlock {
-            certificate: certificate(&s, &block),
-            block: block.clone(),
+        let txs = admitted(&s, txs);
+        let block = s.propose_block(0, r(2), s.last_timestamp() + 3, txs);
+        let certificate = certificate(&s, &block);
+        let assembled = Verified::<CertifiedBlock>::new(block.clone(), certificate.clone());
+        // The reader holds only the bytes: it checks every signature of the certified block.
+        let raw = CertifiedBlock {
+            block: block.get().clone(),
+            certificate: certificate.get().clone(),
         };
+        raw.check_matches().unwrap();
+        let mut forged = raw.clone();
+        forged.certificate.votes[1].signature.0[9] ^= 1;
+        assert!(s.keys().verify(forged).is_err());
+        let read = s.keys().verify(raw).unwrap();
         s.apply_block(&block).unwrap();
         assert_eq!(
-            trusted
-                .certified_line_signatures_checked(&certified)
-                .unwrap(),
-            checked.certified_line(&certified).unwrap()
+            trusted.certified_line(&assembled).unwrap(),
+            reader.certified_line(&read).unwrap()
         );
     }
     assert_eq!(trusted.state(), &s);
+    assert_eq!(reader.state(), &s);
 
-    let mut block = s.propose_block(0, 2, s.last_timestamp() + 3, vec![observe(2, 0, 1, &[])]);
-    block.header.state_root = Hash::default();
-    let certified = CertifiedBlock {
-        certificate: certificate(&s, &block),
-        block,
-    };
-    assert!(
-        trusted
-            .certified_line_signatures_checked(&certified)
-            .is_err()
+    let block = s.propose_block(
+        0,
+        r(2),
+        s.last_timestamp() + 3,
+        admitted(&s, vec![observe(2, 0, 1, &[])]),
     );
+    let mut altered = block.get().clone();
+    altered.header.state_root = Hash::default();
+    // The header carries no signature: the altered block verifies, and only the state refuses it.
+    let altered = s.keys().verify(altered).unwrap();
+    let certified = Verified::<CertifiedBlock>::new(altered.clone(), certificate(&s, &altered));
+    assert!(trusted.certified_line(&certified).is_err());
     assert_eq!(trusted.state(), &s);
 }

@@ -5,14 +5,15 @@
 mod data_support;
 
 use data_support::*;
+use navchain_core::Hash;
+use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::block::{Block, Header};
 use navchain_ledger::codec::{Decode, Encode, from_bytes};
 use navchain_ledger::config::LedgerConfig;
-use navchain_ledger::crypto::Hash;
 use navchain_ledger::genesis::Genesis;
-use navchain_ledger::messages::{Certificate, Equivocation, Vote, VoteKind};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{ContradictedClaim, Evidence, NavResult, SignedTx, Transaction, TxBody};
+use navchain_ledger::votes::{Certificate, Equivocation, Vote, VoteKind};
 use proptest::prelude::*;
 
 /// Decodes `bytes` as T; when it decodes, checks the encoding is canonical.
@@ -25,6 +26,30 @@ fn decode_canonical<T: Decode + Encode>(bytes: &[u8]) -> Option<T> {
         std::any::type_name::<T>()
     );
     Some(value)
+}
+
+/// `tx` signed again with the keys of the robots it names (the equivocation of an `Evidence`
+/// first, by its offender, since the transaction's bytes hold it), so that whatever fields it
+/// decoded to, the verifier admits it when its signers are robots of the team. This is how
+/// arbitrary field values reach the state's checks, which only take `Verified` values.
+fn resign(tx: &Transaction) -> SignedTx {
+    let mut tx = tx.clone();
+    if let TxBody::Evidence(e) = &mut tx.body {
+        e.equivocation = match e.equivocation {
+            Equivocation::Proposals(a, b) => Equivocation::Proposals(
+                a.id.sign(&keypair(a.id.proposer.0)),
+                b.id.sign(&keypair(b.id.proposer.0)),
+            ),
+            Equivocation::Votes(a, b) => Equivocation::Votes(
+                a.vote.sign(&keypair(a.vote.voter.0)),
+                b.vote.sign(&keypair(b.vote.voter.0)),
+            ),
+        };
+    }
+    let signers = tx.signers();
+    let cosigner = signers.as_slice().get(1).map(|(robot, _)| keypair(robot.0));
+    let author = keypair(tx.author().0);
+    tx.sign(&author, cosigner.as_ref())
 }
 
 /// A state at height 1 with observations, and a valid block 2 holding every kind of tx.
@@ -43,14 +68,14 @@ fn fixture() -> (State, Block) {
             height: 1,
             round: 0,
             block: Some(Hash([block; 32])),
-            voter: 3,
+            voter: r(3),
         }
         .sign(&keypair(3))
     };
     let evidence = Transaction {
         nonce: 0,
         body: TxBody::Evidence(Evidence {
-            reporter: 3,
+            reporter: r(3),
             equivocation: Equivocation::votes(vote(1), vote(2)),
         }),
     }
@@ -68,31 +93,54 @@ fn fixture() -> (State, Block) {
             NavResult::Failed {
                 hop: 1,
                 contradicted: Some(ContradictedClaim {
-                    claimant: 1,
-                    landmark: 3,
+                    claimant: r(1),
+                    landmark: l(3),
                 }),
             },
         ),
         evidence,
     ];
-    let block = s.propose_block(2, 1, 9, txs);
+    let txs = txs.into_iter().map(|tx| checked(&s, tx)).collect();
+    let block = s.propose_block(2, r(1), 9, txs);
     assert_eq!(block.txs.len(), 5, "fixture block must hold every kind");
     s.validate_block(&block).unwrap();
-    (s, block)
+    (s, block.into_inner())
 }
 
-/// Runs every decoder and, on success, every validator, over `bytes`.
+/// Runs every decoder and, on success, every validator, over `bytes`: the verifier on the value
+/// as decoded, and the state's checks on it signed again (see [`resign`]).
 fn exercise(state: &State, bytes: &[u8]) {
+    let keys = state.keys();
     if let Some(tx) = decode_canonical::<SignedTx>(bytes) {
-        let _ = state.check_tx(&tx);
         let _ = tx.id();
+        if let Ok(verified) = keys.verify(tx.clone()) {
+            let _ = state.check_tx(&verified);
+        }
+        if let Ok(verified) = keys.verify(resign(&tx.tx)) {
+            let _ = state.check_tx(&verified);
+        }
     }
     if let Some(tx) = decode_canonical::<Transaction>(bytes) {
         let _ = tx.signers();
     }
     if let Some(block) = decode_canonical::<Block>(bytes) {
-        let _ = state.validate_block(&block);
-        let _ = state.clone().apply_block(&block);
+        let _ = block.compute_tx_root();
+        if let Ok(verified) = keys.verify(block.clone()) {
+            let _ = state.validate_block(&verified);
+            let _ = state.clone().apply_block(&verified);
+        }
+        // Signed again, under the header as decoded and under a tx_root that matches, so the
+        // checks after the transactions (tx_root, state_root) are reached too.
+        let mut resigned = block.clone();
+        *resigned.txs = block.txs.iter().map(|tx| resign(&tx.tx)).collect();
+        if let Ok(verified) = keys.verify(resigned.clone()) {
+            let _ = state.validate_block(&verified);
+        }
+        resigned.header.tx_root = resigned.compute_tx_root();
+        if let Ok(verified) = keys.verify(resigned) {
+            let _ = state.after_block(&verified);
+            let _ = state.clone().apply_block(&verified);
+        }
     }
     if let Some(header) = decode_canonical::<Header>(bytes) {
         let _ = header.hash();
@@ -106,9 +154,19 @@ fn exercise(state: &State, bytes: &[u8]) {
         let _ = config.validate();
     }
     if let Some(e) = decode_canonical::<Equivocation>(bytes) {
-        let _ = e.verify(&keypair(0).public());
+        let _ = e.check_conflict();
+        let _ = (e.offender(), e.height(), e.round(), e.id());
+        let _ = keys.verify(e);
     }
-    let _ = decode_canonical::<Certificate>(bytes);
+    if let Some(c) = decode_canonical::<Certificate>(bytes) {
+        let _ = c.check_quorum(state.committee());
+        let _ = c.power(state.committee());
+        let _ = keys.verify(c);
+    }
+    if let Some(c) = decode_canonical::<CertifiedBlock>(bytes) {
+        let _ = c.check_matches();
+        let _ = keys.verify(c);
+    }
 }
 
 proptest! {

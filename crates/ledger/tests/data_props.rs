@@ -5,11 +5,10 @@
 mod data_support;
 
 use data_support::*;
+use navchain_core::{Quality, Recognition, RobotId};
 use navchain_ledger::codec::{Encode, from_bytes};
-use navchain_ledger::fixed::Quality;
-use navchain_ledger::tx::{
-    ContradictedClaim, NavResult, Observe, Recognition, SignedTx, Transaction, TxBody,
-};
+use navchain_ledger::tx::{ContradictedClaim, NavResult, Observe, SignedTx, Transaction, TxBody};
+use navchain_ledger::verify::Verified;
 use proptest::prelude::*;
 
 /// A random transaction: kind, author (4 = unknown robot), nonce (often right, sometimes a
@@ -60,27 +59,25 @@ fn build(spec: &Spec, next_nonce: u64) -> SignedTx {
     sorted.dedup();
     let body = match spec.kind {
         0 => TxBody::Observe(Observe {
-            robot: spec.robot,
+            robot: r(spec.robot),
             tick: 1,
             recognitions: sorted
                 .iter()
-                .map(|&landmark| Recognition {
-                    landmark,
-                    quality: Quality(spec.quality),
-                })
+                .map(|&landmark| Recognition::new(l(landmark), Quality(spec.quality)))
                 .collect(),
         }),
         1 => TxBody::Assist(navchain_ledger::tx::Assist {
-            helper: spec.robot,
-            helped: spec.other,
-            landmarks: sorted,
+            helper: r(spec.robot),
+            helped: r(spec.other),
+            landmarks: sorted.into_iter().map(l).collect(),
             tick: 1,
         }),
         _ => {
-            let chain: Vec<u32> = (spec.other..spec.other + 1)
-                .filter(|&r| r != spec.robot)
+            let chain: Vec<RobotId> = (spec.other..spec.other + 1)
+                .filter(|&o| o != spec.robot)
+                .map(r)
                 .collect();
-            let landmarks = vec![spec.landmarks.first().copied().unwrap_or(0); chain.len()];
+            let landmarks = vec![l(spec.landmarks.first().copied().unwrap_or(0)); chain.len()];
             let result = if spec.hop == 0 {
                 NavResult::Reached
             } else {
@@ -93,8 +90,8 @@ fn build(spec: &Spec, next_nonce: u64) -> SignedTx {
                 }
             };
             TxBody::NavOutcome(navchain_ledger::tx::NavOutcome {
-                robot: spec.robot,
-                goal: spec.landmarks.last().copied().unwrap_or(1),
+                robot: r(spec.robot),
+                goal: l(spec.landmarks.last().copied().unwrap_or(1)),
                 chain,
                 landmarks,
                 result,
@@ -115,7 +112,9 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() })]
 
     // Proves that whatever mix of good and bad transactions a leader is offered, the block it
-    // proposes validates on a second node, and both nodes end in the same state.
+    // proposes validates on a second node, and both nodes end in the same state. Offers go
+    // through the verifier, as at a node's door: every badly signed one is refused there, and
+    // the follower checks the received block's signatures with its own key book.
     #[test]
     fn proposed_blocks_always_validate(blocks in proptest::collection::vec(proptest::collection::vec(spec(), 0..12), 1..4)) {
         let mut leader = state(4, 10);
@@ -126,16 +125,32 @@ proptest! {
             let candidates: Vec<SignedTx> = specs
                 .iter()
                 .map(|s| {
-                    let r = s.robot as usize;
-                    let tx = build(s, leader.next_nonce(s.robot) + pending[r]);
-                    pending[r] += 1;
+                    let slot = s.robot as usize;
+                    let tx = build(s, leader.next_nonce(r(s.robot)) + pending[slot]);
+                    pending[slot] += 1;
                     tx
                 })
                 .collect();
-            let block = leader.propose_block(0, 1, leader.last_timestamp() + 1, candidates.clone());
+            let verdicts = leader.keys().verify_all(candidates.clone());
+            let mut admitted: Vec<Verified<SignedTx>> = Vec::new();
+            for (spec, verdict) in specs.iter().zip(verdicts) {
+                match verdict {
+                    Ok(tx) => {
+                        prop_assert!(!spec.bad_signature, "a corrupted signature was admitted");
+                        admitted.push(tx);
+                    }
+                    // A bad signature, or a signer outside the team (robot 4; an Assist's
+                    // helped robot co-signs).
+                    Err(_) => prop_assert!(
+                        spec.bad_signature || spec.robot == 4 || (spec.kind == 1 && spec.other == 4)
+                    ),
+                }
+            }
+            let block = leader.propose_block(0, r(1), leader.last_timestamp() + 1, admitted);
             for tx in &block.txs {
                 prop_assert!(candidates.contains(tx));
             }
+            let block = follower.keys().verify(block.into_inner()).unwrap();
             follower.validate_block(&block).unwrap();
             follower.apply_block(&block).unwrap();
             leader.apply_block(&block).unwrap();

@@ -2,20 +2,32 @@
 //! and transaction builders. (Cargo also builds this file as its own, empty test target.)
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use navchain_core::{LandmarkId, Quality, Recognition, RobotId, Stake};
 use navchain_ledger::block::Block;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
-use navchain_ledger::fixed::{Quality, Stake};
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{
-    Assist, NavOutcome, NavResult, Observe, Recognition, RobotId, SignedTx, Transaction, TxBody,
-};
+use navchain_ledger::tx::{Assist, NavOutcome, NavResult, Observe, SignedTx, Transaction, TxBody};
+use navchain_ledger::verify::Verified;
 
-pub fn keypair(robot: RobotId) -> Keypair {
+pub fn keypair(robot: u32) -> Keypair {
     let mut seed = [7u8; 32];
     seed[..4].copy_from_slice(&robot.to_le_bytes());
     Keypair::from_seed(seed)
+}
+
+pub fn r(robot: u32) -> RobotId {
+    RobotId(robot)
+}
+
+pub fn l(landmark: u32) -> LandmarkId {
+    LandmarkId(landmark)
+}
+
+/// The host boundary: the transaction's signatures checked against the team's keys.
+pub fn checked(state: &State, tx: SignedTx) -> Verified<SignedTx> {
+    state.keys().verify(tx).unwrap()
 }
 
 pub fn genesis(robots: u32, landmarks: u32) -> Genesis {
@@ -35,31 +47,28 @@ pub fn state(robots: u32, landmarks: u32) -> State {
     State::genesis(&genesis(robots, landmarks), &LedgerConfig::default()).unwrap()
 }
 
-pub fn observe(robot: RobotId, nonce: u64, tick: u64, seen: &[(u32, u16)]) -> SignedTx {
+pub fn observe(robot: u32, nonce: u64, tick: u64, seen: &[(u32, u16)]) -> SignedTx {
     Transaction {
         nonce,
         body: TxBody::Observe(Observe {
-            robot,
+            robot: r(robot),
             tick,
             recognitions: seen
                 .iter()
-                .map(|&(landmark, q)| Recognition {
-                    landmark,
-                    quality: Quality(q),
-                })
+                .map(|&(landmark, q)| Recognition::new(l(landmark), Quality(q)))
                 .collect(),
         }),
     }
     .sign(&keypair(robot), None)
 }
 
-pub fn assist(helper: RobotId, helped: RobotId, nonce: u64, landmarks: &[u32]) -> SignedTx {
+pub fn assist(helper: u32, helped: u32, nonce: u64, landmarks: &[u32]) -> SignedTx {
     Transaction {
         nonce,
         body: TxBody::Assist(Assist {
-            helper,
-            helped,
-            landmarks: landmarks.to_vec(),
+            helper: r(helper),
+            helped: r(helped),
+            landmarks: landmarks.iter().map(|&k| l(k)).collect(),
             tick: 1,
         }),
     }
@@ -67,20 +76,20 @@ pub fn assist(helper: RobotId, helped: RobotId, nonce: u64, landmarks: &[u32]) -
 }
 
 pub fn nav(
-    robot: RobotId,
+    robot: u32,
     nonce: u64,
     goal: u32,
-    chain: &[RobotId],
+    chain: &[u32],
     landmarks: &[u32],
     result: NavResult,
 ) -> SignedTx {
     Transaction {
         nonce,
         body: TxBody::NavOutcome(NavOutcome {
-            robot,
-            goal,
-            chain: chain.to_vec(),
-            landmarks: landmarks.to_vec(),
+            robot: r(robot),
+            goal: l(goal),
+            chain: chain.iter().map(|&c| r(c)).collect(),
+            landmarks: landmarks.iter().map(|&k| l(k)).collect(),
             result,
             tick: 1,
         }),
@@ -88,9 +97,11 @@ pub fn nav(
     .sign(&keypair(robot), None)
 }
 
-/// Proposes a block from `txs` with proposer 0, applies it, and returns it.
-pub fn commit(state: &mut State, txs: Vec<SignedTx>) -> Block {
+/// Checks `txs`, proposes a block of them with the first member as proposer, applies it, and
+/// returns it.
+pub fn commit(state: &mut State, txs: Vec<SignedTx>) -> Verified<Block> {
     let proposer = state.committee().members[0].id;
+    let txs = txs.into_iter().map(|tx| checked(state, tx)).collect();
     let block = state.propose_block(0, proposer, state.last_timestamp() + 1, txs);
     state.apply_block(&block).unwrap();
     block

@@ -2,24 +2,22 @@
 //! document is updated with it.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId};
 use navchain_ledger::block::Header;
 use navchain_ledger::codec::Encode;
-use navchain_ledger::crypto::{Hash, Keypair, Namespace, signed_message};
-use navchain_ledger::fixed::Quality;
+use navchain_ledger::crypto::{Keypair, Namespace, signed_message};
 use navchain_ledger::merkle::merkle_root;
-use navchain_ledger::tx::{Observe, Recognition, Transaction, TxBody};
+use navchain_ledger::tx::{Observe, Transaction, TxBody};
+use navchain_ledger::votes::{Vote, VoteKind};
 
 fn vector() -> (String, String, String, String, String, String) {
     let key = Keypair::from_seed([1; 32]);
     let stx = Transaction {
         nonce: 3,
         body: TxBody::Observe(Observe {
-            robot: 2,
+            robot: RobotId(2),
             tick: 100,
-            recognitions: vec![Recognition {
-                landmark: 7,
-                quality: Quality(9500),
-            }],
+            recognitions: vec![Recognition::new(LandmarkId(7), Quality(9500))],
         }),
     }
     .sign(&key, None);
@@ -29,7 +27,7 @@ fn vector() -> (String, String, String, String, String, String) {
         height: 1,
         parent: Hash([0xaa; 32]),
         round: 0,
-        proposer: 2,
+        proposer: RobotId(2),
         tx_root: merkle_root(&[stx.id()]),
         state_root: Hash([0xbb; 32]),
         timestamp: 5,
@@ -67,15 +65,15 @@ fn format_md_vectors() {
     let config = navchain_ledger::config::LedgerConfig::default().to_bytes();
     assert_eq!(config.len(), 49);
     // Vote sizes and the block hash offset in a signed precommit (section 7).
-    let vote = navchain_ledger::messages::Vote {
-        kind: navchain_ledger::messages::VoteKind::Precommit,
+    let vote = Vote {
+        kind: VoteKind::Precommit,
         height: 9,
         round: 2,
         block: Some(Hash([0xcd; 32])),
-        voter: 4,
+        voter: RobotId(4),
     };
     assert_eq!(vote.to_bytes().len(), 51);
-    let nil = navchain_ledger::messages::Vote {
+    let nil = Vote {
         block: None,
         ..vote
     };

@@ -11,22 +11,14 @@ use crate::keys;
 /// Room for the ledger's envelope around a payload (`ENVELOPE_BYTES` is 38 today) and a little
 /// more, so a payload at the ledger's own bound always fits.
 pub const ENVELOPE_SLACK_BYTES: usize = 1024;
-/// Largest consensus message accepted, in bytes: the ledger's largest consensus payload (a
-/// proposal with its block, `messages::MAX_PROPOSAL_BYTES` = 32 MiB) plus the envelope. An
-/// honest leader's block must always fit, or the chain would stall on it.
+/// Largest consensus-channel message accepted, in bytes: the consensus layer's one bound for
+/// every payload of that channel (proposals with their block, votes, gossip, sync requests and
+/// responses: `messages::CONSENSUS_PAYLOAD_BYTES_MAX` = 32 MiB) plus the envelope. An honest
+/// leader's block, and a sync response, must always fit, or the chain would stall on them.
 pub const CONSENSUS_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
-/// Largest transaction message accepted, in bytes (the ledger bounds one transaction at
-/// 64 KiB; this leaves room for a batch).
-pub const TX_BYTES_MAX: usize = 1 << 20;
-/// Largest single sync reply accepted (one block with its certificate), in bytes; as large as
-/// the largest proposal, so every finalized block can be synced.
-pub const SYNC_ITEM_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
-/// Most bytes one sync query may bring back in total (all replies, all peers).
-pub const SYNC_QUERY_BYTES_MAX: usize = 64 << 20;
-/// Most replies one sync query keeps (all peers together).
-pub const SYNC_REPLIES_MAX: usize = 1024;
-/// Most heights one sync request may ask for; a server clamps a longer range to this.
-pub const SYNC_RANGE_MAX: u64 = 256;
+/// Largest transaction-channel message accepted, in bytes: one transaction (the consensus
+/// layer bounds it at `messages::TX_BYTES_MAX` = 64 KiB) plus the envelope.
+pub const TX_BYTES_MAX: usize = (64 << 10) + ENVELOPE_SLACK_BYTES;
 /// Largest telemetry JSON document accepted, in bytes.
 pub const TELEMETRY_BYTES_MAX: usize = 64 * 1024;
 /// Capacity of each inbound queue (consensus, tx, telemetry, liveliness), in messages. A full
@@ -36,8 +28,6 @@ pub const INBOUND_QUEUE_CAPACITY: usize = 16 * 1024;
 /// above every navchain bound, so an oversize navchain message still reaches our counters,
 /// while a giant message is dropped by Zenoh's defragmentation before it is buffered whole.
 pub const TRANSPORT_MESSAGE_BYTES_MAX: usize = 64 << 20;
-/// How long a sync query waits for replies, in milliseconds.
-pub const SYNC_TIMEOUT_MS: u64 = 2_000;
 /// How long a liveliness query waits for tokens, in milliseconds.
 pub const ALIVE_QUERY_TIMEOUT_MS: u64 = 1_000;
 /// First wait before retrying a connect endpoint that is not up yet, in milliseconds.
@@ -72,10 +62,6 @@ impl Mode {
 pub struct Limits {
     pub consensus_bytes_max: usize,
     pub tx_bytes_max: usize,
-    pub sync_item_bytes_max: usize,
-    pub sync_query_bytes_max: usize,
-    pub sync_replies_max: usize,
-    pub sync_range_max: u64,
     pub telemetry_bytes_max: usize,
     pub inbound_queue_capacity: usize,
 }
@@ -85,10 +71,6 @@ impl Default for Limits {
         Limits {
             consensus_bytes_max: CONSENSUS_BYTES_MAX,
             tx_bytes_max: TX_BYTES_MAX,
-            sync_item_bytes_max: SYNC_ITEM_BYTES_MAX,
-            sync_query_bytes_max: SYNC_QUERY_BYTES_MAX,
-            sync_replies_max: SYNC_REPLIES_MAX,
-            sync_range_max: SYNC_RANGE_MAX,
             telemetry_bytes_max: TELEMETRY_BYTES_MAX,
             inbound_queue_capacity: INBOUND_QUEUE_CAPACITY,
         }
@@ -119,18 +101,12 @@ pub struct NetConfig {
     pub multicast_scouting: bool,
     #[serde(default = "default_true")]
     pub gossip_scouting: bool,
-    #[serde(default = "default_sync_timeout_ms")]
-    pub sync_timeout_ms: u64,
     #[serde(default)]
     pub limits: Limits,
 }
 
 fn default_true() -> bool {
     true
-}
-
-fn default_sync_timeout_ms() -> u64 {
-    SYNC_TIMEOUT_MS
 }
 
 impl NetConfig {
@@ -144,7 +120,6 @@ impl NetConfig {
             connect: Vec::new(),
             multicast_scouting: false,
             gossip_scouting: true,
-            sync_timeout_ms: SYNC_TIMEOUT_MS,
             limits: Limits::default(),
         }
     }
@@ -171,7 +146,6 @@ impl NetConfig {
         let byte_limits = [
             ("limits.consensus_bytes_max", l.consensus_bytes_max),
             ("limits.tx_bytes_max", l.tx_bytes_max),
-            ("limits.sync_item_bytes_max", l.sync_item_bytes_max),
             ("limits.telemetry_bytes_max", l.telemetry_bytes_max),
         ];
         for (key, value) in byte_limits {
@@ -184,22 +158,9 @@ impl NetConfig {
                 });
             }
         }
-        let counts = [
-            ("limits.sync_query_bytes_max", l.sync_query_bytes_max),
-            ("limits.sync_replies_max", l.sync_replies_max),
-            ("limits.inbound_queue_capacity", l.inbound_queue_capacity),
-        ];
-        for (key, value) in counts {
-            if value == 0 {
-                return Err(NetError::Config {
-                    key,
-                    reason: "must be at least 1".to_string(),
-                });
-            }
-        }
-        if l.sync_range_max == 0 {
+        if l.inbound_queue_capacity == 0 {
             return Err(NetError::Config {
-                key: "limits.sync_range_max",
+                key: "limits.inbound_queue_capacity",
                 reason: "must be at least 1".to_string(),
             });
         }
@@ -210,7 +171,7 @@ impl NetConfig {
     pub fn to_zenoh(&self) -> Result<zenoh::Config, NetError> {
         self.validate()?;
         let mut config = zenoh::Config::default();
-        let entries: [(&'static str, String); 10] = [
+        let entries: [(&'static str, String); 9] = [
             ("mode", json(&self.mode.as_str())),
             ("listen/endpoints", json(&self.listen)),
             ("connect/endpoints", json(&self.connect)),
@@ -229,7 +190,6 @@ impl NetConfig {
             ),
             ("adminspace/enabled", json(&false)),
             ("timestamping/enabled", json(&false)),
-            ("queries_default_timeout", json(&self.sync_timeout_ms)),
         ];
         for (key, value) in entries {
             config

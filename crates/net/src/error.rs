@@ -50,12 +50,8 @@ pub enum NetError {
         bytes_max: usize,
     },
 
-    /// A sync request asks for an empty or reversed height range.
-    #[error("invalid sync range {from}..={to}: from must be <= to")]
-    InvalidSyncRange { from: u64, to: u64 },
-
-    /// A sync query failed to start.
-    #[error("sync query on {key}: {reason}")]
+    /// A liveliness query failed to start.
+    #[error("query on {key}: {reason}")]
     Query { key: String, reason: String },
 
     /// Telemetry could not be serialized.

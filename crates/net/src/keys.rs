@@ -9,7 +9,6 @@
 //! | `navchain/<team>/consensus/all/<from>`      | put           | ledger envelope (FORMAT.md)   |
 //! | `navchain/<team>/consensus/to/<to>/<from>`  | put           | ledger envelope (FORMAT.md)   |
 //! | `navchain/<team>/tx/<from>`                 | put           | ledger envelope (FORMAT.md)   |
-//! | `navchain/<team>/sync/<robot>?from=A;to=B`  | queryable     | one reply per block+cert      |
 //! | `navchain/<team>/alive/<robot>`             | liveliness    | none (token presence)         |
 //! | `navchain/<team>/telemetry/<robot>`         | put           | JSON ([`crate::Telemetry`])   |
 
@@ -25,16 +24,10 @@ pub const BROADCAST: &str = "all";
 pub const DIRECT: &str = "to";
 /// Chunk for transactions.
 pub const TX: &str = "tx";
-/// Chunk for the block sync queryable.
-pub const SYNC: &str = "sync";
 /// Chunk for liveliness tokens ("robot online").
 pub const ALIVE: &str = "alive";
 /// Chunk for JSON telemetry.
 pub const TELEMETRY: &str = "telemetry";
-/// Selector parameter: first height of a sync request (inclusive).
-pub const SYNC_PARAM_FROM: &str = "from";
-/// Selector parameter: last height of a sync request (inclusive).
-pub const SYNC_PARAM_TO: &str = "to";
 
 /// Longest team or robot chunk, in bytes; keeps keys short and bounded.
 pub const CHUNK_BYTES_MAX: usize = 64;
@@ -100,21 +93,6 @@ pub fn tx_any(team: &str) -> String {
     format!("{ROOT}/{team}/{TX}/*")
 }
 
-/// `navchain/<team>/sync/<robot>`: the block sync queryable that `robot` serves.
-pub fn sync(team: &str, robot: &str) -> String {
-    format!("{ROOT}/{team}/{SYNC}/{robot}")
-}
-
-/// `navchain/<team>/sync/*`: ask every robot's sync queryable.
-pub fn sync_any(team: &str) -> String {
-    format!("{ROOT}/{team}/{SYNC}/*")
-}
-
-/// `from=<from>;to=<to>`: the selector parameters of a sync query (inclusive range).
-pub fn sync_parameters(from: u64, to: u64) -> String {
-    format!("{SYNC_PARAM_FROM}={from};{SYNC_PARAM_TO}={to}")
-}
-
 /// `navchain/<team>/alive/<robot>`: the liveliness token of an online robot.
 pub fn alive(team: &str, robot: &str) -> String {
     format!("{ROOT}/{team}/{ALIVE}/{robot}")
@@ -176,8 +154,6 @@ mod tests {
             "navchain/t/consensus/to/r2/r1"
         );
         assert_eq!(tx("t", "r1"), "navchain/t/tx/r1");
-        assert_eq!(sync("t", "r1"), "navchain/t/sync/r1");
-        assert_eq!(sync_parameters(3, 9), "from=3;to=9");
         assert_eq!(alive("t", "r1"), "navchain/t/alive/r1");
         assert_eq!(telemetry("t", "r1"), "navchain/t/telemetry/r1");
         assert_eq!(telemetry_any("t"), "navchain/t/telemetry/**");

@@ -38,7 +38,4 @@ pub use config::{Limits, Mode, NetConfig};
 pub use error::NetError;
 pub use stats::{NetStats, Reject};
 pub use telemetry::{LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry};
-pub use transport::{
-    AliveEvent, AliveWatch, Channel, HeightRange, Inbound, Received, SyncReply, SyncServer,
-    Transport,
-};
+pub use transport::{AliveEvent, AliveWatch, Channel, Inbound, Received, Transport};

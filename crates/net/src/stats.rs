@@ -34,14 +34,11 @@ pub struct NetStats {
     pub dropped_queue_full: u64,
     /// Messages sent (consensus, tx, telemetry, raw).
     pub published: u64,
-    /// Sync queries this robot answered.
-    pub sync_queries_served: u64,
-    /// Sync queries refused because their parameters were missing or bad.
-    pub sync_queries_malformed: u64,
-    /// Sync replies received and kept.
-    pub sync_replies_received: u64,
-    /// Sync replies dropped (oversize item, over the per-query reply or byte bound, error reply).
-    pub sync_replies_dropped: u64,
+    /// Outbound messages Zenoh refused to send (the session is closing, or a link failed).
+    pub send_failed: u64,
+    /// Outbound messages above their channel's bound, refused before sending (no peer would
+    /// take them).
+    pub send_oversize: u64,
 }
 
 /// The live counters behind [`NetStats`], shared by the subscriber callbacks.
@@ -55,10 +52,8 @@ pub(crate) struct Counters {
     pub dropped_bad_key: AtomicU64,
     pub dropped_queue_full: AtomicU64,
     pub published: AtomicU64,
-    pub sync_queries_served: AtomicU64,
-    pub sync_queries_malformed: AtomicU64,
-    pub sync_replies_received: AtomicU64,
-    pub sync_replies_dropped: AtomicU64,
+    pub send_failed: AtomicU64,
+    pub send_oversize: AtomicU64,
 }
 
 /// Adds one to a counter; counters are statistics, so relaxed ordering is enough.
@@ -86,10 +81,8 @@ impl Counters {
             dropped_bad_key: get(&self.dropped_bad_key),
             dropped_queue_full: get(&self.dropped_queue_full),
             published: get(&self.published),
-            sync_queries_served: get(&self.sync_queries_served),
-            sync_queries_malformed: get(&self.sync_queries_malformed),
-            sync_replies_received: get(&self.sync_replies_received),
-            sync_replies_dropped: get(&self.sync_replies_dropped),
+            send_failed: get(&self.send_failed),
+            send_oversize: get(&self.send_oversize),
         }
     }
 }

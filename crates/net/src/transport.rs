@@ -17,11 +17,10 @@ use std::time::Duration;
 
 use tokio::sync::{Mutex, mpsc};
 use zenoh::Session;
-use zenoh::bytes::{Encoding, ZBytes};
+use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
-use zenoh::query::{ConsolidationMode, Query, QueryTarget};
 use zenoh::sample::{Locality, Sample, SampleKind};
 
 use crate::config::{ALIVE_QUERY_TIMEOUT_MS, Limits, NetConfig};
@@ -79,52 +78,6 @@ impl<M> Inbound<M> {
     }
 }
 
-/// An inclusive range of block heights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct HeightRange {
-    pub from: u64,
-    pub to: u64,
-}
-
-impl HeightRange {
-    /// `from..=to`; refuses a reversed range.
-    pub fn new(from: u64, to: u64) -> Result<HeightRange, NetError> {
-        if from > to {
-            return Err(NetError::InvalidSyncRange { from, to });
-        }
-        Ok(HeightRange { from, to })
-    }
-
-    /// Parses the `from=A;to=B` selector parameters of a sync query and clamps the range to
-    /// `range_max` heights. `None` when a parameter is missing, not a number, or reversed.
-    pub fn from_parameters(parameters: &str, range_max: u64) -> Option<HeightRange> {
-        let get = |name: &str| {
-            parameters
-                .split(';')
-                .filter_map(|pair| pair.split_once('='))
-                .find(|(key, _)| *key == name)
-                .and_then(|(_, value)| value.parse::<u64>().ok())
-        };
-        let from = get(keys::SYNC_PARAM_FROM)?;
-        let to = get(keys::SYNC_PARAM_TO)?;
-        if from > to || range_max == 0 {
-            return None;
-        }
-        let last_allowed = from.saturating_add(range_max - 1);
-        Some(HeightRange {
-            from,
-            to: to.min(last_allowed),
-        })
-    }
-}
-
-/// One sync reply: the ledger-encoded block and certificate at one height, from one peer.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SyncReply {
-    pub from: String,
-    pub bytes: Vec<u8>,
-}
-
 /// A liveliness change of one robot of the team.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AliveEvent {
@@ -153,22 +106,6 @@ impl AliveWatch {
             .flatten()
     }
 }
-
-/// Serves this robot's sync queryable until dropped.
-pub struct SyncServer {
-    task: tokio::task::JoinHandle<()>,
-}
-
-impl Drop for SyncServer {
-    fn drop(&mut self) {
-        // The queryable lives in the task; aborting the task drops it, which undeclares it.
-        self.task.abort();
-    }
-}
-
-/// What the sync server asks the node: the encoded block+certificate items for a range, in
-/// height order. Items past what the node has are simply not returned.
-pub type SyncHandler = dyn Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static;
 
 /// A channel's decoder: (sender chunk of the key, payload) to message or reason to drop.
 type KeyedDecoder<M> = dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync;
@@ -221,7 +158,6 @@ pub struct Transport {
     team: String,
     robot: String,
     limits: Limits,
-    sync_timeout: Duration,
     counters: Arc<Counters>,
     consensus_publisher: Publisher<'static>,
     tx_publisher: Publisher<'static>,
@@ -275,7 +211,6 @@ impl Transport {
             team,
             robot,
             limits: config.limits,
-            sync_timeout: Duration::from_millis(config.sync_timeout_ms),
             counters: Arc::new(Counters::default()),
             consensus_publisher,
             tx_publisher,
@@ -307,17 +242,23 @@ impl Transport {
         self.counters.reject(reason);
     }
 
+    /// Counts an outbound message the node refused to send because it is over its channel's
+    /// bound (no peer would take it), so that it does not vanish silently.
+    pub fn record_send_oversize(&self) {
+        bump(&self.counters.send_oversize);
+    }
+
     /// Sends a consensus message to every robot of the team.
     pub async fn publish_consensus(&self, bytes: Vec<u8>) -> Result<(), NetError> {
         self.check_outbound("consensus message", &bytes, self.limits.consensus_bytes_max)?;
         let key = self.consensus_publisher.key_expr().to_string();
-        self.consensus_publisher
-            .put(bytes)
-            .await
-            .map_err(|e| NetError::Send {
+        self.consensus_publisher.put(bytes).await.map_err(|e| {
+            bump(&self.counters.send_failed);
+            NetError::Send {
                 key,
                 reason: e.to_string(),
-            })?;
+            }
+        })?;
         bump(&self.counters.published);
         Ok(())
     }
@@ -333,9 +274,12 @@ impl Transport {
             .congestion_control(CongestionControl::Block)
             .express(true)
             .await
-            .map_err(|e| NetError::Send {
-                key,
-                reason: e.to_string(),
+            .map_err(|e| {
+                bump(&self.counters.send_failed);
+                NetError::Send {
+                    key,
+                    reason: e.to_string(),
+                }
             })?;
         bump(&self.counters.published);
         Ok(())
@@ -345,13 +289,13 @@ impl Transport {
     pub async fn publish_tx(&self, bytes: Vec<u8>) -> Result<(), NetError> {
         self.check_outbound("transaction message", &bytes, self.limits.tx_bytes_max)?;
         let key = self.tx_publisher.key_expr().to_string();
-        self.tx_publisher
-            .put(bytes)
-            .await
-            .map_err(|e| NetError::Send {
+        self.tx_publisher.put(bytes).await.map_err(|e| {
+            bump(&self.counters.send_failed);
+            NetError::Send {
                 key,
                 reason: e.to_string(),
-            })?;
+            }
+        })?;
         bump(&self.counters.published);
         Ok(())
     }
@@ -377,9 +321,12 @@ impl Transport {
             .put(bytes)
             .encoding(Encoding::APPLICATION_JSON)
             .await
-            .map_err(|e| NetError::Send {
-                key,
-                reason: e.to_string(),
+            .map_err(|e| {
+                bump(&self.counters.send_failed);
+                NetError::Send {
+                    key,
+                    reason: e.to_string(),
+                }
             })?;
         bump(&self.counters.published);
         Ok(())
@@ -392,9 +339,12 @@ impl Transport {
             .put(key, bytes)
             .congestion_control(CongestionControl::Block)
             .await
-            .map_err(|e| NetError::Send {
-                key: key.to_string(),
-                reason: e.to_string(),
+            .map_err(|e| {
+                bump(&self.counters.send_failed);
+                NetError::Send {
+                    key: key.to_string(),
+                    reason: e.to_string(),
+                }
             })?;
         bump(&self.counters.published);
         Ok(())
@@ -503,97 +453,6 @@ impl Transport {
         })
     }
 
-    /// Serves `navchain/<team>/sync/<robot>` until the returned server is dropped.
-    ///
-    /// `handler` returns the encoded items for a range (clamped to `limits.sync_range_max`
-    /// heights). It runs on a blocking thread, so it may read the store. Items above
-    /// `limits.sync_item_bytes_max` end the reply there (the peer could not accept them), and
-    /// so does reaching `limits.sync_query_bytes_max` in total: the peer asks again from where
-    /// the reply stopped.
-    pub async fn serve_sync<F>(&self, handler: F) -> Result<SyncServer, NetError>
-    where
-        F: Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static,
-    {
-        let key = keys::sync(&self.team, &self.robot);
-        let queryable = self
-            .session
-            .declare_queryable(&key)
-            .allowed_origin(Locality::Remote)
-            .await
-            .map_err(|e| NetError::Declare {
-                what: "queryable",
-                key: key.clone(),
-                reason: e.to_string(),
-            })?;
-        let handler: Arc<SyncHandler> = Arc::new(handler);
-        let counters = Arc::clone(&self.counters);
-        let limits = self.limits;
-        let task = tokio::spawn(async move {
-            while let Ok(query) = queryable.recv_async().await {
-                answer_sync(&query, &key, &handler, &counters, &limits).await;
-            }
-        });
-        Ok(SyncServer { task })
-    }
-
-    /// Asks one robot (`Some(robot)`) or every robot (`None`) for the blocks in `range`.
-    ///
-    /// Waits until every queried robot has answered or the sync timeout passes. Replies above
-    /// `limits.sync_item_bytes_max`, or beyond `limits.sync_replies_max` replies or
-    /// `limits.sync_query_bytes_max` bytes, are dropped and counted. The caller decodes and
-    /// verifies each reply (block hash chain and certificate).
-    pub async fn query_sync(
-        &self,
-        target: Option<&str>,
-        range: HeightRange,
-    ) -> Result<Vec<SyncReply>, NetError> {
-        let key = match target {
-            Some(robot) => {
-                keys::check_chunk("robot", robot)?;
-                keys::sync(&self.team, robot)
-            }
-            None => keys::sync_any(&self.team),
-        };
-        let selector = format!("{key}?{}", keys::sync_parameters(range.from, range.to));
-        let replies = self
-            .session
-            .get(&selector)
-            // Every reply is a different block on the same key: never merge them.
-            .consolidation(ConsolidationMode::None)
-            .target(QueryTarget::All)
-            .timeout(self.sync_timeout)
-            .await
-            .map_err(|e| NetError::Query {
-                key: selector.clone(),
-                reason: e.to_string(),
-            })?;
-        let mut kept = Vec::new();
-        let mut kept_bytes = 0usize;
-        while let Ok(reply) = replies.recv_async().await {
-            let Ok(sample) = reply.result() else {
-                bump(&self.counters.sync_replies_dropped);
-                continue;
-            };
-            let size = sample.payload().len();
-            let from = keys::last_chunk(sample.key_expr().as_str());
-            let fits = size <= self.limits.sync_item_bytes_max
-                && kept.len() < self.limits.sync_replies_max
-                && kept_bytes.saturating_add(size) <= self.limits.sync_query_bytes_max;
-            match from {
-                Some(from) if fits => {
-                    kept_bytes += size;
-                    kept.push(SyncReply {
-                        from: from.to_string(),
-                        bytes: sample.payload().to_bytes().into_owned(),
-                    });
-                    bump(&self.counters.sync_replies_received);
-                }
-                _ => bump(&self.counters.sync_replies_dropped),
-            }
-        }
-        Ok(kept)
-    }
-
     /// Declares this robot's liveliness token `navchain/<team>/alive/<robot>` (idempotent).
     /// The token disappears when the transport closes or the process dies.
     pub async fn declare_alive(&self) -> Result<(), NetError> {
@@ -696,6 +555,7 @@ impl Transport {
         bytes_max: usize,
     ) -> Result<(), NetError> {
         if bytes.len() > bytes_max {
+            bump(&self.counters.send_oversize);
             return Err(NetError::OutboundTooLarge {
                 what,
                 key: keys::team_prefix(&self.team),
@@ -725,79 +585,4 @@ async fn declare_publisher(
             key,
             reason: e.to_string(),
         })
-}
-
-/// Answers one sync query: parse the range, ask the node, reply item by item within bounds.
-async fn answer_sync(
-    query: &Query,
-    key: &str,
-    handler: &Arc<SyncHandler>,
-    counters: &Counters,
-    limits: &Limits,
-) {
-    let Some(range) =
-        HeightRange::from_parameters(query.parameters().as_str(), limits.sync_range_max)
-    else {
-        bump(&counters.sync_queries_malformed);
-        let reason = format!(
-            "expected selector parameters {}=<height>;{}=<height> with from <= to",
-            keys::SYNC_PARAM_FROM,
-            keys::SYNC_PARAM_TO
-        );
-        let _ = query.reply_err(ZBytes::from(reason)).await;
-        return;
-    };
-    bump(&counters.sync_queries_served);
-    let handler = Arc::clone(handler);
-    let items = tokio::task::spawn_blocking(move || handler(range))
-        .await
-        .unwrap_or_default();
-    let mut sent_bytes = 0usize;
-    for item in items {
-        let too_big = item.len() > limits.sync_item_bytes_max
-            || sent_bytes.saturating_add(item.len()) > limits.sync_query_bytes_max;
-        if too_big {
-            break;
-        }
-        sent_bytes += item.len();
-        if query.reply(key, item).await.is_err() {
-            // The querier went away or the link broke; the rest would be lost too.
-            break;
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sync_parameters_parse_and_clamp() {
-        // Proves that sync selector parameters parse, clamp to the range bound, and refuse junk.
-        let parse = |p: &str| HeightRange::from_parameters(p, 256);
-        assert_eq!(parse("from=3;to=9"), Some(HeightRange { from: 3, to: 9 }));
-        assert_eq!(parse("to=9;from=3"), Some(HeightRange { from: 3, to: 9 }));
-        assert_eq!(
-            parse("from=0;to=100000"),
-            Some(HeightRange { from: 0, to: 255 })
-        );
-        assert_eq!(
-            parse(&format!("from={};to={}", u64::MAX, u64::MAX)),
-            Some(HeightRange {
-                from: u64::MAX,
-                to: u64::MAX
-            })
-        );
-        for bad in [
-            "",
-            "from=3",
-            "to=3",
-            "from=9;to=3",
-            "from=-1;to=3",
-            "from=a;to=b",
-        ] {
-            assert_eq!(parse(bad), None, "{bad:?} accepted");
-        }
-        assert_eq!(keys::sync_parameters(3, 9), "from=3;to=9");
-    }
 }

@@ -6,9 +6,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::*;
-use navchain_net::{
-    HeightRange, LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry, Transport, keys,
-};
+use navchain_net::{LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry, Transport, keys};
 
 const GRACE: Duration = Duration::from_millis(300);
 
@@ -147,75 +145,6 @@ async fn a_panicking_decoder_counts_as_malformed() {
     assert_eq!(b.stats().dropped_malformed - before.dropped_malformed, 1);
 }
 
-/// The blocks a test node has: heights 1..=10, item = "block<h>", height 5 padded to 100 bytes.
-fn test_chain(range: HeightRange) -> Vec<Vec<u8>> {
-    (range.from..=range.to.min(10))
-        .filter(|h| *h >= 1)
-        .map(|h| {
-            let mut item = format!("block{h}").into_bytes();
-            if h == 5 {
-                item.resize(100, b'.');
-            }
-            item
-        })
-        .collect()
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn sync_queries_return_the_requested_heights_within_bounds() {
-    // Proves the sync queryable: a range comes back in order from the right robot, a range
-    // past the tip stops at the tip, and an item above the querier's bound is dropped.
-    let port_a = free_port();
-    let port_b = free_port();
-    let a = Transport::open(loopback_config("ra", port_a, &[]))
-        .await
-        .unwrap();
-    let mut b_config = loopback_config("rb", port_b, &[port_a]);
-    b_config.limits.sync_item_bytes_max = 16;
-    let b = Transport::open(b_config).await.unwrap();
-    let _server = a.serve_sync(test_chain).await.unwrap();
-
-    let start = Instant::now();
-    let mut replies = Vec::new();
-    while replies.is_empty() && start.elapsed() < SETTLE_TIMEOUT {
-        replies = b
-            .query_sync(Some("ra"), HeightRange::new(1, 3).unwrap())
-            .await
-            .unwrap();
-    }
-    let bodies = |replies: &[navchain_net::SyncReply]| {
-        replies
-            .iter()
-            .map(|r| String::from_utf8(r.bytes.clone()).unwrap())
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(bodies(&replies), ["block1", "block2", "block3"]);
-    assert!(replies.iter().all(|r| r.from == "ra"));
-
-    let past_tip = b
-        .query_sync(None, HeightRange::new(8, 20).unwrap())
-        .await
-        .unwrap();
-    assert_eq!(bodies(&past_tip), ["block8", "block9", "block10"]);
-
-    let dropped_before = b.stats().sync_replies_dropped;
-    let with_big = b
-        .query_sync(Some("ra"), HeightRange::new(4, 6).unwrap())
-        .await
-        .unwrap();
-    assert_eq!(bodies(&with_big), ["block4", "block6"]);
-    assert_eq!(b.stats().sync_replies_dropped - dropped_before, 1);
-    assert!(a.stats().sync_queries_served >= 3);
-
-    // Nobody serves robot "rz": the query ends empty after the timeout, without error.
-    let none = b
-        .query_sync(Some("rz"), HeightRange::new(1, 2).unwrap())
-        .await
-        .unwrap();
-    assert!(none.is_empty());
-    assert!(HeightRange::new(5, 4).is_err());
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn liveliness_reports_robots_coming_and_going() {
     // Proves that a declared token shows up in watch and in alive_robots, and that closing the
@@ -330,56 +259,4 @@ async fn gossip_scouting_meshes_peers_that_share_only_a_seed() {
     })
     .await;
     assert_eq!(direct.message, b"direct");
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_plain_zenoh_client_can_sync_and_bad_parameters_get_an_error_reply() {
-    // Proves the sync selector documented in NETWORK.md works for a client without navchain
-    // code, and that a query with bad parameters gets an error reply and is counted.
-    let port_a = free_port();
-    let a = Transport::open(loopback_config("ra", port_a, &[]))
-        .await
-        .unwrap();
-    let _server = a.serve_sync(test_chain).await.unwrap();
-    let mut config = zenoh::Config::default();
-    config.insert_json5("mode", "\"client\"").unwrap();
-    let connect = format!("[\"{}\"]", endpoint(port_a));
-    config.insert_json5("connect/endpoints", &connect).unwrap();
-    config
-        .insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let client = zenoh::open(config).await.unwrap();
-    let get_all = |selector: String| {
-        let client = client.clone();
-        async move {
-            let replies = client
-                .get(&selector)
-                .consolidation(zenoh::query::ConsolidationMode::None)
-                .target(zenoh::query::QueryTarget::All)
-                .timeout(Duration::from_secs(2))
-                .await
-                .unwrap();
-            let mut out = Vec::new();
-            while let Ok(reply) = replies.recv_async().await {
-                out.push(match reply.result() {
-                    Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
-                    Err(err) => Err(err.payload().to_bytes().into_owned()),
-                });
-            }
-            out
-        }
-    };
-    let start = Instant::now();
-    let mut good = Vec::new();
-    while good.is_empty() && start.elapsed() < SETTLE_TIMEOUT {
-        good = get_all(format!("{}?from=2;to=3", keys::sync(TEAM, "ra"))).await;
-    }
-    assert_eq!(good, [Ok(b"block2".to_vec()), Ok(b"block3".to_vec())]);
-
-    let bad = get_all(format!("{}?from=9;to=3", keys::sync_any(TEAM))).await;
-    assert_eq!(bad.len(), 1);
-    let reason = String::from_utf8(bad[0].clone().unwrap_err()).unwrap();
-    assert!(reason.contains("from=<height>"), "{reason}");
-    assert_eq!(a.stats().sync_queries_malformed, 1);
-    client.close().await.unwrap();
 }

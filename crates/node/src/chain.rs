@@ -5,9 +5,11 @@
 //! - [`restore`] opens (or creates) the store, loads the newest full state snapshot it holds
 //!   and replays the blocks after it (from the genesis when there is none, or when the snapshot
 //!   is refused). Each replayed block is checked on the way: its hash against the stored hash,
-//!   its certificate against the committee of its height, and the block itself by the ledger's
-//!   `apply_block` (signatures, `tx_root`, `state_root`). The state root reached is compared
-//!   with the snapshot digest stored with the tip, so the state is checked on two paths.
+//!   its signatures and its certificate's (the disk is a boundary too: what was written is
+//!   checked again when it is read), its certificate's quorum against the committee of its
+//!   height, and the block itself by the ledger's `apply_block` (`tx_root`, `state_root`). The
+//!   state root reached is compared with the snapshot digest stored with the tip, so the state
+//!   is checked on two paths.
 //!
 //! Snapshot records: version 1 is the state's digest (height, state root, timestamp); version 2
 //! is the digest followed by the whole state (`State::snapshot_bytes`), written every
@@ -20,14 +22,18 @@
 use std::path::Path;
 
 use navchain_ledger::block::Block;
+use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::codec::{Encode, from_bytes};
-use navchain_ledger::crypto::Hash;
-use navchain_ledger::messages::{Certificate, CertifiedBlock};
 use navchain_ledger::state::State;
+use navchain_ledger::verify::{Verified, Verifier};
+use navchain_ledger::votes::Certificate;
 use navchain_store::{Finalized, Link, Store, StoreError};
 
 use crate::error::NodeError;
 use crate::files::TeamGenesis;
+
+/// Signed statements the replay's verifier remembers (a block's votes repeat little).
+const VERIFIER_CACHE: usize = 1024;
 
 /// Version byte of the state digest record.
 pub const STATE_DIGEST_VERSION: u8 = 1;
@@ -68,8 +74,8 @@ pub fn persist(
     }
     store.put_finalized(&Finalized {
         height: header.height,
-        hash: certified.block.hash().0,
-        parent: header.parent.0,
+        hash: certified.block.hash(),
+        parent: header.parent,
         block: &block,
         certificate: &certificate,
         state: &digest,
@@ -91,13 +97,13 @@ pub fn read_certified(store: &Store, height: u64) -> Result<Option<CertifiedBloc
     };
     let block: Block = from_bytes(&stored.bytes)
         .map_err(|e| corrupt("blocks", format!("block does not decode: {e}")))?;
-    if block.hash().0 != stored.hash {
+    if block.hash() != stored.hash {
         return Err(corrupt(
             "blocks",
             format!(
                 "block hashes to {} but is stored as {}",
                 block.hash(),
-                Hash(stored.hash)
+                stored.hash
             ),
         ));
     }
@@ -113,7 +119,7 @@ pub fn read_certified(store: &Store, height: u64) -> Result<Option<CertifiedBloc
 pub fn anchor(team: &TeamGenesis) -> Link {
     Link {
         height: 0,
-        hash: team.hash().0,
+        hash: team.hash(),
     }
 }
 
@@ -141,6 +147,7 @@ pub fn restore_from_snapshot(
             None,
         ),
     };
+    let mut verifier = Verifier::new(state.keys().clone(), VERIFIER_CACHE);
     for height in state.height() + 1..=tip {
         let certified = read_certified(&store, height)?.ok_or_else(|| {
             NodeError::Store(StoreError::Corrupt {
@@ -150,6 +157,9 @@ pub fn restore_from_snapshot(
                 detail: "missing below the tip".into(),
             })
         })?;
+        let certified = verifier
+            .verify(certified)
+            .map_err(|source| NodeError::Ledger { height, source })?;
         replay_one(&mut state, &certified)
             .map_err(|source| NodeError::Ledger { height, source })?;
     }
@@ -188,7 +198,7 @@ fn load_snapshot(store: &Store, team: &TeamGenesis, tip: u64) -> Result<Option<S
             continue;
         }
         let refuse = |why: String| {
-            crate::host::log_line(&format!(
+            crate::log::log_line(&format!(
                 "snapshot height={height} refused ({why}); replaying from the genesis"
             ));
             Ok(None)
@@ -219,31 +229,24 @@ fn load_snapshot(store: &Store, team: &TeamGenesis, tip: u64) -> Result<Option<S
     Ok(None)
 }
 
-/// Checks one certified block against `state` and applies it.
+/// Checks one verified certified block against `state` and applies it.
 fn replay_one(
     state: &mut State,
-    certified: &CertifiedBlock,
+    certified: &Verified<CertifiedBlock>,
 ) -> Result<(), navchain_ledger::error::LedgerError> {
-    let certificate = &certified.certificate;
-    let hash = certified.block.hash();
-    if certificate.block_hash != hash || certificate.height != certified.block.height() {
-        return Err(navchain_ledger::error::LedgerError::ProposalBlockMismatch {
-            block: hash,
-            signed: certificate.block_hash,
-        });
-    }
-    certificate.verify(state.committee())?;
-    state.apply_block(&certified.block)
+    certified.check_matches()?;
+    certified.certificate.check_quorum(state.committee())?;
+    state.apply_block(&certified.block())
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 mod tests {
     use super::*;
+    use navchain_core::{RobotId, Stake};
     use navchain_ledger::crypto::Keypair;
-    use navchain_ledger::fixed::Stake;
     use navchain_ledger::genesis::{Genesis, GenesisRobot};
-    use navchain_ledger::messages::{Vote, VoteKind};
+    use navchain_ledger::votes::{SignedVote, Vote, VoteKind};
 
     /// A one-robot team and `blocks` certified empty blocks on top of its genesis, persisted;
     /// at height `stale_snapshot_at` the snapshot written is the state before the block.
@@ -268,21 +271,17 @@ mod tests {
         let path = dir.join("s.redb");
         let (mut store, mut state) = restore(&path, &team).unwrap();
         for height in 1..=blocks {
-            let block = state.propose_block(0, 0, height, Vec::new());
+            let block = state.propose_block(0, RobotId(0), height, Vec::new());
             let vote = Vote {
                 kind: VoteKind::Precommit,
                 height,
                 round: 0,
                 block: Some(block.hash()),
-                voter: 0,
-            }
-            .sign(&key);
-            let certificate = Certificate {
-                height,
-                round: 0,
-                block_hash: block.hash(),
-                votes: vec![vote],
+                voter: RobotId(0),
             };
+            let vote = Verified::<SignedVote>::sign(vote, &key, state.keys()).unwrap();
+            let certificate =
+                Verified::<Certificate>::assemble(height, 0, block.hash(), vec![vote]);
             let before = state.clone();
             state.apply_block(&block).unwrap();
             let written = if stale_snapshot_at == Some(height) {
@@ -290,7 +289,8 @@ mod tests {
             } else {
                 &state
             };
-            persist(&mut store, &CertifiedBlock { block, certificate }, written).unwrap();
+            let certified = Verified::<CertifiedBlock>::new(block, certificate);
+            persist(&mut store, &certified, written).unwrap();
         }
         (team, path, state)
     }

@@ -5,9 +5,11 @@
 
 use std::time::Duration;
 
-use navchain_ledger::crypto::{Hash, Keypair};
-use navchain_ledger::messages::{Message, NetMessage, Vote, VoteKind};
+use navchain_consensus::{Message, NetMessage};
+use navchain_core::{Hash, RobotId};
+use navchain_ledger::crypto::Keypair;
 use navchain_ledger::tx::{Observe, Transaction, TxBody};
+use navchain_ledger::votes::{SignedVote, Vote, VoteKind};
 use navchain_net::{NetConfig, Transport, keys};
 
 use crate::error::NodeError;
@@ -86,7 +88,7 @@ pub fn send_hostile(
             let tx = Transaction {
                 nonce: round,
                 body: TxBody::Observe(Observe {
-                    robot: 0,
+                    robot: RobotId(0),
                     tick: round,
                     recognitions: Vec::new(),
                 }),
@@ -113,17 +115,13 @@ pub fn send_hostile(
 }
 
 /// A precommit for a made-up block, claiming to be robot 1's but signed by `impostor`.
-fn forged_vote(
-    height: u64,
-    round: u64,
-    impostor: &Keypair,
-) -> navchain_ledger::messages::SignedVote {
+fn forged_vote(height: u64, round: u64, impostor: &Keypair) -> SignedVote {
     Vote {
         kind: VoteKind::Precommit,
         height,
         round: u32::try_from(round).unwrap_or(u32::MAX),
         block: Some(Hash::of(b"a block nobody proposed")),
-        voter: 1,
+        voter: RobotId(1),
     }
     .sign(impostor)
 }

@@ -10,8 +10,9 @@
 
 use std::path::{Path, PathBuf};
 
+use navchain_core::{HASH_LEN, Hash, RobotId};
 use navchain_ledger::config::LedgerConfig;
-use navchain_ledger::crypto::{HASH_LEN, Hash, Keypair};
+use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, genesis_hash};
 use navchain_net::{Limits, Mode};
 use serde::{Deserialize, Serialize};
@@ -146,14 +147,14 @@ impl TeamGenesis {
         genesis_hash(&self.genesis, &self.ledger)
     }
 
-    /// The network name of robot `id` (its key chunk).
-    pub fn robot_name(id: u32) -> String {
-        format!("r{id}")
+    /// The network name of robot `id` (its key chunk), `r<id>`.
+    pub fn robot_name(id: RobotId) -> String {
+        id.to_string()
     }
 
     /// The robot id of `robot_name`, if it is of the form `r<id>`.
-    pub fn robot_id(name: &str) -> Option<u32> {
-        name.strip_prefix('r')?.parse().ok()
+    pub fn robot_id(name: &str) -> Option<RobotId> {
+        name.strip_prefix('r')?.parse().ok().map(RobotId)
     }
 
     /// The JSON text of the file.
@@ -226,8 +227,6 @@ pub struct TimingSection {
     pub tick_ms: u64,
     /// Telemetry and liveliness period, milliseconds.
     pub telemetry_ms: u64,
-    /// How often a node that may be behind asks its peers for blocks, milliseconds.
-    pub sync_ms: u64,
 }
 
 impl Default for TimingSection {
@@ -235,14 +234,13 @@ impl Default for TimingSection {
         TimingSection {
             tick_ms: 10,
             telemetry_ms: 1_000,
-            sync_ms: 500,
         }
     }
 }
 
 /// Bounds on the config's timing values (a tick of 0 would spin; an hour-long tick is a typo).
 pub const TICK_MS_RANGE: std::ops::RangeInclusive<u64> = 1..=60_000;
-/// Bounds on the telemetry and sync periods.
+/// Bounds on the telemetry period.
 pub const PERIOD_MS_RANGE: std::ops::RangeInclusive<u64> = 10..=3_600_000;
 
 /// `navchain node --config FILE.toml`. Relative paths are relative to the config file.
@@ -334,13 +332,11 @@ impl NodeConfig {
                 format!("{} is outside {TICK_MS_RANGE:?}", t.tick_ms),
             ));
         }
-        for (key, value) in [
-            ("timing.telemetry_ms", t.telemetry_ms),
-            ("timing.sync_ms", t.sync_ms),
-        ] {
-            if !PERIOD_MS_RANGE.contains(&value) {
-                return Err(bad(key, format!("{value} is outside {PERIOD_MS_RANGE:?}")));
-            }
+        if !PERIOD_MS_RANGE.contains(&t.telemetry_ms) {
+            return Err(bad(
+                "timing.telemetry_ms",
+                format!("{} is outside {PERIOD_MS_RANGE:?}", t.telemetry_ms),
+            ));
         }
         // The transport checks endpoints and limits; report its verdict against this file.
         let probe = self.net_config("team", "r0");
@@ -384,7 +380,10 @@ tick_ms = 5
         let config = NodeConfig::parse(Path::new("/etc/nav/node.toml"), GOOD).unwrap();
         assert_eq!(config.key_file, PathBuf::from("/etc/nav/r0.key"));
         assert_eq!(config.timing.tick_ms, 5);
-        assert_eq!(config.timing.sync_ms, TimingSection::default().sync_ms);
+        assert_eq!(
+            config.timing.telemetry_ms,
+            TimingSection::default().telemetry_ms
+        );
         assert!(!config.net.multicast_scouting);
     }
 

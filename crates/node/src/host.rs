@@ -3,117 +3,66 @@
 //! inputs in and effects out.
 //!
 //! Loop (one task owns the engine; the transport's receive threads decode and bound messages):
-//! - consensus messages from peers -> `Input::Verified` for proposals and votes (their
-//!   signatures were checked on the receive thread), `Input::Message` for the rest;
-//! - transactions, drained in bursts of up to `TX_DRAIN_MAX` whose signatures are checked with
-//!   one ed25519 batch -> `Input::Verified` (a burst that fails goes in as `Input::Message`,
-//!   one by one, so the engine names and drops the bad ones). The mempool thus holds only
-//!   verified transactions, and a block's transactions that came through it are not verified
-//!   again (`LedgerApp::validate`);
+//! - consensus messages from peers are decoded and their signatures checked on the receive
+//!   thread, through the node's one `crypto::Verifier` (shared with the transaction path, so a
+//!   transaction already checked is a cache hit inside a proposed block) -> `Input::Message`
+//!   with a `VerifiedMessage`; a bad signature is dropped there and counted;
+//! - transactions, drained in bursts of up to `TX_DRAIN_MAX`, checked with one ed25519 batch
+//!   through the same verifier -> `Input::Message` (a transaction that fails is dropped and
+//!   counted, the others go on);
 //! - every `tick_ms` -> `Input::Tick(unix_ms / tick_ms)` (logical time from the wall clock, so
 //!   block timestamps mean the same on every node and after a restart);
 //! - timers the engine set -> `Input::Timeout` when due;
-//! - every `sync_ms`, when a peer's telemetry shows it is ahead, a sync query for the missing
-//!   heights -> `Input::Message(SyncResponse)`;
 //! - every `telemetry_ms`, a telemetry sample.
 //!
-//! Effects: `Persist` is written to the store (one atomic transaction) before anything else is
-//! done, and only then is `Finalized` logged as `finalized height=.. hash=..`; a node therefore
-//! never reports a block final that is not on disk. A failed store write stops the node.
+//! Effects, in order: `RecordSigned` is written to the store before the messages that follow it
+//! are sent; `Persist` is written (one atomic transaction) before anything else is done, and
+//! only then is `Finalized` logged as `finalized height=.. hash=..`, so a node never reports a
+//! block final that is not on disk; `SendBlocks` is answered from the store. A failed store
+//! write stops the node.
 //!
-//! Restart safety: before this node sends its first proposal or vote of a height, it records the
-//! height in the store (`put_consensus`). A node that restarts at a height it had voted at
-//! abstains from proposing and voting for that whole height (its earlier votes are lost with the
-//! process, so a new vote could contradict one of them and be slashed as an equivocation). It
-//! resumes at the next height.
+//! Restart: the engine's last `SignedRecord` is read back from the store and handed to
+//! `Engine::start`, which re-sends what it records and signs nothing that contradicts it (the
+//! rule is the engine's, so the simulated network replays it from a seed). Catch-up is the
+//! engine's too: it asks for blocks with a signed `SyncRequest` and this host answers from its
+//! store.
 
-use std::collections::{BTreeMap, HashMap};
-use std::io::Write;
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
-use navchain_ledger::codec::from_bytes;
-use navchain_ledger::consensus::engine::{ConsensusConfig, Effect, Engine, Input, Timer};
-use navchain_ledger::consensus::ledger_app::LedgerApp;
-use navchain_ledger::crypto::{Hash, Keypair};
-use navchain_ledger::error::LedgerError;
-use navchain_ledger::messages::{
-    CertifiedBlock, MAX_SYNC_BLOCKS, Message, NetMessage, RobotId, SyncResponse,
+use navchain_consensus::messages::{SYNC_BLOCKS_MAX, SyncResponse};
+use navchain_consensus::{
+    ConsensusConfig, ConsensusError, Effect, Engine, Input, LedgerApp, Message, NetMessage,
+    SignedRecord, Timer, VerifiedMessage, VerifiedRecord,
 };
+use navchain_core::{Hash, RobotId};
+use navchain_ledger::block::CertifiedBlock;
+use navchain_ledger::codec::{Encode, from_bytes};
+use navchain_ledger::crypto::Keypair;
+use navchain_ledger::error::LedgerError;
+use navchain_ledger::mempool::Pooled;
 use navchain_ledger::state::State;
-use navchain_net::{HeightRange, LandmarkSeen, Reject, Telemetry, Transport};
+use navchain_ledger::verify::{SIG_CACHE_CAPACITY, Verified, Verifier};
+use navchain_net::{LandmarkSeen, Reject, Telemetry, Transport};
 use navchain_store::Store;
-use tokio::sync::mpsc;
 
 use crate::chain;
 use crate::error::NodeError;
 use crate::files::{NodeConfig, TeamGenesis, read_key_file};
+use crate::log::{finalized_line, log_line, stats_line, unix_ms};
 
 /// Most transactions taken from the inbound queue before the loop looks at its other inputs.
 pub const TX_DRAIN_MAX: usize = 1_024;
 /// Most timers the engine may have pending; older ones are dropped first (they are stale).
 pub const TIMERS_MAX: usize = 4_096;
-/// Sync results waiting for the engine.
-pub const SYNC_QUEUE_CAPACITY: usize = 4;
 /// Milliseconds every round timeout grows per 1000 transactions of the block at stake: about
 /// the time to check such a block when some of its transactions must be batch-verified (a block
 /// of transactions that came through the mempool is cheaper). Without it, blocks that take
-/// longer to check than the longest timeout (`timeout_max_ticks`) stall the chain in round
+/// longer to check than the longest timeout (`timeout_ticks_max`) stall the chain in round
 /// changes. Debug builds check about ten times slower.
 pub const BLOCK_WORK_MS_PER_1000_TXS: u64 = if cfg!(debug_assertions) { 600 } else { 60 };
-/// Sync queries are sent at startup for this many sync periods, before peer heights are known.
-pub const STARTUP_SYNC_PERIODS: u32 = 6;
-
-/// Milliseconds since the Unix epoch.
-pub fn unix_ms() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
-        .unwrap_or(0)
-}
-
-/// One line on stdout, flushed. A closed stdout (the parent went away) is not an error.
-pub fn log_line(line: &str) {
-    let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{line}");
-    let _ = out.flush();
-}
-
-/// The log line of a finalized block. `navchain testnet` and the process tests parse it.
-pub fn finalized_line(height: u64, hash: &Hash, txs: usize, round: u32, at_ms: u64) -> String {
-    format!("finalized height={height} hash={hash} txs={txs} round={round} unix_ms={at_ms}")
-}
-
-/// The log line of the transport's counters, `net {json}`; the process tests parse it.
-pub fn stats_line(stats: &navchain_net::NetStats) -> String {
-    format!("net {}", serde_json::to_string(stats).unwrap_or_default())
-}
-
-/// A `finalized ...` log line, parsed.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FinalizedLine {
-    pub height: u64,
-    pub hash: String,
-    pub txs: usize,
-    pub unix_ms: u64,
-}
-
-/// Parses a line written by [`finalized_line`]; `None` for any other line.
-pub fn parse_finalized_line(line: &str) -> Option<FinalizedLine> {
-    let rest = line.strip_prefix("finalized ")?;
-    let mut fields: HashMap<&str, &str> = HashMap::new();
-    for pair in rest.split_whitespace() {
-        let (key, value) = pair.split_once('=')?;
-        fields.insert(key, value);
-    }
-    Some(FinalizedLine {
-        height: fields.get("height")?.parse().ok()?,
-        hash: fields.get("hash")?.to_string(),
-        txs: fields.get("txs")?.parse().ok()?,
-        unix_ms: fields.get("unix_ms")?.parse().ok()?,
-    })
-}
 
 /// Reads the config, key, genesis and store, and runs the node until Ctrl-C or SIGTERM.
 pub fn run(config_path: &Path) -> Result<(), NodeError> {
@@ -130,7 +79,7 @@ pub fn run(config_path: &Path) -> Result<(), NodeError> {
             key_path: config.key_file.clone(),
             genesis_path: config.genesis_file.clone(),
         })?;
-    let me = RobotId::try_from(me).unwrap_or(RobotId::MAX);
+    let me = RobotId(u32::try_from(me).unwrap_or(u32::MAX));
     let (store, state, snapshot) = chain::restore_from_snapshot(&config.store_path, &team)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -140,31 +89,23 @@ pub fn run(config_path: &Path) -> Result<(), NodeError> {
     runtime.block_on(serve(config, team, keypair, me, store, state, snapshot))
 }
 
-/// Decodes a consensus message, checking what can be checked without the engine: the envelope
-/// (version, team, kind, size bound) and, for proposals and votes, the author's signature
-/// against the genesis keys (robots never change keys).
+/// Decodes a consensus message and checks every signature it carries (the node's boundary):
+/// the envelope (version, team, kind, size bound), then `VerifiedMessage::verify`.
 fn decode_consensus(
     bytes: &[u8],
     team: &Hash,
-    keys: &[navchain_ledger::crypto::PublicKey],
-) -> Result<Message, Reject> {
+    verifier: &Mutex<Verifier>,
+) -> Result<VerifiedMessage, Reject> {
     let message = NetMessage::decode(bytes, team).map_err(reject_of)?.message;
-    let key_of = |robot: RobotId| keys.get(robot as usize).ok_or(Reject::Malformed);
-    match &message {
-        Message::Proposal(signed) => signed
-            .verify(key_of(signed.proposal.proposer)?)
-            .map_err(|_| Reject::BadSignature)?,
-        Message::Vote(signed) => signed
-            .verify(key_of(signed.vote.voter)?)
-            .map_err(|_| Reject::BadSignature)?,
-        Message::Tx(_) => return Err(Reject::Malformed),
-        _ => {}
+    if matches!(message, Message::Tx(_)) {
+        return Err(Reject::Malformed);
     }
-    Ok(message)
+    let mut verifier = verifier.lock().map_err(|_| Reject::Malformed)?;
+    VerifiedMessage::verify(&mut verifier, message).map_err(reject_of)
 }
 
-/// Decodes a transaction message (an envelope holding `Message::Tx`). Signatures are checked by
-/// the ledger when the transaction enters the mempool.
+/// Decodes a transaction message (an envelope holding `Message::Tx`). Its signatures are
+/// checked in bursts by the main loop (one ed25519 batch for many).
 fn decode_tx(bytes: &[u8], team: &Hash) -> Result<Message, Reject> {
     match NetMessage::decode(bytes, team).map_err(reject_of)?.message {
         message @ Message::Tx(_) => Ok(message),
@@ -172,14 +113,42 @@ fn decode_tx(bytes: &[u8], team: &Hash) -> Result<Message, Reject> {
     }
 }
 
-fn reject_of(error: LedgerError) -> Reject {
+fn reject_of(error: ConsensusError) -> Reject {
     match error {
-        LedgerError::WrongTeam { .. } => Reject::WrongTeam,
-        LedgerError::BadSignature { .. } | LedgerError::BatchVerifyFailed { .. } => {
-            Reject::BadSignature
-        }
+        ConsensusError::WrongTeam { .. } => Reject::WrongTeam,
+        ConsensusError::Ledger(
+            LedgerError::BadSignature { .. }
+            | LedgerError::BatchVerifyFailed { .. }
+            | LedgerError::UnknownRobot { .. },
+        ) => Reject::BadSignature,
         _ => Reject::Malformed,
     }
+}
+
+/// The restart record in the store: a `SignedRecord` (see the engine), its signatures checked
+/// as everything read from disk is. A store written before records existed holds the 8-byte
+/// height it last voted at: then the node signs nothing at that height (it no longer knows what
+/// it signed there) and votes again from the next.
+fn restart_record(
+    bytes: Option<Vec<u8>>,
+    verifier: &Mutex<Verifier>,
+) -> Result<Option<VerifiedRecord>, String> {
+    let Some(bytes) = bytes else {
+        return Ok(None);
+    };
+    if let Ok(height) = <[u8; 8]>::try_from(bytes.as_slice()) {
+        return Ok(Some(VerifiedRecord::floor(
+            u64::from_le_bytes(height).saturating_add(1),
+        )));
+    }
+    let record = from_bytes::<SignedRecord>(&bytes).map_err(|e| e.to_string())?;
+    let mut verifier = verifier
+        .lock()
+        .map_err(|_| "verifier lock poisoned".to_string())?;
+    record
+        .verify(&mut verifier)
+        .map(Some)
+        .map_err(|e| format!("a signature does not hold: {e}"))
 }
 
 /// The engine's timers, by deadline.
@@ -217,16 +186,10 @@ struct Host {
     me: RobotId,
     tick_ms: u64,
     engine: Engine<LedgerApp>,
-    store: Arc<Mutex<Store>>,
+    store: Store,
     transport: Arc<Transport>,
+    verifier: Arc<Mutex<Verifier>>,
     timers: Timers,
-    /// Highest height this node has proposed or voted at (from the store on start).
-    voted_height: u64,
-    /// The height this node sits out after a restart (it had voted there before).
-    abstain_height: Option<u64>,
-    peer_heights: BTreeMap<String, u64>,
-    sync_in_flight: bool,
-    sync_periods: u32,
     finalized_count: u64,
 }
 
@@ -242,28 +205,32 @@ async fn serve(
     let team_hash = team.hash();
     let robot = TeamGenesis::robot_name(me);
     let transport = Arc::new(Transport::open(config.net_config(&team.team, &robot)).await?);
-    let keys: Vec<_> = team.genesis.robots.iter().map(|r| r.key).collect();
+    // Room for every transaction a mempool holds, and the votes of many heights.
+    let cache = SIG_CACHE_CAPACITY.max(2 * team.ledger.mempool_capacity as usize);
+    let verifier = Arc::new(Mutex::new(Verifier::new(state.keys().clone(), cache)));
+    let consensus_verifier = Arc::clone(&verifier);
     let mut consensus_in = transport
-        .subscribe_consensus(move |bytes: &[u8]| decode_consensus(bytes, &team_hash, &keys))
+        .subscribe_consensus(move |bytes: &[u8]| {
+            decode_consensus(bytes, &team_hash, &consensus_verifier)
+        })
         .await?;
     let mut tx_in = transport
         .subscribe_tx(move |bytes: &[u8]| decode_tx(bytes, &team_hash))
         .await?;
-    let mut telemetry_in = transport.subscribe_telemetry().await?;
     let tip = store.tip().height;
-    let voted_height = store
-        .consensus()?
-        .and_then(|bytes| bytes.try_into().ok().map(u64::from_le_bytes))
-        .unwrap_or(0);
-    let store = Arc::new(Mutex::new(store));
-    let _sync_server = transport
-        .serve_sync(sync_handler(Arc::clone(&store)))
-        .await?;
+    let restored = restart_record(store.consensus()?, &verifier).map_err(|reason| {
+        NodeError::Store(navchain_store::StoreError::Corrupt {
+            path: config.store_path.clone(),
+            table: "consensus",
+            key: "record".into(),
+            detail: reason,
+        })
+    })?;
     transport.declare_alive().await?;
 
     let tick_ms = config.timing.tick_ms;
     let consensus_config = ConsensusConfig {
-        timeout_per_1000_txs_ticks: BLOCK_WORK_MS_PER_1000_TXS.div_ceil(tick_ms.max(1)),
+        timeout_ticks_per_1000_txs: BLOCK_WORK_MS_PER_1000_TXS.div_ceil(tick_ms.max(1)),
         ..ConsensusConfig::default()
     }
     .with_cadence(&team.ledger);
@@ -276,29 +243,24 @@ async fn serve(
         engine,
         store,
         transport: Arc::clone(&transport),
+        verifier,
         timers: Timers::default(),
-        voted_height,
-        abstain_height: (voted_height == tip + 1).then_some(voted_height),
-        peer_heights: BTreeMap::new(),
-        sync_in_flight: false,
-        sync_periods: 0,
         finalized_count: 0,
     };
     log_line(&format!(
-        "started robot={robot} height={tip} store={} abstain={} snapshot={}",
+        "started robot={robot} height={tip} store={} restored={} snapshot={}",
         config.store_path.display(),
-        host.abstain_height
-            .map_or("none".to_string(), |h| h.to_string()),
+        restored
+            .as_ref()
+            .map_or("none".to_string(), |r| format!("{}/{}", r.height, r.round)),
         snapshot.map_or("none".to_string(), |h| h.to_string())
     ));
-    let effects = host.engine.start(unix_ms() / tick_ms);
+    let effects = host.engine.start(unix_ms() / tick_ms, restored);
     host.apply(effects).await?;
 
-    let (sync_send, mut sync_recv) = mpsc::channel::<Vec<CertifiedBlock>>(SYNC_QUEUE_CAPACITY);
     let mut tick = tokio::time::interval(Duration::from_millis(tick_ms));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut telemetry = tokio::time::interval(Duration::from_millis(config.timing.telemetry_ms));
-    let mut sync = tokio::time::interval(Duration::from_millis(config.timing.sync_ms));
     let shutdown = shutdown_signal();
     tokio::pin!(shutdown);
     let result: Result<&'static str, NodeError> = loop {
@@ -314,21 +276,8 @@ async fn serve(
         let step = tokio::select! {
             reason = &mut shutdown => break Ok(reason),
             Some(received) = consensus_in.recv() => {
-                match TeamGenesis::robot_id(&received.from) {
-                    Some(from) => {
-                        // decode_consensus checked these signatures already.
-                        let input = if matches!(received.message, Message::Proposal(_) | Message::Vote(_)) {
-                            Input::Verified { from, message: received.message }
-                        } else {
-                            Input::Message { from, message: received.message }
-                        };
-                        host.input(input).await
-                    }
-                    None => {
-                        transport.record_reject(Reject::Malformed);
-                        Ok(())
-                    }
-                }
+                let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX));
+                host.input(Input::Message { from, message: received.message }).await
             }
             Some(received) = tx_in.recv() => {
                 let mut batch = vec![received];
@@ -346,15 +295,6 @@ async fn serve(
                 log_line(&stats_line(&transport.stats()));
                 host.publish_telemetry().await
             }
-            _ = sync.tick() => {
-                host.maybe_sync(&sync_send);
-                Ok(())
-            }
-            Some(blocks) = sync_recv.recv() => host.input_synced(blocks).await,
-            Some(sample) = telemetry_in.recv() => {
-                host.peer_heights.insert(sample.message.robot.clone(), sample.message.finalized_height);
-                Ok(())
-            }
         };
         if let Err(error) = step {
             break Err(error);
@@ -364,8 +304,6 @@ async fn serve(
     drop(host);
     drop(consensus_in);
     drop(tx_in);
-    drop(telemetry_in);
-    drop(_sync_server);
     if let Ok(transport) = Arc::try_unwrap(transport) {
         // Closing tells peers at once that this robot left (its liveliness token goes away).
         let _ = transport.close().await;
@@ -400,69 +338,37 @@ async fn shutdown_signal() -> &'static str {
     }
 }
 
-/// The sync queryable's answer: the encoded certified blocks of `range` that the store holds.
-fn sync_handler(
-    store: Arc<Mutex<Store>>,
-) -> impl Fn(HeightRange) -> Vec<Vec<u8>> + Send + Sync + 'static {
-    move |range: HeightRange| {
-        let Ok(store) = store.lock() else {
-            return Vec::new();
-        };
-        let mut items = Vec::new();
-        for height in range.from..=range.to.min(store.tip().height) {
-            match chain::read_certified(&store, height) {
-                Ok(Some(certified)) => {
-                    items.push(navchain_ledger::codec::Encode::to_bytes(&certified))
-                }
-                _ => break,
-            }
-        }
-        items
-    }
-}
-
 impl Host {
     async fn input(&mut self, input: Input) -> Result<(), NodeError> {
         let effects = self.engine.handle(input);
         self.apply(effects).await
     }
 
+    /// A burst of transactions: one batch signature check, then each verified one to the engine.
     async fn input_txs(
         &mut self,
         batch: Vec<navchain_net::Received<Message>>,
     ) -> Result<(), NodeError> {
-        let txs: Vec<navchain_ledger::tx::SignedTx> = batch
-            .iter()
-            .filter_map(|r| match &r.message {
-                Message::Tx(tx) => Some(tx.clone()),
-                _ => None,
-            })
-            .collect();
-        let verified = self.engine.app().state().verify_tx_signatures(&txs);
+        let mut senders = Vec::with_capacity(batch.len());
+        let mut txs = Vec::with_capacity(batch.len());
         for received in batch {
-            let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId::MAX);
-            let message = received.message;
-            let input = if verified {
-                Input::Verified { from, message }
-            } else {
-                Input::Message { from, message }
-            };
-            self.input(input).await?;
+            if let Message::Tx(tx) = received.message {
+                senders.push(TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX)));
+                txs.push(tx);
+            }
         }
-        Ok(())
-    }
-
-    async fn input_synced(&mut self, blocks: Vec<CertifiedBlock>) -> Result<(), NodeError> {
-        self.sync_in_flight = false;
-        for chunk in blocks.chunks(MAX_SYNC_BLOCKS as usize) {
-            let message = Message::SyncResponse(SyncResponse {
-                blocks: chunk.to_vec(),
-            });
-            self.input(Input::Message {
-                from: self.me,
-                message,
-            })
-            .await?;
+        let verdicts = match self.verifier.lock() {
+            Ok(mut verifier) => verifier.verify_all(txs),
+            Err(_) => return Err(NodeError::Runtime("verifier lock poisoned".into())),
+        };
+        for (from, verdict) in senders.into_iter().zip(verdicts) {
+            match verdict {
+                Ok(tx) => {
+                    let message = VerifiedMessage::Tx(Pooled::new(tx));
+                    self.input(Input::Message { from, message }).await?;
+                }
+                Err(_) => self.transport.record_reject(Reject::BadSignature),
+            }
         }
         Ok(())
     }
@@ -479,16 +385,8 @@ impl Host {
     async fn apply(&mut self, effects: Vec<Effect>) -> Result<(), NodeError> {
         for effect in effects {
             match effect {
-                Effect::Send { to, message } => {
-                    if let Some(message) = self.outbound(message)? {
-                        self.send(Some(to), message).await;
-                    }
-                }
-                Effect::Broadcast(message) => {
-                    if let Some(message) = self.outbound(message)? {
-                        self.send(None, message).await;
-                    }
-                }
+                Effect::Send { to, message } => self.send(Some(to), message).await,
+                Effect::Broadcast(message) => self.send(None, message).await,
                 Effect::SetTimer {
                     timer,
                     duration_ticks,
@@ -496,10 +394,13 @@ impl Host {
                     let at = unix_ms().saturating_add(duration_ticks.saturating_mul(self.tick_ms));
                     self.timers.set(timer, at);
                 }
+                // Before the messages that follow it go out (the engine orders it so).
+                Effect::RecordSigned(record) => self.store.put_consensus(&record.to_bytes())?,
                 Effect::Persist(certified) => self.persist(&certified)?,
                 Effect::Finalized(certified) => self.finalized(&certified),
+                Effect::SendBlocks { to, from_height } => self.send_blocks(to, from_height).await?,
                 Effect::EvidenceFound(evidence) => log_line(&format!(
-                    "evidence offender=r{} height={} round={}",
+                    "evidence offender={} height={} round={}",
                     evidence.offender(),
                     evidence.height(),
                     evidence.round()
@@ -516,40 +417,27 @@ impl Host {
         Ok(())
     }
 
-    /// The message to actually send, after the restart-safety rules (module docs): `None` to
-    /// drop it. Records a new voting height in the store before the first vote there.
-    fn outbound(&mut self, message: Message) -> Result<Option<Message>, NodeError> {
-        let me = self.me;
-        let own_height = match &message {
-            Message::Proposal(p) if p.proposal.proposer == me => Some(p.proposal.height),
-            Message::Vote(v) if v.vote.voter == me => Some(v.vote.height),
-            Message::Gossip(g)
-                if g.votes.iter().any(|v| v.vote.voter == me)
-                    || g.proposals.iter().any(|p| p.id.proposer == me) =>
-            {
-                Some(g.height)
+    /// Answers robot `to` from the store: the certified blocks from `from_height` on, as many as
+    /// one sync response holds.
+    async fn send_blocks(&mut self, to: RobotId, from_height: u64) -> Result<(), NodeError> {
+        let last = self
+            .store
+            .tip()
+            .height
+            .min(from_height.saturating_add(u64::from(SYNC_BLOCKS_MAX)) - 1);
+        let mut blocks = Vec::new();
+        for height in from_height.max(1)..=last {
+            match chain::read_certified(&self.store, height)? {
+                Some(certified) => blocks.push(certified),
+                None => break,
             }
-            _ => None,
-        };
-        let Some(height) = own_height else {
-            return Ok(Some(message));
-        };
-        if self.abstain_height == Some(height) {
-            // Others' votes in a gossip bundle still help the team; ours must not go out.
-            return Ok(match message {
-                Message::Gossip(mut gossip) => {
-                    gossip.votes.retain(|v| v.vote.voter != me);
-                    gossip.proposals.retain(|p| p.id.proposer != me);
-                    Some(Message::Gossip(gossip))
-                }
-                _ => None,
-            });
         }
-        if height > self.voted_height {
-            self.lock_store()?.put_consensus(&height.to_le_bytes())?;
-            self.voted_height = height;
+        if blocks.is_empty() {
+            return Ok(());
         }
-        Ok(Some(message))
+        let response = SyncResponse::fill(blocks);
+        self.send(Some(to), Message::SyncResponse(response)).await;
+        Ok(())
     }
 
     async fn send(&self, to: Option<RobotId>, message: Message) {
@@ -558,10 +446,13 @@ impl Host {
             message,
         };
         let Ok(bytes) = envelope.encode() else {
-            // Over its kind's bound: the ledger refuses to build it, and no peer would take it.
+            // Over its kind's bound: the engine and `SyncResponse::fill` never build one, and no
+            // peer would take it; counted, not sent.
+            self.transport.record_send_oversize();
             return;
         };
-        // A failed send is like a lost message: consensus retransmits (rebroadcast timer).
+        // A failed send is like a lost message: consensus retransmits (rebroadcast timer) and
+        // asks again (sync); the transport counts it.
         let _ = match (to, &envelope.message) {
             (_, Message::Tx(_)) => self.transport.publish_tx(bytes).await,
             (Some(to), _) => {
@@ -573,25 +464,17 @@ impl Host {
         };
     }
 
-    fn lock_store(&self) -> Result<std::sync::MutexGuard<'_, Store>, NodeError> {
-        self.store
-            .lock()
-            .map_err(|_| NodeError::Runtime("store lock poisoned".into()))
-    }
-
-    fn persist(&mut self, certified: &CertifiedBlock) -> Result<(), NodeError> {
-        let state = self.engine.app().state();
-        let mut store = self.lock_store()?;
-        if certified.block.height() <= store.tip().height {
-            // Already stored (a sync answer that raced the live chain); the store's own checks
-            // would refuse it, and it is final either way.
+    fn persist(&mut self, certified: &Verified<CertifiedBlock>) -> Result<(), NodeError> {
+        if certified.block.height() <= self.store.tip().height {
+            // Already stored; the store's own checks would refuse it, and it is final either way.
             return Ok(());
         }
-        chain::persist(&mut store, certified, state)?;
+        let state = self.engine.app().state();
+        chain::persist(&mut self.store, certified, state)?;
         Ok(())
     }
 
-    fn finalized(&mut self, certified: &CertifiedBlock) {
+    fn finalized(&mut self, certified: &Verified<CertifiedBlock>) {
         self.finalized_count += 1;
         let header = &certified.block.header;
         log_line(&finalized_line(
@@ -601,56 +484,6 @@ impl Host {
             header.round,
             unix_ms(),
         ));
-        if self.abstain_height.is_some_and(|h| h <= header.height) {
-            self.abstain_height = None;
-        }
-    }
-
-    fn best_peer_height(&self) -> u64 {
-        self.peer_heights.values().copied().max().unwrap_or(0)
-    }
-
-    /// Starts a sync query when a peer is ahead by more than the block being decided (or in the
-    /// first periods after start, before any peer's height is known).
-    fn maybe_sync(&mut self, results: &mpsc::Sender<Vec<CertifiedBlock>>) {
-        self.sync_periods = self.sync_periods.saturating_add(1);
-        if self.sync_in_flight {
-            return;
-        }
-        let tip = self.engine.height().saturating_sub(1);
-        let best = self.best_peer_height();
-        let starting = self.sync_periods <= STARTUP_SYNC_PERIODS;
-        if best <= tip + 1 && !starting {
-            return;
-        }
-        let range_max = self.transport.limits().sync_range_max;
-        let to = if best > tip + 1 {
-            best
-        } else {
-            tip + range_max
-        };
-        let Ok(range) = HeightRange::new(tip + 1, to.min(tip + range_max)) else {
-            return;
-        };
-        self.sync_in_flight = true;
-        let transport = Arc::clone(&self.transport);
-        let results = results.clone();
-        tokio::spawn(async move {
-            let replies = transport.query_sync(None, range).await.unwrap_or_default();
-            let mut by_height: BTreeMap<u64, CertifiedBlock> = BTreeMap::new();
-            for reply in replies {
-                match from_bytes::<CertifiedBlock>(&reply.bytes) {
-                    Ok(certified) => {
-                        by_height
-                            .entry(certified.block.height())
-                            .or_insert(certified);
-                    }
-                    Err(_) => transport.record_reject(Reject::Malformed),
-                }
-            }
-            // The engine checks every certificate; it only needs them in height order.
-            let _ = results.send(by_height.into_values().collect()).await;
-        });
     }
 
     async fn publish_telemetry(&mut self) -> Result<(), NodeError> {
@@ -662,17 +495,13 @@ impl Host {
                 o.recognitions
                     .iter()
                     .map(|r| LandmarkSeen {
-                        id: u64::from(r.landmark),
-                        quality: r.quality.to_f64(),
+                        id: u64::from(r.landmark.0),
+                        quality: r.q(),
                     })
                     .collect()
             })
             .unwrap_or_default();
-        let navigability = state
-            .navigability()
-            .get(me as usize)
-            .copied()
-            .unwrap_or(0.0);
+        let navigability = state.navigability().get(me.index()).copied().unwrap_or(0.0);
         let sample = Telemetry {
             schema: navchain_net::TELEMETRY_SCHEMA_VERSION,
             team: self.team.team.clone(),
@@ -695,24 +524,10 @@ impl Host {
 mod tests {
     use super::*;
 
-    // The finalized log line parses back to what was written, and other lines do not parse.
-    #[test]
-    fn finalized_line_roundtrips() {
-        let hash = Hash::of(b"block");
-        let line = finalized_line(7, &hash, 120, 1, 1_700_000_000_123);
-        let parsed = parse_finalized_line(&line).unwrap();
-        assert_eq!(parsed.height, 7);
-        assert_eq!(parsed.hash, hash.to_hex());
-        assert_eq!(parsed.txs, 120);
-        assert_eq!(parsed.unix_ms, 1_700_000_000_123);
-        assert_eq!(parse_finalized_line("started robot=r0 height=0"), None);
-        assert_eq!(parse_finalized_line("finalized height=x hash=y"), None);
-    }
-
     // Timers come out in deadline order, and only once due.
     #[test]
     fn timers_fire_in_deadline_order() {
-        use navchain_ledger::consensus::engine::TimerKind;
+        use navchain_consensus::TimerKind;
         let timer = |round| Timer {
             kind: TimerKind::Propose,
             height: 1,

@@ -4,6 +4,7 @@
 //! - [`files`]: key file, team genesis file, node config (TOML);
 //! - [`chain`]: the typed chain on the store (persist, restore by verified replay);
 //! - [`host`]: the node's event loop around the pure engine;
+//! - [`log`]: its log lines (`started`, `finalized`, `net`, `stopped`), printed and parsed;
 //! - [`testnet`]: a local multi-process testnet on loopback;
 //! - [`faults`]: malformed and hostile messages, to check that a node drops them.
 
@@ -14,6 +15,7 @@ pub mod error;
 pub mod faults;
 pub mod files;
 pub mod host;
+pub mod log;
 pub mod testnet;
 
 pub use error::NodeError;

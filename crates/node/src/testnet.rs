@@ -9,7 +9,7 @@
 //!
 //! The world has more robots than nodes: every robot signs transactions, but only the first
 //! `nodes` robots hold stake and run a ledger node (the others are zero-stake robots that only
-//! submit). The ledger lets a robot's nonce run at most `MAX_NONCE_AHEAD` ahead of the chain, so
+//! submit). The ledger lets a robot's nonce run at most `NONCE_AHEAD_MAX` ahead of the chain, so
 //! spreading the load over many authors is what lets one block carry thousands of transactions.
 
 use std::collections::{BTreeMap, HashMap};
@@ -19,12 +19,12 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use navchain_consensus::{Message, NetMessage};
+use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId, Stake};
 use navchain_ledger::config::LedgerConfig;
-use navchain_ledger::crypto::{Hash, Keypair};
-use navchain_ledger::fixed::{Quality, Stake};
+use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
-use navchain_ledger::messages::{Message, NetMessage};
-use navchain_ledger::tx::{Assist, Observe, Recognition, SignedTx, Transaction, TxBody};
+use navchain_ledger::tx::{Assist, Observe, SignedTx, Transaction, TxBody};
 use navchain_net::{NetConfig, Transport};
 use navchain_store::Store;
 use rand::{Rng, SeedableRng};
@@ -34,7 +34,7 @@ use serde::Serialize;
 use crate::chain;
 use crate::error::NodeError;
 use crate::files::{self, TeamGenesis};
-use crate::host::{FinalizedLine, parse_finalized_line, unix_ms};
+use crate::log::{FinalizedLine, parse_finalized_line, unix_ms};
 
 /// The team name of a testnet.
 pub const TESTNET_TEAM: &str = "testnet";
@@ -53,7 +53,7 @@ pub const ONLINE_WAIT_MS: u64 = 30_000;
 /// How long after feeding stops the nodes keep running, to finalize what is in flight.
 pub const DRAIN_MS: u64 = 2_000;
 /// Most transactions one run feeds (they are all signed before the clock starts).
-pub const MAX_FEED_TXS: u64 = 2_000_000;
+pub const FEED_TXS_MAX: u64 = 2_000_000;
 /// How long a node gets to stop after SIGTERM before it is killed.
 pub const STOP_WAIT_MS: u64 = 10_000;
 
@@ -159,7 +159,7 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
             .map(|(_, e)| format!("{e:?}"))
             .collect();
         let text = format!(
-            "# navchain testnet node {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick}\ntelemetry_ms = 500\nsync_ms = 500\n",
+            "# navchain testnet node {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick}\ntelemetry_ms = 500\n",
             listen = endpoints[node],
             connect = connect.join(", "),
             tick = setup.tick_ms,
@@ -349,10 +349,10 @@ impl World {
                     return None;
                 }
                 let quality = Quality::from_f64((1.0 - distance / RANGE_M).clamp(0.05, 1.0))?;
-                Some(Recognition {
-                    landmark: u32::try_from(k).ok()?,
+                Some(Recognition::new(
+                    LandmarkId(u32::try_from(k).ok()?),
                     quality,
-                })
+                ))
             })
             .collect()
     }
@@ -373,7 +373,7 @@ impl World {
                 helped += 1;
             }
             let theirs = self.recognitions(helped);
-            let common: Vec<u32> = mine
+            let common: Vec<LandmarkId> = mine
                 .iter()
                 .filter(|r| theirs.iter().any(|t| t.landmark == r.landmark))
                 .map(|r| r.landmark)
@@ -382,8 +382,8 @@ impl World {
                 let tx = Transaction {
                     nonce,
                     body: TxBody::Assist(Assist {
-                        helper: author_id,
-                        helped: u32::try_from(helped).unwrap_or(u32::MAX),
+                        helper: RobotId(author_id),
+                        helped: RobotId(u32::try_from(helped).unwrap_or(u32::MAX)),
                         landmarks: common,
                         tick: self.tick,
                     }),
@@ -395,7 +395,7 @@ impl World {
         let tx = Transaction {
             nonce,
             body: TxBody::Observe(Observe {
-                robot: author_id,
+                robot: RobotId(author_id),
                 tick: self.tick,
                 recognitions: mine,
             }),
@@ -472,7 +472,7 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
     // with the nodes for the CPU while throughput and finality are measured. The world moves
     // one step per second of feeding, as if the robots signed on the way.
     let total = (options.rate_tx_per_s as u128 * options.duration.as_millis() / 1000)
-        .min(u128::from(MAX_FEED_TXS)) as u64;
+        .min(u128::from(FEED_TXS_MAX)) as u64;
     let mut feed: Vec<((u32, u64), Vec<u8>)> = Vec::with_capacity(total as usize);
     for index in 0..total {
         if index > 0 && index.is_multiple_of(options.rate_tx_per_s.max(1)) {
@@ -596,7 +596,7 @@ pub fn read_chain(path: &Path) -> Result<ChainView, NodeError> {
             .block
             .txs
             .iter()
-            .map(|stx| (stx.tx.author(), stx.tx.nonce))
+            .map(|stx| (stx.tx.author().0, stx.tx.nonce))
             .collect();
         chain.push((certified.block.hash(), txs));
     }
@@ -712,13 +712,20 @@ mod tests {
         let mut world = World::new(7, keys, 40);
         let txs: Vec<SignedTx> = (0..60).map(|_| world.next_tx().2).collect();
         assert!(txs.iter().any(|t| matches!(t.tx.body, TxBody::Assist(_))));
-        let block = state.propose_block(0, 0, 1, txs.clone());
+        // Every signature holds, and every transaction applies in order.
+        let verified: Vec<_> = state
+            .keys()
+            .verify_all(txs.clone())
+            .into_iter()
+            .map(Result::unwrap)
+            .collect();
+        let block = state.propose_block(0, RobotId(0), 1, verified);
         assert_eq!(
             block.txs.len(),
             txs.len(),
             "every world transaction must be valid"
         );
-        let _ = Encode::to_bytes(&block);
+        let _ = Encode::to_bytes(block.get());
     }
 
     // Percentiles pick the nearest rank and are None on no data.

@@ -114,7 +114,7 @@ impl LandmarkGraph {
     fn fill_recognitions(&mut self, recognitions: &Recognitions) {
         self.rec_start.push(0);
         for row in recognitions.rows() {
-            for &(l, q) in row {
+            for (l, q) in row.iter().map(navchain_core::Recognition::pair) {
                 self.rec_landmark.push(l.0);
                 self.rec_quality.push(q);
                 self.seen_start[l.index() + 1] += 1;
@@ -361,7 +361,11 @@ mod tests {
         let n = rows.len();
         let rows = rows
             .into_iter()
-            .map(|r| r.into_iter().map(|(l, q)| (LandmarkId(l), q)).collect())
+            .map(|r| {
+                r.into_iter()
+                    .map(|(l, q)| navchain_core::Recognition::from_f64(LandmarkId(l), q).unwrap())
+                    .collect()
+            })
             .collect();
         Recognitions::new(n, m, rows).unwrap()
     }

@@ -18,14 +18,11 @@
 //!
 //! # Example
 //! ```
-//! use navchain_core::{LandmarkId, Recognitions, RobotId};
+//! use navchain_core::{LandmarkId, Quality, Recognition, Recognitions, RobotId};
 //! use navchain_plan::{LandmarkGraph, PlanInputs, Planner, PlannerKind};
 //! // Robot 0 sees landmark 0, robot 1 sees 0 and 1, robot 2 sees 1 and the goal 2.
-//! let rows = vec![
-//!     vec![(LandmarkId(0), 1.0)],
-//!     vec![(LandmarkId(0), 1.0), (LandmarkId(1), 1.0)],
-//!     vec![(LandmarkId(1), 1.0), (LandmarkId(2), 1.0)],
-//! ];
+//! let sees = |l: u32| Recognition::new(LandmarkId(l), Quality::ONE);
+//! let rows = vec![vec![sees(0)], vec![sees(0), sees(1)], vec![sees(1), sees(2)]];
 //! let q = Recognitions::new(3, 3, rows).unwrap();
 //! let graph = LandmarkGraph::from_recognitions(&q).unwrap();
 //! let inputs = PlanInputs::uniform(&graph);

@@ -11,6 +11,19 @@ use navchain_plan::{
 };
 use proptest::prelude::*;
 
+/// Float rows as recognitions (rounded to 1/10000), validated.
+fn recognitions_of(n: usize, m: usize, rows: Vec<Vec<(LandmarkId, f64)>>) -> Recognitions {
+    let rows = rows
+        .into_iter()
+        .map(|row| {
+            row.into_iter()
+                .map(|(l, q)| navchain_core::Recognition::from_f64(l, q).unwrap())
+                .collect()
+        })
+        .collect();
+    Recognitions::new(n, m, rows).unwrap()
+}
+
 /// A random recognition matrix: n robots, m landmarks, each entry present with chance `p`.
 fn recognitions() -> impl Strategy<Value = Recognitions> {
     (1usize..24, 1usize..24, 0.02f64..0.4).prop_flat_map(|(n, m, p)| {
@@ -29,7 +42,7 @@ fn recognitions() -> impl Strategy<Value = Recognitions> {
                         .collect()
                 })
                 .collect();
-            Recognitions::new(n, m, rows).unwrap()
+            recognitions_of(n, m, rows)
         })
     })
 }
@@ -267,7 +280,7 @@ fn line(n: usize) -> Recognitions {
             row
         })
         .collect();
-    Recognitions::new(n, n, rows).unwrap()
+    recognitions_of(n, n, rows)
 }
 
 // On a line, rsc's ledger-order DFS and bfs agree on the only route, and its landmarks are
@@ -312,7 +325,7 @@ fn rsc_shortens_a_detour() {
     rows[0].push((LandmarkId(100), 1.0));
     rows[7].push((LandmarkId(100), 1.0));
     rows[7].push((LandmarkId(101), 1.0));
-    let q = Recognitions::new(n, 102, rows).unwrap();
+    let q = recognitions_of(n, 102, rows);
     let graph = LandmarkGraph::from_recognitions(&q).unwrap();
     let mut planner = Planner::new(n);
     let order = LedgerOrder::identity(n);
@@ -364,7 +377,7 @@ fn pos_avoids_a_low_stake_robot() {
             (LandmarkId(4), 1.0),
         ],
     ];
-    let q = Recognitions::new(4, 5, rows).unwrap();
+    let q = recognitions_of(4, 5, rows);
     let graph = LandmarkGraph::from_recognitions(&q).unwrap();
     let stakes = [1.0, 0.01, 1.0, 1.0];
     let rel = Reliability::new(&graph, &stakes, &Alpha::OffDiagonalOnes).unwrap();
@@ -397,7 +410,7 @@ fn pos_prefers_proven_helpers() {
         vec![(LandmarkId(0), 1.0), (LandmarkId(2), 1.0)],
         vec![(LandmarkId(1), 1.0), (LandmarkId(2), 1.0)],
     ];
-    let q = Recognitions::new(3, 3, rows).unwrap();
+    let q = recognitions_of(3, 3, rows);
     let graph = LandmarkGraph::from_recognitions(&q).unwrap();
     let mut alpha = vec![vec![0.0; 3]; 3];
     alpha[0][2] = 1.0;
@@ -438,12 +451,11 @@ fn edge_cases() {
                 .is_err()
         );
     }
-    let isolated = Recognitions::new(
+    let isolated = recognitions_of(
         2,
         2,
         vec![vec![(LandmarkId(0), 1.0)], vec![(LandmarkId(1), 1.0)]],
-    )
-    .unwrap();
+    );
     let graph = LandmarkGraph::from_recognitions(&isolated).unwrap();
     let inputs = PlanInputs::uniform(&graph);
     for kind in PlannerKind::ALL {

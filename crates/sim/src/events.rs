@@ -6,7 +6,7 @@
 //! - `quality`: every recognition of some robots (or all) is capped: fog, night.
 //! - `offline`: some robots submit nothing in those loops.
 
-use crate::recognition::{Seen, common};
+use crate::recognition::{Drawn, common_by};
 use crate::scenario::{EventConfig, EventKind, Scenario};
 
 /// The scenario's events, queried per loop.
@@ -29,7 +29,7 @@ impl Events {
     }
 
     /// Apply the quality caps active in this loop to the real recognitions.
-    pub fn cap_qualities(&self, loop_index: u32, rows: &mut [Vec<Seen>]) {
+    pub fn cap_qualities(&self, loop_index: u32, rows: &mut [Vec<Drawn>]) {
         for event in self.active(loop_index) {
             match event.kind {
                 EventKind::PairQuality => {
@@ -40,7 +40,7 @@ impl Events {
                     else {
                         continue;
                     };
-                    let shared = common(row_a, row_b);
+                    let shared = common_by(row_a, row_b, |d| d.0);
                     for robot in [a, b] {
                         if let Some(row) = rows.get_mut(robot as usize) {
                             for (landmark, quality) in row.iter_mut() {

@@ -153,7 +153,7 @@ fn landmarks_shown<'a>(
     let mut seen = std::collections::BTreeSet::new();
     for record in loops {
         for row in record.claimed.iter().take(shown) {
-            seen.extend(row.iter().map(|&(landmark, _)| landmark as usize));
+            seen.extend(row.iter().map(|r| r.landmark.index()));
         }
     }
     seen.iter()

@@ -1,7 +1,7 @@
-//! The team's ledger: one node per robot on the ledger's deterministic simulated network
-//! (`navchain_ledger::simnet`). Committee members run full consensus engines; the other robots
-//! are light followers of the finalized chain (see the simnet module docs). Byzantine robots
-//! run the ledger's mocks (`navchain_ledger::mocks`).
+//! The team's ledger: one node per robot on the deterministic simulated network
+//! (`navchain_simnet`). Committee members run full consensus engines; the other robots are
+//! light followers of the finalized chain (see the simnet docs). Byzantine robots run the
+//! mocks beside the protocol (`navchain_simnet::mocks`).
 //!
 //! The simulator holds every robot's key, so it signs what a robot submits: `Observe` and
 //! `Assist` (co-signed by the helped robot) each loop, and whatever a [`crate::hooks::LoopHook`]
@@ -10,25 +10,26 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
+use navchain_consensus::ConsensusConfig;
+use navchain_core::{Hash, LandmarkId, QUALITY_ONE, Recognition, RobotId, STAKE_UNIT, Stake};
 use navchain_ledger::block::Block;
+use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::config::LedgerConfig;
-use navchain_ledger::consensus::ConsensusConfig;
-use navchain_ledger::crypto::{Hash, Keypair};
-use navchain_ledger::fixed::{QUALITY_ONE, Quality, Stake};
+use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
-use navchain_ledger::messages::CertifiedBlock;
-use navchain_ledger::mocks;
-use navchain_ledger::simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
-    Assist, MAX_ASSIST_LANDMARKS, MAX_RECOGNITIONS, NavOutcome, Observe, Recognition, SignedTx,
-    Transaction, TxBody,
+    ASSIST_LANDMARKS_MAX, Assist, NavOutcome, Observe, RECOGNITIONS_MAX, SignedTx, Transaction,
+    TxBody,
 };
+use navchain_ledger::verify::Verified;
+use navchain_simnet::mocks;
+use navchain_simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
 use rand::RngCore;
 use rayon::prelude::*;
 
 use crate::error::SimError;
-use crate::recognition::{QUALITY_UNITS, Seen};
+use crate::recognition::QUALITY_UNITS;
 use crate::rng::{Purpose, stream};
 use crate::scenario::{Behaviour, Scenario};
 use crate::team::Team;
@@ -106,14 +107,12 @@ impl LedgerHost {
             committee_size: rules.committee,
             beta_bps: (rules.beta * QUALITY_UNITS).round() as u16,
             mempool_capacity: rules.mempool_capacity,
-            block_max_txs: rules.block_txs,
+            block_txs_max: rules.block_txs,
             block_interval_ticks: u64::from(rules.block_ticks),
             alpha_window_blocks: u64::from(rules.alpha_window),
-            reward_helper_micro: (rules.reward_helper * navchain_ledger::fixed::STAKE_UNIT as f64)
-                .round() as u64,
-            penalty_contradicted_micro: (rules.penalty_contradicted
-                * navchain_ledger::fixed::STAKE_UNIT as f64)
-                .round() as u64,
+            reward_helper_micro: (rules.reward_helper * STAKE_UNIT as f64).round() as u64,
+            penalty_contradicted_micro: (rules.penalty_contradicted * STAKE_UNIT as f64).round()
+                as u64,
             slash_bps: (rules.slash_fraction * QUALITY_UNITS).round() as u16,
         };
         let consensus = ConsensusConfig {
@@ -126,8 +125,8 @@ impl LedgerHost {
         let network = &scenario.network;
         let net = NetConfig {
             seed: stream(seed, Purpose::Network, 0, 0).next_u64(),
-            latency_min_ticks: u64::from(network.latency_min),
-            latency_max_ticks: u64::from(network.latency_max),
+            latency_ticks_min: u64::from(network.latency_min),
+            latency_ticks_max: u64::from(network.latency_max),
             loss_ppm: (network.loss * PPM).round() as u32,
             duplicate_ppm: (network.duplicate * PPM).round() as u32,
             partitions: Vec::new(),
@@ -145,17 +144,14 @@ impl LedgerHost {
             context: "genesis".to_string(),
             reason: error.to_string(),
         })?;
-        let genesis_state = net.genesis_state().map_err(|error| SimError::Ledger {
-            context: "genesis state".to_string(),
-            reason: error.to_string(),
-        })?;
+        let genesis_state = net.genesis_state().clone();
         for robot in &team.robots {
             let name = match robot.behaviour {
                 Some(Behaviour::Equivocator) => "equivocator",
                 Some(Behaviour::Silent) => "silent",
                 _ => continue,
             };
-            let engine = net.honest_engine(robot.id, genesis_state.clone());
+            let engine = net.honest_engine(RobotId(robot.id), genesis_state.clone());
             if let Some(node) = mocks::by_name(name, engine) {
                 net.replace_node(robot.id as usize, node);
             }
@@ -186,15 +182,12 @@ impl LedgerHost {
             context,
             reason: error.to_string(),
         };
-        let genesis = self
-            .net
-            .genesis_state()
-            .map_err(|e| fail("export genesis".to_string(), e))?;
+        let genesis = self.net.genesis_state().clone();
         let mut exporter = navchain_ledger::export::Exporter::new(genesis);
         let mut out = String::new();
         for certified in self.chain() {
             let line = exporter
-                .certified_line_signatures_checked(certified)
+                .certified_line(certified)
                 .map_err(|e| fail(format!("export block {}", certified.block.height()), e))?;
             out.push_str(&line);
             out.push('\n');
@@ -208,7 +201,7 @@ impl LedgerHost {
     }
 
     /// Robot `robot` observes `recognitions` at `tick`.
-    pub fn submit_observe(&mut self, robot: u32, tick: u64, recognitions: &[Seen]) {
+    pub fn submit_observe(&mut self, robot: u32, tick: u64, recognitions: &[Recognition]) {
         self.submit_many(vec![(robot, observe_body(robot, tick, recognitions))]);
     }
 
@@ -216,7 +209,7 @@ impl LedgerHost {
     pub fn submit_observes<'a>(
         &mut self,
         tick: u64,
-        observes: impl IntoIterator<Item = (u32, &'a [Seen])>,
+        observes: impl IntoIterator<Item = (u32, &'a [Recognition])>,
     ) -> u32 {
         let batch: Vec<(u32, TxBody)> = observes
             .into_iter()
@@ -253,7 +246,7 @@ impl LedgerHost {
 
     /// A navigation outcome, signed by its navigator (for the navigation module).
     pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) {
-        let robot = outcome.robot;
+        let robot = outcome.robot.0;
         self.submit_many(vec![(robot, TxBody::NavOutcome(outcome))]);
     }
 
@@ -276,7 +269,7 @@ impl LedgerHost {
             // reporter's), a hole no later transaction of this robot could pass. Never below
             // the chain's nonce: when an `Evidence` took a nonce, the chain is one ahead of our
             // count, and a count left behind would make every later transaction stale.
-            let nonce = (*slot).max(chain.next_nonce(author));
+            let nonce = (*slot).max(chain.next_nonce(RobotId(author)));
             *slot = nonce + 1;
             unsigned.push((author, Transaction { nonce, body }));
         }
@@ -287,33 +280,31 @@ impl LedgerHost {
             .filter_map(|(author, tx)| {
                 let key = keys.get(author as usize)?;
                 let cosigner = match &tx.body {
-                    TxBody::Assist(assist) => keys.get(assist.helped as usize),
+                    TxBody::Assist(assist) => keys.get(assist.helped.index()),
                     _ => None,
                 };
                 Some((author, tx.sign(key, cosigner)))
             })
             .unzip();
-        // Check the signatures here, in parallel batches, so that the network's one check per
-        // transaction (against the shared follower state) skips them: at 10,000 robots that
-        // check was one ed25519 verification per signature on one core. A batch that fails
-        // goes in unvouched, and the network checks each of its transactions alone.
-        let state = self.net.follower_state();
-        let vouched: Vec<bool> = signed
-            .par_chunks(SIGNATURE_BATCH)
-            .flat_map_iter(|chunk| {
-                std::iter::repeat_n(state.verify_tx_signatures(chunk), chunk.len())
-            })
+        // The robots' transactions enter the network here, so their signatures are checked
+        // here: in parallel ed25519 batches on every core (at 10,000 robots one check per
+        // signature on one core was most of the ledger's time). A transaction that fails is
+        // refused, as a node refuses it.
+        let keys = self.net.follower_state().keys().clone();
+        let verified: Vec<Result<Verified<SignedTx>, _>> = signed
+            .into_par_iter()
+            .chunks(SIGNATURE_BATCH)
+            .flat_map_iter(|chunk| keys.verify_all(chunk))
             .collect();
         self.signing += clock.elapsed();
-        for ((author, tx), vouched) in authors.into_iter().zip(signed).zip(vouched) {
+        for (author, tx) in authors.into_iter().zip(verified) {
+            let Ok(tx) = tx else {
+                continue;
+            };
             let id = tx.id();
             self.submitted.insert(id);
             self.in_flight.insert(id, (author, tx.tx.nonce));
-            if vouched {
-                self.net.submit_verified(author as usize, tx);
-            } else {
-                self.net.submit(author as usize, tx);
-            }
+            self.net.submit(author as usize, tx);
         }
     }
 
@@ -323,9 +314,10 @@ impl LedgerHost {
     }
 
     /// The finalized blocks not handed out yet, in height order.
-    pub fn new_blocks(&mut self) -> Vec<CertifiedBlock> {
+    pub fn new_blocks(&mut self) -> Vec<Verified<CertifiedBlock>> {
         let chain = self.net.follower_chain();
-        let fresh: Vec<CertifiedBlock> = chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
+        let fresh: Vec<Verified<CertifiedBlock>> =
+            chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
         self.seen_height = chain.len();
         for certified in &fresh {
             for id in certified.block.txs.ids() {
@@ -351,7 +343,7 @@ impl LedgerHost {
         let state = self.net.follower_state();
         self.in_flight
             .values()
-            .filter(|&&(author, nonce)| nonce >= state.next_nonce(author))
+            .filter(|&&(author, nonce)| nonce >= state.next_nonce(RobotId(author)))
             .count()
     }
 
@@ -371,7 +363,7 @@ impl LedgerHost {
     }
 
     /// Every finalized block, in order.
-    pub fn chain(&self) -> &[CertifiedBlock] {
+    pub fn chain(&self) -> &[Verified<CertifiedBlock>] {
         self.net.follower_chain()
     }
 
@@ -400,7 +392,7 @@ impl LedgerHost {
     /// True when every honest engine's chain is a prefix of the longest honest chain: no two
     /// honest nodes hold different blocks at one height.
     pub fn honest_chains_agree(&self) -> bool {
-        let chains: Vec<&[CertifiedBlock]> = self
+        let chains: Vec<&[Verified<CertifiedBlock>]> = self
             .honest_nodes
             .iter()
             .filter(|&&index| self.net.runs_engine(index))
@@ -433,18 +425,15 @@ impl LedgerHost {
     }
 }
 
-/// An `Observe` of `recognitions` (at most the ledger's bound), qualities in fixed point.
-fn observe_body(robot: u32, tick: u64, recognitions: &[Seen]) -> TxBody {
+/// An `Observe` of `recognitions` (at most the ledger's bound).
+fn observe_body(robot: u32, tick: u64, recognitions: &[Recognition]) -> TxBody {
     let recognitions = recognitions
         .iter()
-        .take(MAX_RECOGNITIONS as usize)
-        .map(|&(landmark, quality)| Recognition {
-            landmark,
-            quality: Quality((quality * QUALITY_UNITS).round() as u16),
-        })
+        .take(RECOGNITIONS_MAX as usize)
+        .copied()
         .collect();
     TxBody::Observe(Observe {
-        robot,
+        robot: RobotId(robot),
         tick,
         recognitions,
     })
@@ -452,14 +441,14 @@ fn observe_body(robot: u32, tick: u64, recognitions: &[Seen]) -> TxBody {
 
 /// An `Assist` over the common `landmarks` (at most the ledger's bound); none without any.
 fn assist_body(helper: u32, helped: u32, tick: u64, landmarks: &[u32]) -> Option<TxBody> {
-    let landmarks: Vec<u32> = landmarks
+    let landmarks: Vec<LandmarkId> = landmarks
         .iter()
-        .copied()
-        .take(MAX_ASSIST_LANDMARKS as usize)
+        .map(|&l| LandmarkId(l))
+        .take(ASSIST_LANDMARKS_MAX as usize)
         .collect();
     (!landmarks.is_empty()).then_some(TxBody::Assist(Assist {
-        helper,
-        helped,
+        helper: RobotId(helper),
+        helped: RobotId(helped),
         landmarks,
         tick,
     }))

@@ -144,7 +144,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
             for (robot, row) in record.claimed.iter().enumerate() {
                 let recognitions: Vec<serde_json::Value> = row
                     .iter()
-                    .map(|(landmark, quality)| json!({"landmark": landmark, "quality": quality}))
+                    .map(|r| json!({"landmark": r.landmark.0, "quality": r.q()}))
                     .collect();
                 write(
                     &mut writer,

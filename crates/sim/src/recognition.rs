@@ -5,48 +5,49 @@
 //! 2. A visible landmark is recognized with the type's `recognition_probability` (missed
 //!    recognitions), with a match quality drawn from the type's distribution plus Gaussian
 //!    noise, clamped to [0, 1].
-//! 3. Scripted events cap qualities (a pair's common landmarks, or every landmark of some
-//!    robots: fog, night).
+//! 3. The caller's scripted events cap qualities (a pair's common landmarks, or every landmark
+//!    of some robots: fog, night; `crate::events`), through the `cap` it hands in.
 //! 4. At most `recognitions_max` recognitions are kept (the best), and qualities are rounded
-//!    to the ledger's fixed point (1/10000), so the simulator scores exactly what the ledger
-//!    holds.
+//!    to the ledger's fixed point (1/10000, navchain-core's `Recognition`), so the simulator
+//!    scores exactly what the ledger holds.
 //! 5. A liar's claim adds `fake_landmarks` landmarks it does not see, with a confident quality.
 //!
 //! Every robot draws from its own stream (seed, loop, robot), so robots are processed in
 //! parallel and the result does not depend on the thread count.
 
-use navchain_core::{Point, Recognitions, distance};
+use navchain_core::{LandmarkId, Point, Quality, Recognition, Recognitions, distance};
 use rand::Rng;
 use rayon::prelude::*;
 
-use crate::events::Events;
 use crate::rng::{Purpose, standard_normal, stream, uniform};
 use crate::scenario::{Behaviour, QualityModel, Scenario};
 use crate::team::Team;
 use crate::world::SimWorld;
 
-/// Fixed-point units of a quality, as the ledger encodes it (`fixed::QUALITY_ONE`).
-pub const QUALITY_UNITS: f64 = navchain_ledger::fixed::QUALITY_ONE as f64;
+/// Fixed-point units of a quality, as the ledger encodes it (`QUALITY_ONE`).
+pub const QUALITY_UNITS: f64 = navchain_core::QUALITY_ONE as f64;
 
-/// A recognized landmark and its quality, as (landmark index, quality in (0, 1]).
-pub type Seen = (u32, f64);
+/// A landmark and a float quality as perception draws it, before it is rounded to the ledger's
+/// fixed point (`Recognition`): (landmark index, quality).
+pub type Drawn = (u32, f64);
 
 /// One loop's recognitions.
 #[derive(Clone, Debug, Default)]
 pub struct LoopView {
     /// What each robot really recognizes, sorted by landmark.
-    pub truth: Vec<Vec<Seen>>,
+    pub truth: Vec<Vec<Recognition>>,
     /// What each robot claims (truth, plus fakes for a liar), sorted by landmark. This goes
     /// into its `Observe`.
-    pub claimed: Vec<Vec<Seen>>,
+    pub claimed: Vec<Vec<Recognition>>,
 }
 
-/// Compute one loop's view for the whole team at its current positions.
+/// Compute one loop's view for the whole team at its current positions; `cap` changes the drawn
+/// qualities before they are rounded (the scenario's events).
 pub fn observe(
     scenario: &Scenario,
     world: &SimWorld,
     team: &Team,
-    events: &Events,
+    cap: impl FnOnce(&mut [Vec<Drawn>]),
     seed: u64,
     loop_index: u32,
 ) -> LoopView {
@@ -60,7 +61,7 @@ pub fn observe(
     };
     let visible = Recognitions::by_ranges(&positions, &ranges, &world.landmarks, walls);
     let limit = scenario.recognition.recognitions_max as usize;
-    let mut truth: Vec<Vec<Seen>> = team
+    let mut drawn: Vec<Vec<Drawn>> = team
         .robots
         .par_iter()
         .map(|robot| {
@@ -73,8 +74,8 @@ pub fn observe(
                 u64::from(loop_index),
                 u64::from(robot.id),
             );
-            let mut seen: Vec<Seen> = Vec::new();
-            for &(landmark, _) in visible.row(robot.id as usize) {
+            let mut seen: Vec<Drawn> = Vec::new();
+            for landmark in visible.row(robot.id as usize).iter().map(|r| r.landmark) {
                 // Draw both numbers for every visible landmark so a miss does not shift the
                 // stream of the next landmark's quality.
                 let hit = rng.r#gen::<f64>() < kind.recognition_probability;
@@ -98,10 +99,11 @@ pub fn observe(
             seen
         })
         .collect();
-    events.cap_qualities(loop_index, &mut truth);
-    for row in &mut truth {
-        finish_row(row, limit);
-    }
+    cap(&mut drawn);
+    let truth: Vec<Vec<Recognition>> = drawn
+        .into_iter()
+        .map(|row| finish_row(row, limit))
+        .collect();
     let claimed = truth
         .iter()
         .zip(&team.robots)
@@ -113,7 +115,7 @@ pub fn observe(
                     u64::from(loop_index),
                     u64::from(robot.id),
                 );
-                let mut claim = row.clone();
+                let mut claim: Vec<Drawn> = row.iter().map(|r| (r.landmark.0, r.q())).collect();
                 add_fakes(
                     &mut claim,
                     robot.fake_landmarks,
@@ -121,8 +123,7 @@ pub fn observe(
                     &mut rng,
                 );
                 let keep = limit.max(claim.len());
-                finish_row(&mut claim, keep);
-                claim
+                finish_row(claim, keep)
             } else {
                 row.clone()
             }
@@ -132,26 +133,28 @@ pub fn observe(
 }
 
 /// Round to the ledger's fixed point, drop zeros, keep the best `limit`, sort by landmark.
-fn finish_row(row: &mut Vec<Seen>, limit: usize) {
-    for (_, quality) in row.iter_mut() {
-        *quality = quantize(*quality);
-    }
-    row.retain(|(_, quality)| *quality > 0.0);
+fn finish_row(row: Vec<Drawn>, limit: usize) -> Vec<Recognition> {
+    let mut row: Vec<Recognition> = row
+        .into_iter()
+        .map(|(landmark, quality)| Recognition::new(LandmarkId(landmark), quantize(quality)))
+        .filter(|r| r.quality.0 > 0)
+        .collect();
     if row.len() > limit {
-        row.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        row.sort_by(|a, b| b.quality.cmp(&a.quality).then(a.landmark.cmp(&b.landmark)));
         row.truncate(limit);
     }
-    row.sort_by_key(|(landmark, _)| *landmark);
+    row.sort_by_key(|r| r.landmark);
+    row
 }
 
 /// A quality rounded to the ledger's 1/10000 units.
-pub fn quantize(quality: f64) -> f64 {
-    (quality.clamp(0.0, 1.0) * QUALITY_UNITS).round() / QUALITY_UNITS
+pub fn quantize(quality: f64) -> Quality {
+    Quality((quality.clamp(0.0, 1.0) * QUALITY_UNITS).round() as u16)
 }
 
 /// Add up to `count` landmarks the row does not hold, with a quality in [0.8, 1] (a liar
 /// claims with confidence). Bounded tries keep a tiny world from looping.
-fn add_fakes(row: &mut Vec<Seen>, count: u32, landmarks: usize, rng: &mut impl Rng) {
+fn add_fakes(row: &mut Vec<Drawn>, count: u32, landmarks: usize, rng: &mut impl Rng) {
     if landmarks == 0 {
         return;
     }
@@ -171,15 +174,21 @@ fn add_fakes(row: &mut Vec<Seen>, count: u32, landmarks: usize, rng: &mut impl R
 }
 
 /// The landmarks two sorted rows have in common.
-pub fn common(a: &[Seen], b: &[Seen]) -> Vec<u32> {
+pub fn common(a: &[Recognition], b: &[Recognition]) -> Vec<u32> {
+    common_by(a, b, |r| r.landmark.0)
+}
+
+/// The landmarks two rows sorted by `landmark` have in common.
+pub fn common_by<T>(a: &[T], b: &[T], landmark: impl Fn(&T) -> u32) -> Vec<u32> {
     let (mut i, mut j) = (0, 0);
     let mut out = Vec::new();
     while let (Some(x), Some(y)) = (a.get(i), b.get(j)) {
-        match x.0.cmp(&y.0) {
+        let (x, y) = (landmark(x), landmark(y));
+        match x.cmp(&y) {
             std::cmp::Ordering::Less => i += 1,
             std::cmp::Ordering::Greater => j += 1,
             std::cmp::Ordering::Equal => {
-                out.push(x.0);
+                out.push(x);
                 i += 1;
                 j += 1;
             }
@@ -210,12 +219,12 @@ mod tests {
     #[test]
     fn recognitions_respect_range_walls_and_fixed_point() {
         let (scenario, world, team) = setup("walls");
-        let events = Events::new(&scenario);
-        let view = observe(&scenario, &world, &team, &events, 2, 0);
+        let view = observe(&scenario, &world, &team, |_| {}, 2, 0);
         for (robot, row) in team.robots.iter().zip(&view.truth) {
             let range = team.types[robot.kind].range;
-            assert!(row.windows(2).all(|w| w[0].0 < w[1].0));
-            for &(landmark, quality) in row {
+            assert!(row.windows(2).all(|w| w[0].landmark < w[1].landmark));
+            for r in row {
+                let (landmark, quality) = (r.landmark.0, r.q());
                 let at = world.landmarks[landmark as usize];
                 assert!(distance(robot.position, at) <= range + 1e-9);
                 assert!(navchain_core::line_of_sight(
@@ -224,7 +233,7 @@ mod tests {
                     &world.walls
                 ));
                 assert!(quality > 0.0 && quality <= 1.0);
-                assert_eq!(quality, quantize(quality));
+                assert_eq!(r.quality, quantize(quality));
             }
         }
     }
@@ -237,15 +246,14 @@ mod tests {
             kind.recognition_probability = 0.0;
         }
         let team_none = Team::new(&scenario, &world);
-        let events = Events::new(&scenario);
-        let none = observe(&scenario, &world, &team_none, &events, 2, 0);
+        let none = observe(&scenario, &world, &team_none, |_| {}, 2, 0);
         assert!(none.truth.iter().all(Vec::is_empty));
         for kind in &mut scenario.robot_types {
             kind.recognition_probability = 1.0;
             kind.quality.min = 0.5;
         }
         let team = Team::new(&scenario, &world);
-        let all = observe(&scenario, &world, &team, &events, 2, 0);
+        let all = observe(&scenario, &world, &team, |_| {}, 2, 0);
         let visible =
             Recognitions::by_ranges(&team.positions(), &team.ranges(), &world.landmarks, &[]);
         for (i, row) in all.truth.iter().enumerate() {
@@ -263,8 +271,7 @@ mod tests {
             fake_landmarks: 3,
         });
         let team = Team::new(&scenario, &world);
-        let events = Events::new(&scenario);
-        let view = observe(&scenario, &world, &team, &events, 2, 0);
+        let view = observe(&scenario, &world, &team, |_| {}, 2, 0);
         assert_eq!(view.claimed[1].len(), view.truth[1].len() + 3);
         assert_eq!(
             common(&view.claimed[1], &view.truth[1]).len(),
@@ -277,10 +284,9 @@ mod tests {
     #[test]
     fn observe_is_seeded() {
         let (scenario, world, team) = setup("paper");
-        let events = Events::new(&scenario);
-        let a = observe(&scenario, &world, &team, &events, 9, 3);
-        let b = observe(&scenario, &world, &team, &events, 9, 3);
-        let c = observe(&scenario, &world, &team, &events, 10, 3);
+        let a = observe(&scenario, &world, &team, |_| {}, 9, 3);
+        let b = observe(&scenario, &world, &team, |_| {}, 9, 3);
+        let c = observe(&scenario, &world, &team, |_| {}, 10, 3);
         assert_eq!(a.truth, b.truth);
         assert_ne!(a.truth, c.truth);
     }

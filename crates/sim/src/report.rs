@@ -220,7 +220,7 @@ impl Report {
                 .collect(),
             stakes_initial: run.team.stakes().iter().map(|s| *s as f64).collect(),
             stakes_final: (0..state.robot_count())
-                .map(|r| state.stake_of(r).to_f64())
+                .map(|r| state.stake_of(navchain_core::RobotId(r)).to_f64())
                 .collect(),
             safety_violations: run.ledger.safety_violations().len(),
             honest_chains_agree: run.ledger.honest_chains_agree(),

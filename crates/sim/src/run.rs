@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use navchain_ledger::messages::CertifiedBlock;
+use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::state::State;
 use navchain_ledger::tx::TxKind;
 
@@ -20,7 +20,9 @@ use crate::error::SimError;
 use crate::events::Events;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::ledger_host::LedgerHost;
-use crate::recognition::{self, Seen};
+use navchain_core::Recognition;
+
+use crate::recognition;
 use crate::scenario::{Behaviour, Scenario, ScenarioSource};
 use crate::team::Team;
 use crate::world::SimWorld;
@@ -53,7 +55,7 @@ pub struct LoopRecord {
     /// Where the robots stood when they observed.
     pub positions: Vec<navchain_core::Point>,
     /// Claimed recognitions (what went into the `Observe`s).
-    pub claimed: Vec<Vec<Seen>>,
+    pub claimed: Vec<Vec<Recognition>>,
     /// Pairs that share at least one claimed landmark.
     pub pairs: Vec<SharedPair>,
     /// Fewest and most common landmarks over all pairs of robots.
@@ -153,7 +155,8 @@ pub fn run(
         team.pick_waypoints(seed, loop_index);
 
         let clock = Instant::now();
-        let view = recognition::observe(scenario, &world, &team, &events, seed, loop_index);
+        let cap = |rows: &mut [Vec<recognition::Drawn>]| events.cap_qualities(loop_index, rows);
+        let view = recognition::observe(scenario, &world, &team, cap, seed, loop_index);
         let positions = team.positions();
         timings.recognition += clock.elapsed();
 
@@ -311,11 +314,14 @@ fn submit_assists(
 
 /// Pairs (a < b) that claim at least `min_common` (>= 1) common landmarks, by an inverted index
 /// landmark -> robots; sorted by (a, b), landmarks sorted.
-pub fn shared_pairs(claimed: &[Vec<Seen>], min_common: u32) -> Vec<SharedPair> {
+pub fn shared_pairs(claimed: &[Vec<Recognition>], min_common: u32) -> Vec<SharedPair> {
     let mut by_landmark: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
     for (robot, row) in claimed.iter().enumerate() {
-        for &(landmark, _) in row {
-            by_landmark.entry(landmark).or_default().push(robot as u32);
+        for r in row {
+            by_landmark
+                .entry(r.landmark.0)
+                .or_default()
+                .push(robot as u32);
         }
     }
     let mut pairs: BTreeMap<(u32, u32), Vec<u32>> = BTreeMap::new();
@@ -389,7 +395,7 @@ impl BlockMeter {
             // measure the state right after it.
             let clock = Instant::now();
             state
-                .apply_block(&certified.block)
+                .apply_block(&certified.block())
                 .map_err(|error| SimError::Ledger {
                     context: format!("replaying block {}", certified.block.height()),
                     reason: error.to_string(),
@@ -422,7 +428,7 @@ fn record(
         0.0
     };
     let stakes = (0..state.robot_count())
-        .map(|robot| state.stake_of(robot).to_f64())
+        .map(|robot| state.stake_of(navchain_core::RobotId(robot)).to_f64())
         .collect();
     let (round, final_tick) = stats
         .get(&header.height)
@@ -431,7 +437,7 @@ fn record(
     BlockRecord {
         height: header.height,
         hash: block.hash().to_hex(),
-        proposer: header.proposer,
+        proposer: header.proposer.0,
         round,
         tick: header.timestamp,
         final_tick,
@@ -452,12 +458,15 @@ mod tests {
     // Shared pairs come from an inverted index and match a direct intersection of the rows.
     #[test]
     fn shared_pairs_match_intersection() {
-        let claimed = vec![
-            vec![(1, 0.5), (2, 0.5), (3, 0.5)],
-            vec![(2, 0.5), (3, 0.5)],
-            vec![(9, 0.5)],
-            vec![(1, 0.5), (3, 0.5)],
-        ];
+        let row = |landmarks: &[u32]| -> Vec<Recognition> {
+            landmarks
+                .iter()
+                .map(|&l| {
+                    Recognition::new(navchain_core::LandmarkId(l), navchain_core::Quality(5000))
+                })
+                .collect()
+        };
+        let claimed = vec![row(&[1, 2, 3]), row(&[2, 3]), row(&[9]), row(&[1, 3])];
         let pairs = shared_pairs(&claimed, 1);
         for a in 0..claimed.len() {
             for b in a + 1..claimed.len() {

@@ -684,22 +684,22 @@ impl Scenario {
             "must be >= 1",
         )?;
         check(
-            ledger.block_txs <= navchain_ledger::block::MAX_BLOCK_TXS,
+            ledger.block_txs <= navchain_ledger::block::BLOCK_TXS_MAX,
             "ledger.block_txs",
             format!(
                 "must be <= {}, got {}",
-                navchain_ledger::block::MAX_BLOCK_TXS,
+                navchain_ledger::block::BLOCK_TXS_MAX,
                 ledger.block_txs
             ),
         )?;
         check(
             ledger.mempool_capacity >= ledger.block_txs
-                && ledger.mempool_capacity <= navchain_ledger::config::MAX_MEMPOOL_CAPACITY,
+                && ledger.mempool_capacity <= navchain_ledger::config::MEMPOOL_CAPACITY_MAX,
             "ledger.mempool_capacity",
             format!(
                 "must be in ledger.block_txs ({})..={}, got {}",
                 ledger.block_txs,
-                navchain_ledger::config::MAX_MEMPOOL_CAPACITY,
+                navchain_ledger::config::MEMPOOL_CAPACITY_MAX,
                 ledger.mempool_capacity
             ),
         )?;

@@ -22,6 +22,6 @@ mod store;
 
 pub use error::StoreError;
 pub use store::{
-    Finalized, HASH_BYTES, Hash, Link, MAX_RECORD_PAYLOAD_BYTES, SNAPSHOTS_RETAINED,
+    Finalized, HASH_BYTES, Link, RECORD_PAYLOAD_BYTES_MAX, SNAPSHOTS_RETAINED,
     STORE_FORMAT_VERSION, Store, StoredBlock, VerifyReport,
 };

@@ -73,7 +73,7 @@ fn checksum(table: &str, key: &[u8], payload: &[u8]) -> [u8; CHECKSUM_BYTES] {
 }
 
 /// Wraps `payload` into a record for `table` at `key`. The caller bounds the payload size
-/// (`u32` length), see `MAX_RECORD_PAYLOAD_BYTES` in the store.
+/// (`u32` length), see `RECORD_PAYLOAD_BYTES_MAX` in the store.
 pub fn seal(table: &str, key: &[u8], payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(RECORD_HEADER_BYTES + payload.len() + CHECKSUM_BYTES);
     out.push(RECORD_VERSION);

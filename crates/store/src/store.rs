@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use navchain_core::Hash;
 use redb::{Database, ReadableTable, ReadableTableMetadata, StorageBackend, TableDefinition};
 
 use crate::error::StoreError;
@@ -30,13 +31,10 @@ pub const STORE_FORMAT_VERSION: u32 = 1;
 pub const SNAPSHOTS_RETAINED: u64 = 8;
 
 /// Largest payload of one record (block, certificate, snapshot or consensus record).
-pub const MAX_RECORD_PAYLOAD_BYTES: usize = 64 * 1024 * 1024;
+pub const RECORD_PAYLOAD_BYTES_MAX: usize = 64 * 1024 * 1024;
 
 /// Bytes of a block hash.
 pub const HASH_BYTES: usize = 32;
-
-/// A block hash.
-pub type Hash = [u8; HASH_BYTES];
 
 /// A (height, hash) point of the chain.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -101,7 +99,7 @@ fn db_error<E: std::fmt::Display>(path: &Path, action: &'static str) -> impl Fn(
 fn encode_link(link: &Link) -> Vec<u8> {
     let mut out = Vec::with_capacity(8 + HASH_BYTES);
     out.extend_from_slice(&link.height.to_le_bytes());
-    out.extend_from_slice(&link.hash);
+    out.extend_from_slice(&link.hash.0);
     out
 }
 
@@ -110,7 +108,7 @@ fn decode_link(bytes: &[u8]) -> Option<Link> {
         return None;
     }
     let height = u64::from_le_bytes(bytes[..8].try_into().ok()?);
-    let hash = bytes[8..].try_into().ok()?;
+    let hash = Hash(bytes[8..].try_into().ok()?);
     Some(Link { height, hash })
 }
 
@@ -120,8 +118,8 @@ fn decode_block(height: u64, payload: &[u8]) -> Option<StoredBlock> {
     }
     Some(StoredBlock {
         height,
-        hash: payload[..HASH_BYTES].try_into().ok()?,
-        parent: payload[HASH_BYTES..2 * HASH_BYTES].try_into().ok()?,
+        hash: Hash(payload[..HASH_BYTES].try_into().ok()?),
+        parent: Hash(payload[HASH_BYTES..2 * HASH_BYTES].try_into().ok()?),
         bytes: payload[2 * HASH_BYTES..].to_vec(),
     })
 }
@@ -309,9 +307,9 @@ impl Store {
                 return Err(StoreError::AnchorMismatch {
                     path: path.to_path_buf(),
                     stored_height: store.anchor.height,
-                    stored_hash: hex(&store.anchor.hash),
+                    stored_hash: store.anchor.hash.to_hex(),
                     expected_height: anchor.height,
-                    expected_hash: hex(&anchor.hash),
+                    expected_hash: anchor.hash.to_hex(),
                 });
             }
             Ok(store)
@@ -326,11 +324,11 @@ impl Store {
             path,
             anchor: Link {
                 height: 0,
-                hash: [0; HASH_BYTES],
+                hash: Hash::ZERO,
             },
             tip: Link {
                 height: 0,
-                hash: [0; HASH_BYTES],
+                hash: Hash::ZERO,
             },
             poisoned: None,
         };
@@ -370,12 +368,12 @@ impl Store {
     }
 
     fn check_size(&self, what: &'static str, len_bytes: usize) -> Result<(), StoreError> {
-        if len_bytes > MAX_RECORD_PAYLOAD_BYTES {
+        if len_bytes > RECORD_PAYLOAD_BYTES_MAX {
             return Err(StoreError::TooLarge {
                 path: self.path.clone(),
                 what,
                 len_bytes,
-                max_bytes: MAX_RECORD_PAYLOAD_BYTES,
+                max_bytes: RECORD_PAYLOAD_BYTES_MAX,
             });
         }
         Ok(())
@@ -406,8 +404,8 @@ impl Store {
             return Err(StoreError::ParentMismatch {
                 path: self.path.clone(),
                 height: finalized.height,
-                parent: hex(&finalized.parent),
-                tip_hash: hex(&self.tip.hash),
+                parent: finalized.parent.to_hex(),
+                tip_hash: self.tip.hash.to_hex(),
             });
         }
         self.check_size("block", finalized.block.len() + 2 * HASH_BYTES)?;
@@ -435,8 +433,8 @@ impl Store {
         let height = finalized.height;
         let key = height.to_be_bytes();
         let mut block_payload = Vec::with_capacity(2 * HASH_BYTES + finalized.block.len());
-        block_payload.extend_from_slice(&finalized.hash);
-        block_payload.extend_from_slice(&finalized.parent);
+        block_payload.extend_from_slice(&finalized.hash.0);
+        block_payload.extend_from_slice(&finalized.parent.0);
         block_payload.extend_from_slice(finalized.block);
         let txn = self
             .db
@@ -702,8 +700,8 @@ impl Store {
                     height.to_string(),
                     format!(
                         "parent {} does not match hash {} of height {}",
-                        hex(&block.parent),
-                        hex(&previous.hash),
+                        block.parent.to_hex(),
+                        previous.hash.to_hex(),
                         previous.height
                     ),
                 ));
@@ -721,9 +719,9 @@ impl Store {
                 format!(
                     "tip says {}:{} but the last block is {}:{}",
                     tip.height,
-                    hex(&tip.hash),
+                    tip.hash.to_hex(),
                     previous.height,
-                    hex(&previous.hash)
+                    previous.hash.to_hex()
                 ),
             ));
         }

@@ -6,6 +6,7 @@ use std::io;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use navchain_core::Hash;
 use navchain_store::{Finalized, Link, Store, StoreError};
 use redb::StorageBackend;
 use redb::backends::InMemoryBackend;
@@ -41,9 +42,11 @@ impl StorageBackend for FailingBackend {
     }
 }
 
-fn finalized(height: u64) -> ([u8; 32], [u8; 32]) {
-    let hash = |h: u64| *blake3::hash(&h.to_le_bytes()).as_bytes();
-    (hash(height), hash(height - 1))
+fn finalized(height: u64) -> (Hash, Hash) {
+    (
+        Hash::of(&height.to_le_bytes()),
+        Hash::of(&(height - 1).to_le_bytes()),
+    )
 }
 
 // After one failed commit every later write is refused as Poisoned, even once the disk recovers.
@@ -56,7 +59,7 @@ fn failed_write_poisons_the_handle() {
     };
     let anchor = Link {
         height: 0,
-        hash: *blake3::hash(&0u64.to_le_bytes()).as_bytes(),
+        hash: Hash::of(&0u64.to_le_bytes()),
     };
     let mut store = Store::create_with_backend(backend, anchor).unwrap();
     let (hash, parent) = finalized(1);

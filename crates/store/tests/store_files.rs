@@ -4,10 +4,11 @@
 
 use std::path::Path;
 
+use navchain_core::Hash;
 use navchain_store::{Finalized, Link, SNAPSHOTS_RETAINED, Store, StoreError};
 
-fn hash_of(height: u64) -> [u8; 32] {
-    *blake3::hash(&height.to_le_bytes()).as_bytes()
+fn hash_of(height: u64) -> Hash {
+    Hash::of(&height.to_le_bytes())
 }
 
 fn anchor() -> Link {
@@ -130,7 +131,7 @@ fn non_extending_blocks_are_refused() {
     let fork = store.put_finalized(&Finalized {
         height: 2,
         hash: hash_of(2),
-        parent: [9; 32],
+        parent: Hash([9; 32]),
         block: b"b",
         certificate: b"c",
         state: b"s",
@@ -156,7 +157,7 @@ fn never_overwrites_existing_files() {
     ));
     let other = Link {
         height: 0,
-        hash: [1; 32],
+        hash: Hash([1; 32]),
     };
     let error = Store::open_or_create(&path, other).unwrap_err();
     assert!(

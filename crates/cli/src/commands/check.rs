@@ -1,20 +1,23 @@
 //! `navchain check`: seeded consensus fault campaigns over the simulated network.
 //!
 //! Each seed draws a team (4 to 10 nodes by default), Byzantine behaviours below 1/3 of the
-//! stake, message loss, duplication and a partition that heals, then checks safety, liveness
-//! after the heal, and that every detected equivocation is slashed (`consensus::campaign`).
+//! stake, message loss, duplication, a partition that heals and crash-restarts of honest nodes
+//! (restarted from their disk, as `navchain node` restarts), then checks safety, liveness after
+//! the heal, and that every detected equivocation is slashed (`navchain_simnet::campaign`).
 //! Exits 1 when any seed fails, naming the seeds so each can be replayed with `--start S
 //! --seeds 1`.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
-use navchain_ledger::consensus::campaign::{CampaignConfig, CampaignSummary, SeedReport, run_seed};
+use navchain_simnet::campaign::{CampaignConfig, CampaignSummary, SeedReport, run_seed};
 
 use crate::CliError;
 
 /// Most seed failures printed in full.
 const FAILURES_SHOWN_MAX: usize = 10;
+/// Most worker threads (each runs whole seeds; more than the cores buys nothing).
+const THREADS_MAX: usize = 256;
 
 #[derive(clap::Args)]
 pub struct CheckArgs {
@@ -39,6 +42,9 @@ pub struct CheckArgs {
     /// Run without partitions.
     #[arg(long)]
     pub no_partitions: bool,
+    /// Run without crash-restarts.
+    #[arg(long)]
+    pub no_restarts: bool,
     /// Send every message through its wire encoding.
     #[arg(long)]
     pub wire: bool,
@@ -94,11 +100,19 @@ pub fn run(args: CheckArgs) -> Result<(), CliError> {
         byzantine: !args.no_byzantine,
         partitions: !args.no_partitions,
         encode_messages: args.wire,
+        restarts: !args.no_restarts,
     };
+    if let Some(threads) = args.threads
+        && !(1..=THREADS_MAX).contains(&threads)
+    {
+        return Err(CliError::input(format!(
+            "--threads {threads}: must be within 1..={THREADS_MAX}"
+        )));
+    }
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1) as u64;
+        .clamp(1, THREADS_MAX) as u64;
     let started = Instant::now();
     let done = AtomicU64::new(0);
     let progress_every = (args.seeds / 100).max(1);
@@ -140,11 +154,12 @@ pub fn run(args: CheckArgs) -> Result<(), CliError> {
         if !report.ok() && shown < FAILURES_SHOWN_MAX {
             shown += 1;
             eprintln!(
-                "check: seed {} FAILED (nodes {}, byzantine {:?}, loss {:.1}%, healed at {}): {}",
+                "check: seed {} FAILED (nodes {}, byzantine {:?}, loss {:.1}%, restarts {}, healed at {}): {}",
                 report.seed,
                 report.nodes,
                 report.byzantine,
                 f64::from(report.loss_ppm) / 10_000.0,
+                report.restarts,
                 report.healed_at,
                 report.failures.join("; ")
             );
@@ -162,6 +177,7 @@ pub fn run(args: CheckArgs) -> Result<(), CliError> {
     println!("equivocations detected {}", summary.offenders_detected);
     println!("equivocators undetected {}", summary.offenders_undetected);
     println!("offenders slashed      {}", summary.offenders_slashed);
+    println!("restarts               {}", summary.restarts);
     println!(
         "time                   {:.1} s",
         started.elapsed().as_secs_f64()

@@ -8,9 +8,9 @@
 
 use std::path::{Path, PathBuf};
 
+use navchain_core::Stake;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::PublicKey;
-use navchain_ledger::fixed::Stake;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_node::TeamGenesis;
 use navchain_node::files;
@@ -30,7 +30,7 @@ pub struct GenesisArgs {
     pub landmarks: u32,
     /// B: most transactions per block.
     #[arg(long)]
-    pub block_max_txs: Option<u32>,
+    pub block_txs_max: Option<u32>,
     /// T: ticks after which a block is proposed even when fewer than B transactions wait.
     #[arg(long)]
     pub block_interval_ticks: Option<u64>,
@@ -67,7 +67,7 @@ fn parse_robot(arg: &str) -> Result<GenesisRobot, CliError> {
 
 fn units_to_stake(arg: &str, units: u64) -> Result<Stake, CliError> {
     units
-        .checked_mul(navchain_ledger::fixed::STAKE_UNIT)
+        .checked_mul(navchain_core::STAKE_UNIT)
         .map(Stake)
         .ok_or_else(|| CliError::input(format!("--robot {arg}: stake {units} is too large")))
 }
@@ -79,8 +79,8 @@ pub fn run(args: GenesisArgs) -> Result<(), CliError> {
         .map(|arg| parse_robot(arg))
         .collect::<Result<Vec<_>, _>>()?;
     let mut ledger = LedgerConfig::default();
-    if let Some(v) = args.block_max_txs {
-        ledger.block_max_txs = v;
+    if let Some(v) = args.block_txs_max {
+        ledger.block_txs_max = v;
     }
     if let Some(v) = args.block_interval_ticks {
         ledger.block_interval_ticks = v;

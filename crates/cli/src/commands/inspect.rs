@@ -8,7 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
-use navchain_ledger::crypto::Hash;
+use navchain_core::Hash;
 use navchain_node::{TeamGenesis, chain};
 use navchain_store::Store;
 
@@ -62,11 +62,11 @@ fn inspect_store(path: &Path, args: &InspectArgs) -> Result<(), CliError> {
     }
     if let Some(genesis) = &args.genesis {
         let team = TeamGenesis::read(genesis).map_err(CliError::input)?;
-        if store.anchor().hash != team.hash().0 {
+        if store.anchor().hash != team.hash() {
             return Err(CliError::input(format!(
                 "{}: store belongs to genesis {}, not {}",
                 path.display(),
-                Hash(store.anchor().hash),
+                store.anchor().hash,
                 team.hash()
             )));
         }
@@ -85,7 +85,7 @@ fn inspect_store(path: &Path, args: &InspectArgs) -> Result<(), CliError> {
         report.snapshots,
         txs_total,
         report.tip.height,
-        Hash(report.tip.hash)
+        report.tip.hash
     );
     Ok(())
 }

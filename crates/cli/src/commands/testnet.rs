@@ -41,7 +41,7 @@ pub struct TestnetArgs {
     pub landmarks: u32,
     /// B: most transactions per block.
     #[arg(long, default_value_t = 4_096)]
-    pub block_max_txs: u32,
+    pub block_txs_max: u32,
     /// T: a block is proposed after this many ticks even when fewer than B wait.
     #[arg(long, default_value_t = 5)]
     pub block_interval_ticks: u64,
@@ -77,9 +77,9 @@ pub fn run(args: TestnetArgs) -> Result<(), CliError> {
         return Err(CliError::input("--kill-node: must be below --nodes"));
     }
     let ledger = LedgerConfig {
-        block_max_txs: args.block_max_txs,
+        block_txs_max: args.block_txs_max,
         block_interval_ticks: args.block_interval_ticks,
-        mempool_capacity: (args.block_max_txs.saturating_mul(8)).clamp(10_000, 1_000_000),
+        mempool_capacity: (args.block_txs_max.saturating_mul(8)).clamp(10_000, 1_000_000),
         ..LedgerConfig::default()
     };
     let setup = Setup {

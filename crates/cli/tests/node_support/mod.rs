@@ -9,7 +9,7 @@ use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use navchain_node::host::FinalizedLine;
+use navchain_node::log::FinalizedLine;
 use navchain_node::testnet::{NodeProcess, Reports, spawn_node};
 
 pub fn navchain() -> PathBuf {

@@ -24,6 +24,7 @@ use rayon::prelude::*;
 
 use super::{Alpha, Outputs, ScoreInput, Scores};
 use crate::ids::RobotId;
+use crate::recognition::Recognition;
 
 /// Density of `Q` from which the dense path beats the sparse one for the pair matrices
 /// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
@@ -97,7 +98,7 @@ fn column_sums_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
     // transpose; a single pass in row order gives the same fixed order and is O(nnz).
     let mut totals = vec![0.0; rec.landmarks()];
     for row in rec.rows() {
-        for &(l, q) in row {
+        for (l, q) in row.iter().map(Recognition::pair) {
             if let Some(t) = totals.get_mut(l.index()) {
                 *t += q;
             }
@@ -109,7 +110,7 @@ fn column_sums_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
         .zip(input.stake_weight().par_iter())
         .map(|(row, &w)| {
             let mut sum = 0.0;
-            for &(l, q) in row {
+            for (l, q) in row.iter().map(Recognition::pair) {
                 let k = l.index();
                 let others = totals.get(k).copied().unwrap_or(0.0) - q;
                 sum += d.get(k).copied().unwrap_or(0.0) * q * others;
@@ -193,7 +194,7 @@ impl Viewers {
         let m = rec.landmarks();
         let mut start = vec![0usize; m + 1];
         for row in rec.rows() {
-            for (l, _) in row {
+            for l in row.iter().map(|r| r.landmark) {
                 if let Some(c) = start.get_mut(l.index() + 1) {
                     *c += 1;
                 }
@@ -208,7 +209,7 @@ impl Viewers {
         let mut robot = vec![0u32; total];
         let mut quality = vec![0.0; total];
         for (i, row) in rec.rows().iter().enumerate() {
-            for &(l, q) in row {
+            for (l, q) in row.iter().map(Recognition::pair) {
                 if let Some(p) = next.get_mut(l.index()) {
                     if let (Some(r), Some(x)) = (robot.get_mut(*p), quality.get_mut(*p)) {
                         *r = i as u32;
@@ -324,7 +325,7 @@ fn locality_order(input: &ScoreInput<'_>, viewers: &Viewers) -> Vec<usize> {
         let mut head = order.len() - 1;
         while let Some(&i) = order.get(head) {
             head += 1;
-            for &(l, _) in rec.row(i).iter().take(LOCALITY_PROBES) {
+            for l in rec.row(i).iter().take(LOCALITY_PROBES).map(|r| r.landmark) {
                 for &j in viewers.of(l.index()).0 {
                     if let Some(s) = seen.get_mut(j as usize)
                         && !*s
@@ -557,7 +558,8 @@ fn sparse_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
                 for_partners(i, &mut |j, _| gather_cost += rec.row(j).len());
                 let scatter_cost: usize = row_i
                     .iter()
-                    .map(|(l, _)| viewers.of(l.index()).0.len())
+                    .map(|r| r.landmark)
+                    .map(|l| viewers.of(l.index()).0.len())
                     .sum();
                 let mut total = 0.0;
                 if gather_cost <= scatter_cost {
@@ -565,7 +567,7 @@ fn sparse_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
                         scratch.marker = vec![0.0; m];
                     }
                     let marker = &mut scratch.marker;
-                    for &(l, q) in row_i {
+                    for (l, q) in row_i.iter().map(Recognition::pair) {
                         let k = l.index();
                         if let Some(x) = marker.get_mut(k) {
                             *x = d.get(k).copied().unwrap_or(0.0) * q;
@@ -573,19 +575,19 @@ fn sparse_navigability(input: &ScoreInput<'_>) -> Vec<f64> {
                     }
                     for_partners(i, &mut |j, a| {
                         let mut s = 0.0;
-                        for &(l, qj) in rec.row(j) {
+                        for (l, qj) in rec.row(j).iter().map(Recognition::pair) {
                             s += marker.get(l.index()).copied().unwrap_or(0.0) * qj;
                         }
                         total += a * s;
                     });
-                    for &(l, _) in row_i {
+                    for l in row_i.iter().map(|r| r.landmark) {
                         if let Some(x) = marker.get_mut(l.index()) {
                             *x = 0.0;
                         }
                     }
                 } else {
                     let sc = &mut scratch.scatter;
-                    for &(l, qi) in row_i {
+                    for (l, qi) in row_i.iter().map(Recognition::pair) {
                         let k = l.index();
                         let dq = d.get(k).copied().unwrap_or(0.0) * qi;
                         let (robots, qualities) = viewers.of(k);
@@ -642,7 +644,7 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
         .map_init(
             || Scratch::new(n),
             |scratch, &i| {
-                for &(l, qi) in input.recognitions().row(i) {
+                for (l, qi) in input.recognitions().row(i).iter().map(Recognition::pair) {
                     let k = l.index();
                     let dq = d.get(k).copied().unwrap_or(0.0) * qi;
                     let (robots, qualities) = viewers.after(k, i);
@@ -738,7 +740,7 @@ mod dense {
         let mut q = vec![0.0; n * stride];
         let mut qd = vec![0.0; n * stride];
         for (i, row) in rec.rows().iter().enumerate() {
-            for &(l, v) in row {
+            for (l, v) in row.iter().map(crate::Recognition::pair) {
                 let k = l.index();
                 if let (Some(a), Some(b)) = (q.get_mut(i * stride + k), qd.get_mut(i * stride + k))
                 {
@@ -883,7 +885,7 @@ mod dense {
         let words = input.landmarks().div_ceil(64);
         let mut bits = vec![0u64; n * words];
         for (i, row) in input.recognitions().rows().iter().enumerate() {
-            for &(l, _) in row {
+            for l in row.iter().map(|r| r.landmark) {
                 let k = l.index();
                 if let Some(w) = bits.get_mut(i * words + k / 64) {
                     *w |= 1 << (k % 64);

@@ -112,7 +112,13 @@ impl IncrementalScorer {
             .into_par_iter()
             .map(|i| {
                 let mut sum = 0;
-                for &(l, qi) in scorer.rows.get(i).map_or(&[][..], Vec::as_slice) {
+                for (l, qi) in scorer
+                    .rows
+                    .get(i)
+                    .map_or(&[][..], Vec::as_slice)
+                    .iter()
+                    .map(Recognition::pair)
+                {
                     let k = l.index();
                     let d = scorer.distinctiveness.get(k).copied().unwrap_or(0.0);
                     for &(j, qj) in scorer.index.get(k).map_or(&[][..], Vec::as_slice) {
@@ -153,7 +159,10 @@ impl IncrementalScorer {
         }
         let (a, b) = (self.row(i), self.row(j));
         let (mut x, mut y, mut sum) = (0, 0, 0.0);
-        while let (Some(&(la, qa)), Some(&(lb, qb))) = (a.get(x), b.get(y)) {
+        while let (Some((la, qa)), Some((lb, qb))) = (
+            a.get(x).map(Recognition::pair),
+            b.get(y).map(Recognition::pair),
+        ) {
             match la.cmp(&lb) {
                 std::cmp::Ordering::Less => x += 1,
                 std::cmp::Ordering::Greater => y += 1,
@@ -183,7 +192,7 @@ impl IncrementalScorer {
 
     /// Replaces the rows of the listed robots (validated first: on an error nothing changes)
     /// and updates N. A robot listed twice gets its last row.
-    pub fn update(&mut self, changed: &[(RobotId, Vec<(LandmarkId, f64)>)]) -> Result<()> {
+    pub fn update(&mut self, changed: &[(RobotId, Vec<Recognition>)]) -> Result<()> {
         let robots = self.rows.len();
         let landmarks = self.index.len();
         let mut rows = Vec::with_capacity(changed.len());
@@ -229,23 +238,26 @@ impl IncrementalScorer {
         let mut changes: Vec<(LandmarkId, f64, f64)> = Vec::new();
         let (mut a, mut b) = (0, 0);
         loop {
-            let (o, n) = (old.get(a), new.get(b));
+            let (o, n) = (
+                old.get(a).map(Recognition::pair),
+                new.get(b).map(Recognition::pair),
+            );
             let (k, q_old, q_new) = match (o, n) {
                 (None, None) => break,
-                (Some(&(lo, qo)), Some(&(ln, qn))) if lo == ln => {
+                (Some((lo, qo)), Some((ln, qn))) if lo == ln => {
                     a += 1;
                     b += 1;
                     (lo, qo, qn)
                 }
-                (Some(&(lo, qo)), Some(&(ln, _))) if lo < ln => {
+                (Some((lo, qo)), Some((ln, _))) if lo < ln => {
                     a += 1;
                     (lo, qo, 0.0)
                 }
-                (Some(&(lo, qo)), None) => {
+                (Some((lo, qo)), None) => {
                     a += 1;
                     (lo, qo, 0.0)
                 }
-                (_, Some(&(ln, qn))) => {
+                (_, Some((ln, qn))) => {
                     b += 1;
                     (ln, 0.0, qn)
                 }
@@ -452,12 +464,12 @@ impl IncrementalScorer {
         new: &[Recognition],
         touched: &mut Vec<usize>,
     ) {
-        for &(l, q) in old {
+        for (l, q) in old.iter().map(Recognition::pair) {
             if let Some(x) = self.scratch.q_old.get_mut(l.index()) {
                 *x = q;
             }
         }
-        for &(l, q) in new {
+        for (l, q) in new.iter().map(Recognition::pair) {
             if let Some(x) = self.scratch.q_new.get_mut(l.index()) {
                 *x = q;
             }
@@ -470,7 +482,13 @@ impl IncrementalScorer {
             // `outgoing` picks the argument order of each term as the viewer path has it.
             let change = |j: usize, a: f64, outgoing: bool| -> i128 {
                 let mut delta = 0;
-                for &(l, qj) in self.rows.get(j).map_or(&[][..], Vec::as_slice) {
+                for (l, qj) in self
+                    .rows
+                    .get(j)
+                    .map_or(&[][..], Vec::as_slice)
+                    .iter()
+                    .map(Recognition::pair)
+                {
                     let k = l.index();
                     let (qo, qn) = (
                         q_old.get(k).copied().unwrap_or(0.0),
@@ -515,7 +533,7 @@ impl IncrementalScorer {
             }
             self.mark(j, touched);
         }
-        for &(l, _) in old.iter().chain(new) {
+        for l in old.iter().chain(new).map(|r| r.landmark) {
             if let (Some(x), Some(y)) = (
                 self.scratch.q_old.get_mut(l.index()),
                 self.scratch.q_new.get_mut(l.index()),

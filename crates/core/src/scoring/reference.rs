@@ -2,11 +2,12 @@
 //! benchmarks compare the fast paths against. Nothing here is clever on purpose.
 
 use super::{ScoreInput, Scores};
+use crate::recognition::Recognition;
 
 /// Robot i's row of `Q` as a dense vector of m qualities (0 = not recognized).
 fn dense_row(input: &ScoreInput<'_>, i: usize) -> Vec<f64> {
     let mut q = vec![0.0; input.landmarks()];
-    for &(l, quality) in input.recognitions().row(i) {
+    for (l, quality) in input.recognitions().row(i).iter().map(Recognition::pair) {
         if let Some(slot) = q.get_mut(l.index()) {
             *slot = quality;
         }

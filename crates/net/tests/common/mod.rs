@@ -28,7 +28,6 @@ pub fn loopback_config(robot: &str, port: u16, connect: &[u16]) -> NetConfig {
         .listen([endpoint(port)])
         .connect(connect.iter().map(|p| endpoint(*p)));
     config.gossip_scouting = false;
-    config.sync_timeout_ms = 2_000;
     config
 }
 

@@ -24,7 +24,7 @@ use navchain_core::{Point, distance};
 use navchain_plan::Chain;
 use rand::Rng;
 
-use crate::recognition::Seen;
+use navchain_core::Recognition;
 
 /// Default homing radius, in world units.
 pub const HOMING_RADIUS: f64 = 1.0;
@@ -88,10 +88,11 @@ impl Execution {
 }
 
 /// Whether `robot` really recognizes `landmark` (`truth` rows sorted by landmark).
-pub fn truly_sees(truth: &[Vec<Seen>], robot: u32, landmark: u32) -> bool {
-    truth
-        .get(robot as usize)
-        .is_some_and(|row| row.binary_search_by_key(&landmark, |s| s.0).is_ok())
+pub fn truly_sees(truth: &[Vec<Recognition>], robot: u32, landmark: u32) -> bool {
+    truth.get(robot as usize).is_some_and(|row| {
+        row.binary_search_by_key(&landmark, |r| r.landmark.0)
+            .is_ok()
+    })
 }
 
 /// Where homing from `from` toward `target` stops: `radius` short of it (or where it is, when
@@ -111,7 +112,7 @@ pub fn homing_stop(from: Point, target: Point, radius: f64) -> Point {
 /// Executes `chain` from `start` (see the module docs).
 pub fn execute(
     chain: &Chain,
-    truth: &[Vec<Seen>],
+    truth: &[Vec<Recognition>],
     landmarks: &[Point],
     start: Point,
     config: ExecConfig,
@@ -169,7 +170,7 @@ pub fn execute(
 /// The robot whose claim of `landmark` is false at this hop, if any. `current` is `r_hop`,
 /// `next` is `r_{hop+1}` (None at the final hop). The navigator (hop 0's `current`) is trusted.
 fn false_claimant(
-    truth: &[Vec<Seen>],
+    truth: &[Vec<Recognition>],
     hop: usize,
     current: Option<u32>,
     next: Option<u32>,
@@ -207,13 +208,19 @@ mod tests {
     }
 
     // Truth rows, which `truly_sees` binary-searches: they must be sorted by landmark.
-    fn rows(list: &[&[u32]]) -> Vec<Vec<Seen>> {
+    fn rows(list: &[&[u32]]) -> Vec<Vec<Recognition>> {
         assert!(
             list.iter().all(|r| r.is_sorted()),
             "truth rows must be sorted"
         );
         list.iter()
-            .map(|r| r.iter().map(|&l| (l, 1.0)).collect())
+            .map(|r| {
+                r.iter()
+                    .map(|&l| {
+                        Recognition::new(navchain_core::LandmarkId(l), navchain_core::Quality::ONE)
+                    })
+                    .collect()
+            })
             .collect()
     }
 

@@ -21,7 +21,7 @@
 use std::time::Instant;
 
 use navchain_core::{LandmarkId, RobotId};
-use navchain_ledger::tx::{ContradictedClaim, MAX_CHAIN_LEN, NavOutcome, NavResult};
+use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, NavOutcome, NavResult};
 use navchain_plan::{Chain, Planner, PlannerKind, RscParams};
 use rand::Rng;
 
@@ -29,9 +29,9 @@ use crate::error::SimError;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::nav::exec::{ExecConfig, ExecResult, execute, truly_sees};
 use crate::nav::ledger_view::LedgerView;
-use crate::recognition::Seen;
 use crate::rng::{Purpose, stream};
 use crate::scenario::Behaviour;
+use navchain_core::Recognition;
 
 /// Most navigation tasks started in one loop.
 pub const TASKS_PER_LOOP_MAX: u32 = 10_000;
@@ -94,7 +94,7 @@ pub struct NavHook {
     planner: Planner,
     /// Each loop's ground truth (what every robot really recognized), by loop index, to judge
     /// the ledger's claims as of when they were made.
-    truth_by_loop: Vec<Vec<Vec<Seen>>>,
+    truth_by_loop: Vec<Vec<Vec<Recognition>>>,
 }
 
 impl NavHook {
@@ -120,13 +120,13 @@ impl NavHook {
 
     /// What each robot really recognized when it made the observation the ledger holds for it
     /// (empty for a robot with none on the ledger).
-    fn claim_time_truth(&self, ctx: &LoopContext<'_>) -> Vec<Vec<Seen>> {
+    fn claim_time_truth(&self, ctx: &LoopContext<'_>) -> Vec<Vec<Recognition>> {
         let ticks_per_loop = u64::from(ctx.scenario.ticks_per_loop.max(1));
         let state = ctx.state();
         (0..ctx.team.len() as u32)
             .map(|robot| {
                 state
-                    .observation(robot)
+                    .observation(navchain_core::RobotId(robot))
                     .and_then(|o| self.truth_by_loop.get((o.tick / ticks_per_loop) as usize))
                     .and_then(|truth| truth.get(robot as usize))
                     .cloned()
@@ -137,7 +137,7 @@ impl NavHook {
 
     fn pick_task(
         ctx: &LoopContext<'_>,
-        claim_truth: &[Vec<Seen>],
+        claim_truth: &[Vec<Recognition>],
         task: u32,
     ) -> Option<(u32, u32)> {
         let n = ctx.team.len() as u32;
@@ -198,16 +198,19 @@ impl NavHook {
             ExecResult::Failed { hop, contradicted } => NavResult::Failed {
                 hop: hop as u32,
                 contradicted: contradicted.map(|c| ContradictedClaim {
-                    claimant: c.claimant,
-                    landmark: c.landmark,
+                    claimant: navchain_core::RobotId(c.claimant),
+                    landmark: navchain_core::LandmarkId(c.landmark),
                 }),
             },
         };
         NavOutcome {
-            robot: navigator,
-            goal,
-            chain: helpers,
-            landmarks,
+            robot: navchain_core::RobotId(navigator),
+            goal: navchain_core::LandmarkId(goal),
+            chain: helpers.into_iter().map(navchain_core::RobotId).collect(),
+            landmarks: landmarks
+                .into_iter()
+                .map(navchain_core::LandmarkId)
+                .collect(),
             result,
             tick,
         }
@@ -271,7 +274,7 @@ impl LoopHook for NavHook {
                 absent: 0,
             };
             // A route longer than a NavOutcome may carry is treated as not found.
-            let Some(chain) = chain.filter(|c| c.hops() <= MAX_CHAIN_LEN as usize) else {
+            let Some(chain) = chain.filter(|c| c.hops() <= CHAIN_LEN_MAX as usize) else {
                 record.found = false;
                 self.tasks.push(record);
                 continue;

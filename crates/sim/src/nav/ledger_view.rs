@@ -3,21 +3,15 @@
 //! what the others see right now, so a liar's claims reach the planner exactly as the ledger
 //! holds them, and so does the stake those claims have cost it.
 
-use navchain_core::{Alpha, LandmarkId, Recognitions, RobotId};
+use navchain_core::{Alpha, Recognitions, RobotId};
 use navchain_ledger::state::State;
 use navchain_plan::{LandmarkGraph, LedgerOrder, PlanError, PlanInputs, Reliability, RscParams};
-
-/// Above this many robots alpha is not gathered pair by pair (n^2 look-ups) and counts as 0.
-pub const ALPHA_ROBOTS_MAX: usize = 2_000;
-/// The stake a robot with none counts with in `pos` (core needs every stake > 0): tiny, so its
-/// hops are all but avoided.
-pub const STAKE_FLOOR: f64 = 1e-6;
 
 /// The ledger's planning inputs, converted to core and plan types.
 #[derive(Clone, Debug)]
 pub struct LedgerView {
     pub recognitions: Recognitions,
-    /// Stake units per robot (>= STAKE_FLOOR).
+    /// Stake units per robot (at least the ledger's `scoring::STAKE_FLOOR`).
     pub stakes: Vec<f64>,
     pub alpha: Alpha,
     /// Robots by the height (then tick, then id) of their latest finalized observation;
@@ -26,50 +20,15 @@ pub struct LedgerView {
 }
 
 impl LedgerView {
-    /// Reads the state after the last finalized block.
+    /// Reads the state after the last finalized block, through the ledger's one conversion to
+    /// the scoring inputs (`State::scoring_inputs_all`), which the leader draw reads too.
     pub fn from_state(state: &State) -> Result<LedgerView, PlanError> {
-        let n = state.robot_count() as usize;
-        let m = state.landmark_count() as usize;
-        let mut rows = Vec::with_capacity(n);
-        let mut observed = Vec::new();
-        for r in 0..n as u32 {
-            let row = match state.observation(r) {
-                Some(o) => {
-                    observed.push((o.height, o.tick, r));
-                    o.recognitions
-                        .iter()
-                        .map(|x| (LandmarkId(x.landmark), x.quality.to_f64()))
-                        .collect()
-                }
-                None => Vec::new(),
-            };
-            rows.push(row);
-        }
-        let recognitions = Recognitions::new(n, m, rows)?;
-        let stakes = (0..n as u32)
-            .map(|r| state.stake_of(r).to_f64().max(STAKE_FLOOR))
-            .collect();
-        let alpha = if n <= ALPHA_ROBOTS_MAX {
-            let rows = (0..n as u32)
-                .map(|i| {
-                    (0..n as u32)
-                        .filter(|&j| j != i)
-                        .map(|j| (RobotId(j), state.alpha(i, j)))
-                        .filter(|(_, a)| *a > 0.0)
-                        .collect()
-                })
-                .collect();
-            Alpha::sparse(rows, n)?
-        } else {
-            Alpha::Sparse(vec![Vec::new(); n])
-        };
-        observed.sort_unstable();
-        let order = observed.into_iter().map(|(_, _, r)| RobotId(r)).collect();
+        let inputs = state.scoring_inputs_all();
         Ok(LedgerView {
-            recognitions,
-            stakes,
-            alpha,
-            order,
+            stakes: inputs.stakes_units(),
+            recognitions: inputs.recognitions,
+            alpha: inputs.alpha,
+            order: state.observation_order(),
         })
     }
 

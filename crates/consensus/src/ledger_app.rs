@@ -1,0 +1,196 @@
+//! The engine's [`App`] over the ledger's `State` and `Mempool`.
+//!
+//! Verdicts (the state after a block, the leader weights of a state, a transaction's admission)
+//! are pure functions of the state and the value. A real node computes its own
+//! ([`OwnVerdicts`]); the simulated network, which runs many engines of the same state machine
+//! in one process, hands in a [`Verdicts`] that shares them, so a block is executed once for the
+//! whole network and not once per engine.
+
+use navchain_core::{Hash, RobotId};
+use navchain_ledger::block::Block;
+use navchain_ledger::committee::Committee;
+use navchain_ledger::crypto::Keypair;
+use navchain_ledger::error::{LedgerError, Result};
+use navchain_ledger::mempool::{Mempool, Pooled};
+use navchain_ledger::state::State;
+use navchain_ledger::tx::{Evidence, SignedTx, Transaction, TxBody};
+use navchain_ledger::verify::{KeyBook, Verified};
+use navchain_ledger::votes::Equivocation;
+
+use crate::app::App;
+
+/// How far ahead of the state's next nonce a transaction may be and still wait in the mempool
+/// (a robot may submit several transactions per block; the block builder orders them).
+pub const NONCE_AHEAD_MAX: u64 = 64;
+
+/// Where an engine's verdicts come from. Each method must return exactly what the default
+/// computation returns: a sharing implementation may only answer from a verdict that was
+/// computed on an equal state.
+pub trait Verdicts {
+    /// The state after `block` on top of `parent` (the block's validation).
+    fn state_after(&mut self, parent: &State, block: &Verified<Block>) -> Result<State> {
+        parent.after_block(block)
+    }
+
+    /// The leader weights of `state` (`State::leader_weights`).
+    fn leader_weights(&mut self, state: &State) -> Vec<(RobotId, u64)> {
+        state.leader_weights()
+    }
+
+    /// Whether `tx` (with id `id`) may wait in a mempool on top of `state`: the state's checks,
+    /// with a nonce up to [`NONCE_AHEAD_MAX`] ahead allowed.
+    fn admission(&mut self, state: &State, id: &Hash, tx: &Verified<SignedTx>) -> Result<()> {
+        let _ = id;
+        admission(state, tx)
+    }
+}
+
+/// The default: every verdict computed by this engine alone.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OwnVerdicts;
+
+impl Verdicts for OwnVerdicts {}
+
+/// A transaction's admission to a mempool on top of `state` (see [`Verdicts::admission`]).
+pub fn admission(state: &State, tx: &Verified<SignedTx>) -> Result<()> {
+    match state.check_tx(tx) {
+        Err(LedgerError::FutureNonce {
+            nonce, expected, ..
+        }) if nonce.saturating_sub(expected) <= NONCE_AHEAD_MAX => Ok(()),
+        other => other,
+    }
+}
+
+/// The ledger state of the last finalized block, the mempool, and the one block validated last
+/// (so that finalizing it does not execute it a second time).
+#[derive(Debug, Clone)]
+pub struct LedgerApp<V: Verdicts = OwnVerdicts> {
+    state: State,
+    mempool: Mempool,
+    validated: Option<(Hash, State)>,
+    verdicts: V,
+}
+
+impl LedgerApp<OwnVerdicts> {
+    pub fn new(state: State) -> LedgerApp<OwnVerdicts> {
+        LedgerApp::with_verdicts(state, OwnVerdicts)
+    }
+}
+
+impl<V: Verdicts> LedgerApp<V> {
+    /// An app whose verdicts come from `verdicts` (see [`Verdicts`]).
+    pub fn with_verdicts(state: State, verdicts: V) -> LedgerApp<V> {
+        let capacity = state.config().mempool_capacity as usize;
+        LedgerApp {
+            state,
+            mempool: Mempool::new(capacity),
+            validated: None,
+            verdicts,
+        }
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub fn mempool(&self) -> &Mempool {
+        &self.mempool
+    }
+
+    /// The next nonce `robot` should use, counting its transactions already in the mempool.
+    fn next_free_nonce(&self, robot: RobotId) -> u64 {
+        let pending = self
+            .mempool
+            .iter()
+            .filter(|tx| tx.tx.author() == robot)
+            .map(|tx| tx.tx.nonce.saturating_add(1))
+            .max()
+            .unwrap_or(0);
+        self.state.next_nonce(robot).max(pending)
+    }
+}
+
+impl<V: Verdicts> App for LedgerApp<V> {
+    fn height(&self) -> u64 {
+        self.state.height()
+    }
+
+    fn last_hash(&self) -> Hash {
+        self.state.last_hash()
+    }
+
+    fn committee(&self) -> Committee {
+        self.state.committee().clone()
+    }
+
+    fn keys(&self) -> &KeyBook {
+        self.state.keys()
+    }
+
+    fn leader_weights(&mut self) -> Vec<(RobotId, u64)> {
+        self.verdicts.leader_weights(&self.state)
+    }
+
+    fn propose(
+        &mut self,
+        round: u32,
+        proposer: RobotId,
+        timestamp: u64,
+    ) -> Result<Verified<Block>> {
+        let candidates = self.mempool.take(self.mempool.len());
+        Ok(self
+            .state
+            .propose_block(round, proposer, timestamp, candidates))
+    }
+
+    fn validate(&mut self, block: &Verified<Block>) -> Result<()> {
+        let hash = block.hash();
+        if self.validated.as_ref().is_some_and(|(h, _)| *h == hash) {
+            return Ok(());
+        }
+        let next = self.verdicts.state_after(&self.state, block)?;
+        self.validated = Some((hash, next));
+        Ok(())
+    }
+
+    fn commit(&mut self, block: &Verified<Block>) -> Result<()> {
+        let hash = block.hash();
+        match self.validated.take() {
+            Some((h, next)) if h == hash => self.state = next,
+            _ => self.state = self.verdicts.state_after(&self.state, block)?,
+        }
+        self.mempool.remove_included(block);
+        self.mempool.remove_stale(&self.state);
+        Ok(())
+    }
+
+    fn submit_tx(&mut self, pooled: Pooled) -> Result<()> {
+        if self.mempool.contains(&pooled.id) {
+            return Err(LedgerError::DuplicateTx { id: pooled.id });
+        }
+        self.verdicts
+            .admission(&self.state, &pooled.id, &pooled.tx)?;
+        self.mempool.insert(pooled).map(|_| ())
+    }
+
+    fn pending_txs(&self) -> usize {
+        self.mempool.len()
+    }
+
+    fn evidence_tx(
+        &mut self,
+        evidence: &Equivocation,
+        reporter: RobotId,
+        keypair: &Keypair,
+    ) -> Option<Verified<SignedTx>> {
+        self.state.public_key(reporter)?;
+        let nonce = self.next_free_nonce(reporter);
+        let body = TxBody::Evidence(Evidence {
+            reporter,
+            equivocation: *evidence,
+        });
+        let signed = Transaction { nonce, body }.sign(keypair, None);
+        // Our own signature and the proof's two, checked like anyone's.
+        self.state.keys().verify(signed).ok()
+    }
+}

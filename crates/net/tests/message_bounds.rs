@@ -1,0 +1,177 @@
+//! Every consensus message kind fits the transport channel it travels on, and a sync answer at
+//! the largest size crosses a real Zenoh link whole (a bound below the consensus layer's would
+//! drop an honest leader's block, or a catch-up answer, at every peer).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod common;
+
+use common::*;
+use navchain_consensus::messages::{
+    Channel as MessageChannel, ENVELOPE_BYTES, MessageKind,
+    SYNC_RESPONSE_BYTES_MAX, SyncResponse,
+};
+use navchain_consensus::{Message, NetMessage};
+use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId};
+use navchain_ledger::block::CertifiedBlock;
+use navchain_ledger::block::{BLOCK_TX_BYTES_MAX, Block, Header};
+use navchain_ledger::codec::Encode;
+use navchain_ledger::crypto::Signature;
+use navchain_ledger::tx::{Observe, RECOGNITIONS_MAX, SignedTx, Transaction, TxBody};
+use navchain_ledger::votes::{CERTIFICATE_VOTES_MAX, Certificate, SignedVote, Vote, VoteKind};
+use navchain_net::config::{CONSENSUS_BYTES_MAX, TRANSPORT_MESSAGE_BYTES_MAX, TX_BYTES_MAX};
+use navchain_net::{Reject, Transport};
+
+#[test]
+fn every_message_kind_fits_its_channel() {
+    // Proves that the largest envelope of each kind is within the bound the transport admits
+    // on its channel, and those bounds within Zenoh's own message limit.
+    for kind in MessageKind::ALL {
+        let needed = ENVELOPE_BYTES + kind.bytes_max();
+        let (channel, admitted) = match kind.channel() {
+            MessageChannel::Consensus => ("consensus", CONSENSUS_BYTES_MAX),
+            MessageChannel::Tx => ("tx", TX_BYTES_MAX),
+        };
+        assert!(
+            needed <= admitted,
+            "{}: needs {needed} bytes on the {channel} channel, which admits {admitted}",
+            kind.name()
+        );
+        assert!(
+            kind.channel().envelope_bytes_max() <= admitted,
+            "{}",
+            kind.name()
+        );
+    }
+    for admitted in [CONSENSUS_BYTES_MAX, TX_BYTES_MAX] {
+        assert!(admitted <= TRANSPORT_MESSAGE_BYTES_MAX);
+    }
+}
+
+/// An `Observe` carrying the most recognitions a transaction may (signature bytes arbitrary:
+/// sizes and decoding do not look at them).
+fn largest_observe(nonce: u64) -> SignedTx {
+    let recognitions = (0..RECOGNITIONS_MAX)
+        .map(|k| Recognition::new(LandmarkId(k), Quality(5000)))
+        .collect();
+    SignedTx {
+        tx: Transaction {
+            nonce,
+            body: TxBody::Observe(Observe {
+                robot: RobotId(0),
+                tick: nonce,
+                recognitions,
+            }),
+        },
+        signatures: vec![Signature([7; 64])],
+    }
+}
+
+/// A block whose transactions take as many bytes as a block may, with a certificate of the
+/// largest committee.
+fn largest_certified(height: u64) -> CertifiedBlock {
+    let tx_bytes = largest_observe(0).to_bytes().len();
+    let txs: Vec<SignedTx> = (0..(BLOCK_TX_BYTES_MAX / tx_bytes) as u64)
+        .map(largest_observe)
+        .collect();
+    let block = Block {
+        header: Header {
+            version: 1,
+            height,
+            parent: Hash::of(&height.to_le_bytes()),
+            round: 0,
+            proposer: RobotId(0),
+            tx_root: Hash::ZERO,
+            state_root: Hash::ZERO,
+            timestamp: height,
+        },
+        txs: txs.into(),
+    };
+    let votes = (0..CERTIFICATE_VOTES_MAX)
+        .map(|voter| SignedVote {
+            vote: Vote {
+                kind: VoteKind::Precommit,
+                height,
+                round: 0,
+                block: Some(block.hash()),
+                voter: RobotId(voter),
+            },
+            signature: Signature([9; 64]),
+        })
+        .collect();
+    CertifiedBlock {
+        certificate: Certificate {
+            height,
+            round: 0,
+            block_hash: block.hash(),
+            votes,
+        },
+        block,
+    }
+}
+
+#[test]
+fn a_sync_answer_is_split_within_its_bound() {
+    // Proves that `SyncResponse::fill` keeps every answer within the consensus bound, never
+    // sends an empty one, and that each answer encodes (an honest node never builds one a
+    // peer must refuse).
+    let blocks: Vec<CertifiedBlock> = (1..=3).map(largest_certified).collect();
+    assert!(blocks[0].to_bytes().len() > SYNC_RESPONSE_BYTES_MAX / 2);
+    let mut sent = 0;
+    let mut answers = 0;
+    while sent < blocks.len() {
+        let response = SyncResponse::fill(blocks[sent..].to_vec());
+        assert!(
+            !response.blocks.is_empty(),
+            "an empty answer at block {sent}"
+        );
+        assert!(response.to_bytes().len() <= SYNC_RESPONSE_BYTES_MAX);
+        assert_eq!(
+            response.blocks[..],
+            blocks[sent..sent + response.blocks.len()]
+        );
+        sent += response.blocks.len();
+        answers += 1;
+        let envelope = NetMessage {
+            team: Hash::ZERO,
+            message: Message::SyncResponse(response),
+        };
+        assert!(envelope.encode().unwrap().len() <= CONSENSUS_BYTES_MAX);
+    }
+    // Three of the largest blocks do not fit one answer: they were split.
+    assert!(answers > 1);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_largest_sync_answer_crosses_a_real_link() {
+    // Proves that a sync answer at the largest size one response holds is delivered whole on
+    // the consensus channel and decodes to what was sent.
+    let (a, b): (Transport, Transport) = pair().await;
+    let team = Hash::of(b"bounds");
+    let mut inbound = b
+        .subscribe_consensus(move |bytes: &[u8]| {
+            NetMessage::decode(bytes, &team)
+                .map(|m| m.message)
+                .map_err(|_| Reject::Malformed)
+        })
+        .await
+        .unwrap();
+    let response = SyncResponse::fill((1..=3).map(largest_certified));
+    assert!(!response.blocks.is_empty());
+    let bytes = NetMessage {
+        team,
+        message: Message::SyncResponse(response.clone()),
+    }
+    .encode()
+    .unwrap();
+    let size = bytes.len();
+    assert!(size > SYNC_RESPONSE_BYTES_MAX / 2, "{size} bytes");
+    let received = send_until_received(&mut inbound, || {
+        let bytes = bytes.clone();
+        let a = &a;
+        async move { a.publish_consensus(bytes).await.unwrap() }
+    })
+    .await;
+    assert_eq!(received.size_bytes, size);
+    assert_eq!(received.message, Message::SyncResponse(response));
+    assert_eq!(b.stats().dropped_oversize, 0);
+}

@@ -1,0 +1,77 @@
+//! The node's log lines: one line per event on stdout, flushed, in a `key=value` form that
+//! `navchain testnet` and the process tests parse.
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use navchain_core::Hash;
+
+/// Milliseconds since the Unix epoch.
+pub fn unix_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+        .unwrap_or(0)
+}
+
+/// One line on stdout, flushed. A closed stdout (the parent went away) is not an error.
+pub fn log_line(line: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}");
+    let _ = out.flush();
+}
+
+/// The log line of a finalized block. `navchain testnet` and the process tests parse it.
+pub fn finalized_line(height: u64, hash: &Hash, txs: usize, round: u32, at_ms: u64) -> String {
+    format!("finalized height={height} hash={hash} txs={txs} round={round} unix_ms={at_ms}")
+}
+
+/// The log line of the transport's counters, `net {json}`; the process tests parse it.
+pub fn stats_line(stats: &navchain_net::NetStats) -> String {
+    format!("net {}", serde_json::to_string(stats).unwrap_or_default())
+}
+
+/// A `finalized ...` log line, parsed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FinalizedLine {
+    pub height: u64,
+    pub hash: String,
+    pub txs: usize,
+    pub unix_ms: u64,
+}
+
+/// Parses a line written by [`finalized_line`]; `None` for any other line.
+pub fn parse_finalized_line(line: &str) -> Option<FinalizedLine> {
+    let rest = line.strip_prefix("finalized ")?;
+    let mut fields: HashMap<&str, &str> = HashMap::new();
+    for pair in rest.split_whitespace() {
+        let (key, value) = pair.split_once('=')?;
+        fields.insert(key, value);
+    }
+    Some(FinalizedLine {
+        height: fields.get("height")?.parse().ok()?,
+        hash: fields.get("hash")?.to_string(),
+        txs: fields.get("txs")?.parse().ok()?,
+        unix_ms: fields.get("unix_ms")?.parse().ok()?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // The finalized log line parses back to what was written, and other lines do not parse.
+    #[test]
+    fn finalized_line_roundtrips() {
+        let hash = Hash::of(b"block");
+        let line = finalized_line(7, &hash, 120, 1, 1_700_000_000_123);
+        let parsed = parse_finalized_line(&line).unwrap();
+        assert_eq!(parsed.height, 7);
+        assert_eq!(parsed.hash, hash.to_hex());
+        assert_eq!(parsed.txs, 120);
+        assert_eq!(parsed.unix_ms, 1_700_000_000_123);
+        assert_eq!(parse_finalized_line("started robot=r0 height=0"), None);
+        assert_eq!(parse_finalized_line("finalized height=x hash=y"), None);
+    }
+}

@@ -1,0 +1,103 @@
+//! Seeded fault campaigns over the simulated network (see `navchain_simnet::campaign`): 1000
+//! seeds by default (`NAVCHAIN_SEEDS` overrides), split over two threads.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use navchain_simnet::campaign::{CampaignConfig, CampaignSummary, SeedReport, run_seed};
+
+const SEEDS_DEFAULT: u64 = 1000;
+const THREADS: u64 = 2;
+
+fn campaign(seeds: u64, config: &CampaignConfig) -> (CampaignSummary, Vec<SeedReport>) {
+    let reports: Vec<SeedReport> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..THREADS)
+            .map(|worker| {
+                scope.spawn(move || {
+                    (0..seeds)
+                        .filter(|seed| seed % THREADS == worker)
+                        .map(|seed| run_seed(seed, config).unwrap())
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap())
+            .collect()
+    });
+    let mut summary = CampaignSummary::default();
+    for report in &reports {
+        if !report.ok() {
+            println!("{report:#?}");
+        }
+        summary.add(report);
+    }
+    println!("{summary:?}");
+    (summary, reports)
+}
+
+fn seeds() -> u64 {
+    std::env::var("NAVCHAIN_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(SEEDS_DEFAULT)
+}
+
+// Over 1000 seeds (4 to 10 nodes, Byzantine stake below 1/3, up to 30% loss, partitions that
+// heal, honest nodes crash-restarted from their disk, several at once), honest nodes never
+// finalize different blocks at one height, finality resumes within the bounded rounds after
+// the heal and the restarts, and every detected equivocation ends slashed on chain.
+#[test]
+fn seeded_faults_keep_safety_liveness_and_accountability() {
+    let (summary, reports) = campaign(seeds(), &CampaignConfig::default());
+    assert_eq!(summary.safety_violations, 0);
+    assert!(
+        summary.failed.is_empty(),
+        "failed seeds: {:?}",
+        summary.failed
+    );
+    // The campaign must exercise what it claims: faults, partitions, and slashing.
+    assert!(summary.byzantine_nodes > 0 && summary.offenders_slashed > 0);
+    assert!(reports.iter().any(|r| r.healed_at > 0));
+    assert!(reports.iter().any(|r| r.loss_ppm > 250_000));
+    // Restarts ran, and some crashed more than a third of the team at once (the chain must
+    // stop, then go on: no node may abstain for good after a restart).
+    assert!(summary.restarts > 0, "{summary:?}");
+    assert!(
+        reports
+            .iter()
+            .any(|r| r.crashes.iter().any(|c| 3 * c.nodes.len() > r.nodes)),
+        "no seed crashed more than a third of its team at once"
+    );
+}
+
+// On a network without loss or partitions every mock equivocator that sent conflicting
+// messages is detected by an honest node and slashed: what the lossy campaign cannot promise
+// (loss can hide one half of an equivocation from every honest node) holds here for all.
+#[test]
+fn lossless_campaign_detects_and_slashes_every_equivocation() {
+    let config = CampaignConfig {
+        loss_ppm_max: 0,
+        partitions: false,
+        ..CampaignConfig::default()
+    };
+    let (summary, reports) = campaign(seeds() / 5, &config);
+    assert!(
+        summary.failed.is_empty(),
+        "failed seeds: {:?}",
+        summary.failed
+    );
+    assert!(summary.offenders_equivocated > 0, "{summary:?}");
+    for report in &reports {
+        for offender in &report.offenders_equivocated {
+            assert!(
+                report.offenders_detected.contains(offender)
+                    && report.offenders_slashed.contains(offender),
+                "seed {}: equivocator {offender} detected {} slashed {}",
+                report.seed,
+                report.offenders_detected.contains(offender),
+                report.offenders_slashed.contains(offender)
+            );
+        }
+    }
+    assert_eq!(summary.offenders_undetected, 0, "{summary:?}");
+}
