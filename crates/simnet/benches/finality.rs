@@ -2,7 +2,7 @@
 //! rounds, under message loss; and the wall time the simulated network needs per block for a
 //! large team (committee of 100, light followers).
 //!
-//! `cargo bench -p navchain-ledger --bench finality [-- latency|committee|large]` (no section
+//! `cargo bench -p navchain-simnet --bench finality [-- latency|committee|large]` (no section
 //! name: all three). `committee` prints the simulated network's wall time per block for a
 //! committee of 4, 16 and 100 (every robot a member), the figure that shared signature
 //! verification is measured by.
