@@ -21,7 +21,7 @@ use navchain_ledger::codec::{
     Decode, Encode, Reader, from_bytes, put_bytes, put_list, put_option, put_u8, put_u32, put_u64,
     put_version,
 };
-use navchain_ledger::crypto::{Keypair, Namespace, Signature, sign};
+use navchain_ledger::crypto::{Keypair, Namespace, Signature, sign, signed_message};
 use navchain_ledger::error::{DecodeError, LedgerError};
 use navchain_ledger::mempool::Pooled;
 use navchain_ledger::tx::SignedTx;
@@ -186,7 +186,10 @@ impl Signed for SyncRequest {
         out.push(SignedItem {
             signer: self.requester,
             namespace: Namespace::Sync,
-            message: SyncRequest::signed_bytes(self.from_height, self.requester),
+            tagged: signed_message(
+                Namespace::Sync,
+                &SyncRequest::signed_bytes(self.from_height, self.requester),
+            ),
             signature: self.signature,
         });
         Ok(())

@@ -141,13 +141,10 @@ fn skip_to(engine: &mut Engine<LedgerApp>, round: u32) -> Vec<Effect> {
 
 /// The last record of what the engine signed, as a host persists it.
 fn last_record(effects: &[Effect]) -> Option<SignedRecord> {
-    effects
-        .iter()
-        .rev()
-        .find_map(|e| match e {
-            Effect::RecordSigned(record) => Some(record.clone()),
-            _ => None,
-        })
+    effects.iter().rev().find_map(|e| match e {
+        Effect::RecordSigned(record) => Some(record.clone()),
+        _ => None,
+    })
 }
 
 // A valid proposal and a polka for it make a node precommit it and lock on it.

@@ -31,6 +31,7 @@ pub struct LedgerConfig {
     /// Most transactions a mempool holds.
     pub mempool_capacity: u32,
     /// B: most transactions in one block; a block is proposed when the mempool holds B.
+    #[serde(alias = "block_max_txs")]
     pub block_txs_max: u32,
     /// T: a block is proposed after this many ticks even when fewer than B transactions wait.
     pub block_interval_ticks: u64,

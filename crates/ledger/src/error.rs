@@ -2,8 +2,8 @@
 //! structural decode failures ([`DecodeError`]) it wraps.
 //!
 //! Every variant carries the context a reader needs to find the fault: the robot, both sides of
-//! a mismatch, the field. The consensus layer (engine, messages) uses the same enum; engineer L2
-//! may ask for more variants (consensus variants live in their own marked block below).
+//! a mismatch, the field. The consensus crate wraps this enum in its own `ConsensusError`; the
+//! variants for votes, certificates and equivocations live here because those types do.
 
 use navchain_core::{Hash, RobotId};
 

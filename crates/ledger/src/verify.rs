@@ -38,14 +38,21 @@ use crate::votes::{Certificate, Equivocation, ProposalId, SignedProposalId, Sign
 
 // ---------------------------------------------------------------- what a value signs
 
-/// One signature a value carries: who signed, under which namespace, which bytes (without the
-/// tag), and the signature.
+/// One signature a value carries: who signed, under which namespace, the exact signed bytes
+/// (the namespace tag, then the message), and the signature.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SignedItem {
     pub signer: RobotId,
     pub namespace: Namespace,
-    pub message: Vec<u8>,
+    pub tagged: Vec<u8>,
     pub signature: Signature,
+}
+
+/// `namespace.tag() || value`, encoded straight into one buffer.
+fn tagged<E: Encode + ?Sized>(namespace: Namespace, value: &E) -> Vec<u8> {
+    let mut out = namespace.tag().to_vec();
+    value.encode(&mut out);
+    out
 }
 
 /// A value that carries signatures. `signed_items` lists every one of them, in a fixed order;
@@ -335,8 +342,8 @@ fn check_values<T: Signed>(
     let batch_ok = {
         let mut batch = Batch::default();
         for p in pending.iter().filter_map(|p| p.items.as_ref().ok()) {
-            for (key, tagged, signature, _) in p {
-                batch.push(key, tagged, signature);
+            for item in p {
+                batch.push(item);
             }
         }
         cache.checks += batch.len() as u64;
@@ -349,8 +356,8 @@ fn check_values<T: Signed>(
             Ok(items) if batch_ok => Ok(items),
             Ok(items) => {
                 let mut batch = Batch::default();
-                for (key, tagged, signature, _) in &items {
-                    batch.push(key, tagged, signature);
+                for item in &items {
+                    batch.push(item);
                 }
                 if batch.verify() {
                     Ok(items)
@@ -360,10 +367,8 @@ fn check_values<T: Signed>(
             }
         };
         out.push(verdict.map(|items| {
-            if use_cache {
-                for (_, _, _, statement) in items {
-                    cache.insert(statement);
-                }
+            for statement in items.into_iter().filter_map(|item| item.statement) {
+                cache.insert(statement);
             }
             Verified(value)
         }));
@@ -371,9 +376,14 @@ fn check_values<T: Signed>(
     out
 }
 
-/// One signed statement still to verify: the key, the tagged message, the signature, and the
-/// statement's cache key.
-type Statement = (VerifyingKey, Vec<u8>, Signature, Hash);
+/// One signed statement still to verify, with its cache key when a cache is in use.
+struct Statement {
+    key: VerifyingKey,
+    namespace: Namespace,
+    tagged: Vec<u8>,
+    signature: Signature,
+    statement: Option<Hash>,
+}
 
 /// One value's statements still to verify.
 struct Pending {
@@ -387,14 +397,24 @@ impl Pending {
             let mut items = Vec::with_capacity(listed.len());
             for item in listed {
                 let key = *keys.verifying_key(item.signer)?;
-                let public = keys.public_key_of(&item)?;
-                let statement = SigCache::key(&public, &item);
-                if use_cache && cache.contains(&statement) {
-                    cache.hits += 1;
-                    continue;
-                }
-                let tagged = signed_message(item.namespace, &item.message);
-                items.push((key, tagged, item.signature, statement));
+                // The statement's cache key costs a hash of the message: only a cache needs it.
+                let statement = if use_cache {
+                    let statement = SigCache::key(&keys.public_key_of(&item)?, &item);
+                    if cache.contains(&statement) {
+                        cache.hits += 1;
+                        continue;
+                    }
+                    Some(statement)
+                } else {
+                    None
+                };
+                items.push(Statement {
+                    key,
+                    namespace: item.namespace,
+                    tagged: item.tagged,
+                    signature: item.signature,
+                    statement,
+                });
             }
             Ok(items)
         });
@@ -405,12 +425,9 @@ impl Pending {
 /// The first bad signature of a value whose batch failed (or `BatchVerifyFailed` when every
 /// one passes alone: a crafted batch, refused all the same).
 fn name_culprit(items: &[Statement]) -> LedgerError {
-    for (key, tagged, signature, _) in items {
-        let namespace = Namespace::ALL
-            .into_iter()
-            .find(|ns| tagged.starts_with(ns.tag()))
-            .unwrap_or(Namespace::Tx);
-        if let Err(error) = verify_tagged(key, tagged, signature, namespace) {
+    for item in items {
+        if let Err(error) = verify_tagged(&item.key, &item.tagged, &item.signature, item.namespace)
+        {
             return error;
         }
     }
@@ -426,11 +443,11 @@ struct Batch<'a> {
 }
 
 impl<'a> Batch<'a> {
-    fn push(&mut self, key: &VerifyingKey, tagged: &'a [u8], signature: &Signature) {
-        self.keys.push(*key);
-        self.messages.push(tagged);
+    fn push(&mut self, item: &'a Statement) {
+        self.keys.push(item.key);
+        self.messages.push(&item.tagged);
         self.signatures
-            .push(ed25519_dalek::Signature::from_bytes(&signature.0));
+            .push(ed25519_dalek::Signature::from_bytes(&item.signature.0));
     }
 
     fn len(&self) -> usize {
@@ -480,8 +497,7 @@ impl SigCache {
         let mut hasher = blake3::Hasher::new();
         hasher.update(&public_key.0);
         hasher.update(&item.signature.0);
-        hasher.update(item.namespace.tag());
-        hasher.update(&item.message);
+        hasher.update(&item.tagged);
         Hash(*hasher.finalize().as_bytes())
     }
 
@@ -509,7 +525,7 @@ impl Signed for SignedVote {
         out.push(SignedItem {
             signer: self.vote.voter,
             namespace: self.vote.kind.namespace(),
-            message: self.vote.to_bytes(),
+            tagged: tagged(self.vote.kind.namespace(), &self.vote),
             signature: self.signature,
         });
         Ok(())
@@ -521,7 +537,7 @@ impl Signed for SignedProposalId {
         out.push(SignedItem {
             signer: self.id.proposer,
             namespace: Namespace::Proposal,
-            message: self.id.to_bytes(),
+            tagged: tagged(Namespace::Proposal, &self.id),
             signature: self.signature,
         });
         Ok(())
@@ -554,12 +570,20 @@ impl Signed for SignedTx {
                 reason: "wrong number of signatures for this kind",
             });
         }
-        let bytes = self.tx.to_bytes();
+        // The transaction is encoded once, straight after the first signer's tag; a co-signer's
+        // message is the same bytes after its own tag.
+        let first = out.len();
         for ((signer, namespace), signature) in signers.as_slice().iter().zip(&self.signatures) {
+            let signed = match out.get(first) {
+                None => tagged(*namespace, &self.tx),
+                Some(item) => {
+                    signed_message(*namespace, &item.tagged[item.namespace.tag().len()..])
+                }
+            };
             out.push(SignedItem {
                 signer: *signer,
                 namespace: *namespace,
-                message: bytes.clone(),
+                tagged: signed,
                 signature: *signature,
             });
         }

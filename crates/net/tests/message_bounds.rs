@@ -7,8 +7,7 @@ mod common;
 
 use common::*;
 use navchain_consensus::messages::{
-    Channel as MessageChannel, ENVELOPE_BYTES, MessageKind,
-    SYNC_RESPONSE_BYTES_MAX, SyncResponse,
+    Channel as MessageChannel, ENVELOPE_BYTES, MessageKind, SYNC_RESPONSE_BYTES_MAX, SyncResponse,
 };
 use navchain_consensus::{Message, NetMessage};
 use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId};

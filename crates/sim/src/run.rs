@@ -3,7 +3,7 @@
 //! Loop L covers ticks `L * ticks_per_loop ..` `(L + 1) * ticks_per_loop - 1`. At its first
 //! tick every robot draws a waypoint, recognizes landmarks where it stands, hooks run, and each
 //! robot that is not silent or offline submits its `Observe`. At the second tick every pair that
-//! shares at least `assist_min_common` claimed landmarks submits two `Assist`s, one each way. Every tick the
+//! shares at least `assist_common_min` claimed landmarks submits two `Assist`s, one each way. Every tick the
 //! ledger's network runs up to that tick (blocks follow the ledger's cadence: B transactions or T
 //! ticks), new final blocks are measured, and the robots step toward their waypoints. After the
 //! last loop the ledger runs on (robots still) until every submitted transaction that can still
@@ -206,7 +206,7 @@ pub fn run(
                     &mut ledger,
                     &pairs,
                     &active,
-                    scenario.ledger.assist_min_common,
+                    scenario.ledger.assist_common_min,
                     tick,
                 );
                 timings.ledger += clock.elapsed();

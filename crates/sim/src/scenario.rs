@@ -231,7 +231,8 @@ pub struct LedgerConfig {
     pub timeout_vote_ticks: u32,
     /// Submit an `Assist` for a pair only when they share at least this many landmarks.
     #[serde(default = "default_one_u32")]
-    pub assist_min_common: u32,
+    #[serde(alias = "assist_min_common")]
+    pub assist_common_min: u32,
     /// Stake (units) each helper on a successful navigation chain gains.
     #[serde(default = "default_reward_helper")]
     pub reward_helper: f64,
@@ -254,7 +255,7 @@ impl Default for LedgerConfig {
             alpha_window: default_alpha_window(),
             timeout_propose_ticks: default_timeout_propose(),
             timeout_vote_ticks: default_timeout_vote(),
-            assist_min_common: 1,
+            assist_common_min: 1,
             reward_helper: default_reward_helper(),
             penalty_contradicted: default_penalty_contradicted(),
             slash_fraction: default_slash_fraction(),

@@ -69,7 +69,7 @@ pub const COMMITTEE: u32 = 7;
 /// this many claimed landmarks, as in the `large` scenario. With the paper's 1, nearly every
 /// pair of this dense team assists every loop: Assists were 93% of the transactions and their
 /// signatures most of a run's time.
-pub const ASSIST_MIN_COMMON: u32 = 3;
+pub const ASSIST_COMMON_MIN: u32 = 3;
 /// Loops per run: enough for about 50 blocks at the paper's cadence (`STAKE_TARGET_BLOCK`).
 pub const LOOPS: u32 = 30;
 /// Tasks from this loop on (the last third of a run) are also counted apart: success once the
@@ -161,7 +161,7 @@ pub fn experiment_scenario(
     scenario.events.clear();
     scenario.ledger.block_txs = BLOCK_TXS;
     scenario.ledger.committee = COMMITTEE;
-    scenario.ledger.assist_min_common = ASSIST_MIN_COMMON;
+    scenario.ledger.assist_common_min = ASSIST_COMMON_MIN;
     scenario.ledger.penalty_contradicted = PENALTY;
     scenario.ledger.reward_helper = REWARD;
     scenario.output.plots = false;
