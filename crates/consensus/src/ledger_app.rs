@@ -13,7 +13,7 @@ use navchain_ledger::crypto::Keypair;
 use navchain_ledger::error::{LedgerError, Result};
 use navchain_ledger::mempool::{Mempool, Pooled};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{Evidence, SignedTx, Transaction, TxBody};
+use navchain_ledger::tx::{EVIDENCE_NONCE, Evidence, SignedTx, Transaction, TxBody};
 use navchain_ledger::verify::{KeyBook, Verified};
 use navchain_ledger::votes::Equivocation;
 
@@ -96,18 +96,6 @@ impl<V: Verdicts> LedgerApp<V> {
     pub fn mempool(&self) -> &Mempool {
         &self.mempool
     }
-
-    /// The next nonce `robot` should use, counting its transactions already in the mempool.
-    fn next_free_nonce(&self, robot: RobotId) -> u64 {
-        let pending = self
-            .mempool
-            .iter()
-            .filter(|tx| tx.tx.author() == robot)
-            .map(|tx| tx.tx.nonce.saturating_add(1))
-            .max()
-            .unwrap_or(0);
-        self.state.next_nonce(robot).max(pending)
-    }
 }
 
 impl<V: Verdicts> App for LedgerApp<V> {
@@ -184,7 +172,7 @@ impl<V: Verdicts> App for LedgerApp<V> {
         keypair: &Keypair,
     ) -> Option<Verified<SignedTx>> {
         self.state.public_key(reporter)?;
-        let nonce = self.next_free_nonce(reporter);
+        let nonce = EVIDENCE_NONCE;
         let body = TxBody::Evidence(Evidence {
             reporter,
             equivocation: *evidence,

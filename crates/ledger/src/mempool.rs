@@ -124,12 +124,13 @@ impl Mempool {
         }
     }
 
-    /// Removes transactions whose nonce the state has already used (they can never apply).
+    /// Removes transactions that can never apply any more (`State::is_spent`: their nonce is
+    /// used, or their offence slashed).
     pub fn remove_stale(&mut self, state: &State) {
         let stale: Vec<Hash> = self
             .by_seq
             .values()
-            .filter(|(_, tx)| tx.tx.nonce < state.next_nonce(tx.tx.author()))
+            .filter(|(_, tx)| state.is_spent(tx))
             .map(|(id, _)| *id)
             .collect();
         for id in stale {

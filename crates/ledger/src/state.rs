@@ -40,8 +40,8 @@ use crate::error::{LedgerError, Result};
 use crate::genesis::{Genesis, genesis_hash};
 use crate::merkle::merkle_root;
 use crate::tx::{
-    ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, Evidence, NavOutcome, NavResult, Observe,
-    RECOGNITIONS_MAX, SignedTx, TxBody,
+    ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, EVIDENCE_NONCE, Evidence, NavOutcome, NavResult,
+    Observe, RECOGNITIONS_MAX, SignedTx, TxBody,
 };
 use crate::verify::{KeyBook, Verified};
 
@@ -477,6 +477,21 @@ impl State {
         let tx = &stx.tx;
         let author = tx.author();
         let account = self.known(author)?;
+        if let TxBody::Evidence(e) = &tx.body {
+            // Evidence is outside the reporter's nonce sequence: it is valid once per offence
+            // (the slashed set makes a replay a duplicate), so an engine that files it never
+            // races its own robot's transactions for a nonce (see `EVIDENCE_NONCE`).
+            if tx.nonce != EVIDENCE_NONCE {
+                return Err(LedgerError::OutOfRange {
+                    field: "evidence nonce",
+                    value: tx.nonce,
+                    min: EVIDENCE_NONCE,
+                    max: EVIDENCE_NONCE,
+                });
+            }
+            self.check_evidence(e)?;
+            return Self::check_signature_count(stx);
+        }
         if tx.nonce < account.next_nonce {
             return Err(LedgerError::Replay {
                 robot: author,
@@ -505,10 +520,26 @@ impl State {
             TxBody::NavOutcome(n) => self.check_nav_outcome(n)?,
             TxBody::Evidence(e) => self.check_evidence(e)?,
         }
-        let signers = tx.signers();
-        if stx.signatures.len() != signers.as_slice().len() {
+        Self::check_signature_count(stx)
+    }
+
+    /// True when `tx` can never apply on top of this state or any later one: its nonce is used
+    /// already, or (for `Evidence`) its offence is slashed already. A mempool drops these.
+    pub fn is_spent(&self, tx: &SignedTx) -> bool {
+        match &tx.tx.body {
+            TxBody::Evidence(e) => self.slashed.contains(&(
+                e.equivocation.offender(),
+                e.equivocation.height(),
+                e.equivocation.round(),
+            )),
+            _ => tx.tx.nonce < self.next_nonce(tx.tx.author()),
+        }
+    }
+
+    fn check_signature_count(stx: &SignedTx) -> Result<()> {
+        if stx.signatures.len() != stx.tx.signers().as_slice().len() {
             return Err(LedgerError::InvalidTx {
-                robot: author,
+                robot: stx.tx.author(),
                 reason: "wrong number of signatures for this kind",
             });
         }
@@ -525,7 +556,9 @@ impl State {
         pairs: &mut Vec<(RobotId, RobotId)>,
     ) {
         let tx = &stx.tx;
-        if let Some(account) = self.accounts.get_mut(tx.author().index()) {
+        if !matches!(tx.body, TxBody::Evidence(_))
+            && let Some(account) = self.accounts.get_mut(tx.author().index())
+        {
             account.next_nonce = tx.nonce.saturating_add(1);
         }
         match &tx.body {

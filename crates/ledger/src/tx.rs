@@ -24,6 +24,12 @@ pub const RECOGNITIONS_MAX: u32 = 4096;
 pub const ASSIST_LANDMARKS_MAX: u32 = 1024;
 /// Most robots in one navigation chain (and most hop landmarks).
 pub const CHAIN_LEN_MAX: u32 = 64;
+/// The nonce every `Evidence` transaction carries. Evidence is not in its reporter's nonce
+/// sequence (it neither needs nor advances the reporter's next nonce): it is valid once per
+/// offence, `(offender, height, round)`, so a replay is refused as a duplicate. Sharing the
+/// sequence made an engine's evidence race its own robot's transactions for a nonce, and the
+/// loser never applied: a detected equivocation could go unslashed.
+pub const EVIDENCE_NONCE: u64 = 0;
 
 /// Robot `robot`'s current recognitions at logical tick `tick`, sorted by landmark, no repeats.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]

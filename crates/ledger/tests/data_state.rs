@@ -315,6 +315,57 @@ fn evidence_slashes_once() {
     assert!(s.keys().verify(forged).is_err());
 }
 
+// Proves that evidence is outside its reporter's nonce sequence: it must carry nonce 0, it
+// applies beside the reporter's own transaction at the reporter's next nonce (the race that left
+// a detected equivocation unslashed: both wanted one nonce and one went stale), it leaves the
+// reporter's nonce alone, and a mempool keeps it until its offence is slashed, not until the
+// reporter's nonce moves.
+#[test]
+fn evidence_does_not_take_the_reporters_nonce() {
+    let mut s = state(4, 10);
+    commit(&mut s, vec![observe(0, 0, 1, &[(1, 100)])]);
+    let proof = Equivocation::votes(vote(3, 1, 1), vote(3, 1, 2));
+    assert!(matches!(
+        s.check_tx(&checked(&s, evidence(0, 1, proof))),
+        Err(LedgerError::OutOfRange {
+            field: "evidence nonce",
+            ..
+        })
+    ));
+    let filed = checked(&s, evidence(0, 0, proof));
+    let mut pool = Mempool::new(16);
+    pool.insert(Pooled::new(filed.clone())).unwrap();
+    // The reporter's own next transaction moves its nonce; the evidence stays pooled.
+    commit(&mut s, vec![observe(0, 1, 2, &[(2, 100)])]);
+    pool.remove_stale(&s);
+    assert_eq!(
+        pool.len(),
+        1,
+        "evidence is not stale when its reporter's nonce moves"
+    );
+    let stake = s.stake_of(r(3));
+    let block = s.propose_block(
+        0,
+        r(1),
+        3,
+        vec![filed, checked(&s, observe(0, 2, 3, &[(3, 100)]))],
+    );
+    assert_eq!(
+        block.txs.len(),
+        2,
+        "evidence and the reporter's own tx both apply"
+    );
+    s.apply_block(&block).unwrap();
+    assert!(s.stake_of(r(3)) < stake);
+    assert_eq!(
+        s.next_nonce(r(0)),
+        3,
+        "evidence did not advance the reporter's nonce"
+    );
+    pool.remove_stale(&s);
+    assert!(pool.is_empty(), "slashed: the evidence is spent");
+}
+
 // Proves validate_block refuses wrong height, parent, proposer, tx_root and state_root, that a
 // bad signature inside is refused where blocks are verified (the verifier names the transaction
 // at fault), and that a refused block leaves the state untouched.

@@ -262,13 +262,8 @@ impl LedgerHost {
             let Some(slot) = self.nonces.get_mut(index) else {
                 continue;
             };
-            // Our own count, not the engine's: an engine may file `Evidence` under this
-            // robot's nonce; then one of the two transactions with that nonce applies and the
-            // other goes stale, and the sequence goes on. Following the engine's count instead
-            // would queue behind an `Evidence` that may never apply (a duplicate of another
-            // reporter's), a hole no later transaction of this robot could pass. Never below
-            // the chain's nonce: when an `Evidence` took a nonce, the chain is one ahead of our
-            // count, and a count left behind would make every later transaction stale.
+            // Our own count (every transaction of a robot is submitted here; `Evidence`, which
+            // engines file, is outside the nonce sequence), never below the chain's.
             let nonce = (*slot).max(chain.next_nonce(RobotId(author)));
             *slot = nonce + 1;
             unsigned.push((author, Transaction { nonce, body }));
@@ -348,7 +343,7 @@ impl LedgerHost {
     }
 
     /// Of [`LedgerHost::unfinalized`], those that never can: another transaction of their
-    /// author took their nonce (an `Evidence` its engine filed under the same nonce).
+    /// author took their nonce (none does in a run: kept as a check).
     pub fn stale(&self) -> usize {
         self.unfinalized() - self.pending()
     }

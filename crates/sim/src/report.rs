@@ -42,8 +42,8 @@ pub struct Report {
     pub transactions_by_kind: BTreeMap<String, u64>,
     pub transactions_submitted: usize,
     pub transactions_unfinalized: usize,
-    /// Unfinalized because another transaction of the author took the nonce (an `Evidence`
-    /// an engine filed under the robot's nonce): these can never apply.
+    /// Unfinalized because another transaction of the author took the nonce: these can never
+    /// apply (0 in a run: `Evidence` is outside the nonce sequence).
     pub transactions_stale: usize,
     /// Unfinalized but still valid: the run ended before a block took them.
     pub transactions_pending: usize,
