@@ -31,7 +31,7 @@ use std::sync::Arc;
 
 use navchain_core::{Hash, LandmarkId, QUALITY_ONE, Quality, Recognition, RobotId, Stake};
 
-use crate::block::{BLOCK_TX_BYTES_MAX, Block, Header, Height, Round};
+use crate::block::{BLOCK_TX_BYTES_MAX, Block, CertifiedBlock, Header, Height, Round};
 use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u32, put_u64, put_version};
 use crate::committee::Committee;
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
@@ -916,6 +916,15 @@ impl State {
     pub fn apply_block(&mut self, block: &Verified<Block>) -> Result<()> {
         *self = self.execute(block)?;
         Ok(())
+    }
+
+    /// Applies a finalized block that came from elsewhere (a store, a peer, a robot API feed):
+    /// its certificate must name this block and be a quorum of this state's committee (the one
+    /// that voted), then the block is validated and applied as [`State::apply_block`].
+    pub fn apply_certified(&mut self, certified: &Verified<CertifiedBlock>) -> Result<()> {
+        certified.check_matches()?;
+        certified.certificate.check_quorum(self.committee())?;
+        self.apply_block(&certified.block())
     }
 
     /// The state after `block`, leaving `self` as it is (a host that validates a block and

@@ -25,7 +25,7 @@ use navchain_ledger::block::Block;
 use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::codec::{Encode, from_bytes};
 use navchain_ledger::state::State;
-use navchain_ledger::verify::{Verified, Verifier};
+use navchain_ledger::verify::Verifier;
 use navchain_ledger::votes::Certificate;
 use navchain_store::{Finalized, Link, Store, StoreError};
 
@@ -160,7 +160,7 @@ pub fn restore_from_snapshot(
         let certified = verifier
             .verify(certified)
             .map_err(|source| NodeError::Ledger { height, source })?;
-        replay_one(&mut state, &certified)
+        state.apply_certified(&certified)
             .map_err(|source| NodeError::Ledger { height, source })?;
     }
     if tip > 0 {
@@ -229,15 +229,6 @@ fn load_snapshot(store: &Store, team: &TeamGenesis, tip: u64) -> Result<Option<S
     Ok(None)
 }
 
-/// Checks one verified certified block against `state` and applies it.
-fn replay_one(
-    state: &mut State,
-    certified: &Verified<CertifiedBlock>,
-) -> Result<(), navchain_ledger::error::LedgerError> {
-    certified.check_matches()?;
-    certified.certificate.check_quorum(state.committee())?;
-    state.apply_block(&certified.block())
-}
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
