@@ -237,6 +237,7 @@ mod tests {
     use navchain_core::{RobotId, Stake};
     use navchain_ledger::crypto::Keypair;
     use navchain_ledger::genesis::{Genesis, GenesisRobot};
+    use navchain_ledger::verify::Verified;
     use navchain_ledger::votes::{SignedVote, Vote, VoteKind};
 
     /// A one-robot team and `blocks` certified empty blocks on top of its genesis, persisted;
