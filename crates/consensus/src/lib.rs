@@ -8,7 +8,9 @@
 //! - [`ledger_app`]: that trait over the ledger's `State` and `Mempool`, with the [`Verdicts`]
 //!   hook through which a many-engine host shares pure verdicts;
 //! - [`messages`]: the consensus messages, their wire envelope and size bounds, and
-//!   [`VerifiedMessage`], the only form in which a message reaches the engine.
+//!   [`VerifiedMessage`], the only form in which a message reaches the engine;
+//! - [`robot`]: the robot agent, what a node signs for its own robot (observations, outcomes,
+//!   the Assist agreement with teammates) and how its nonces stay gap-free.
 //!
 //! Nothing here reads a clock, a socket, a random source or a file, starts a thread or shares
 //! a lock: hosts (navchain-simnet, navchain-node) carry inputs in and effects out. The protocol,
@@ -20,6 +22,7 @@ pub mod engine;
 pub mod error;
 pub mod ledger_app;
 pub mod messages;
+pub mod robot;
 pub mod tally;
 
 pub use app::App;

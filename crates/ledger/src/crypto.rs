@@ -134,17 +134,20 @@ pub enum Namespace {
     Vote,
     /// A robot's request for finalized blocks (consensus catch-up).
     Sync,
+    /// A robot's request that a teammate offer it an `Assist` (the Assist agreement).
+    AssistAsk,
 }
 
 impl Namespace {
     /// Every namespace, for tests and documentation.
-    pub const ALL: [Namespace; 6] = [
+    pub const ALL: [Namespace; 7] = [
         Namespace::Tx,
         Namespace::Assist,
         Namespace::Proposal,
         Namespace::Prevote,
         Namespace::Vote,
         Namespace::Sync,
+        Namespace::AssistAsk,
     ];
 
     /// The exact tag bytes (ASCII, ending in NUL so that no tag is a prefix of another).
@@ -156,6 +159,7 @@ impl Namespace {
             Namespace::Prevote => b"_NAVCHAIN_PREVOTE\0",
             Namespace::Vote => b"_NAVCHAIN_VOTE\0",
             Namespace::Sync => b"_NAVCHAIN_SYNC\0",
+            Namespace::AssistAsk => b"_NAVCHAIN_ASSIST_ASK\0",
         }
     }
 
@@ -168,6 +172,7 @@ impl Namespace {
             Namespace::Prevote => "_NAVCHAIN_PREVOTE",
             Namespace::Vote => "_NAVCHAIN_VOTE",
             Namespace::Sync => "_NAVCHAIN_SYNC",
+            Namespace::AssistAsk => "_NAVCHAIN_ASSIST_ASK",
         }
     }
 }

@@ -4,7 +4,8 @@
 //! - [`crypto`]: keys and namespaced signatures;
 //! - [`verify`]: [`verify::Verified`], the one way a signature is checked, and the proof that
 //!   it was;
-//! - [`tx`]: the transactions (`Observe`, `Assist`, `NavOutcome`, `Evidence`);
+//! - [`tx`]: the transactions (`Observe`, `Assist`, `NavOutcome`, `Evidence`); [`assist`]: how
+//!   two robots' nodes agree on an `Assist` over the network;
 //! - [`block`], [`merkle`]: headers, blocks, certified blocks and the transaction root;
 //! - [`votes`]: votes, proposal ids, certificates and equivocation proofs (what makes a block
 //!   final, and what proves misbehaviour); [`committee`]: who votes, and what a quorum is;
@@ -17,6 +18,7 @@
 //! knows nothing of consensus: the engine (navchain-consensus) orders blocks on top of it.
 //! Byte layouts are in docs/FORMAT.md, the rules in docs/PROTOCOL.md.
 
+pub mod assist;
 pub mod block;
 pub mod codec;
 pub mod committee;

@@ -41,7 +41,7 @@ use crate::genesis::{Genesis, genesis_hash};
 use crate::merkle::merkle_root;
 use crate::tx::{
     ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, EVIDENCE_NONCE, Evidence, NavOutcome, NavResult,
-    Observe, RECOGNITIONS_MAX, SignedTx, TxBody,
+    Observe, RECOGNITIONS_MAX, SignedTx, Transaction, TxBody,
 };
 use crate::verify::{KeyBook, Verified};
 
@@ -514,13 +514,20 @@ impl State {
                 max: u64::MAX - 1,
             });
         }
-        match &tx.body {
-            TxBody::Observe(o) => self.check_observe(o)?,
-            TxBody::Assist(a) => self.check_assist(a)?,
-            TxBody::NavOutcome(n) => self.check_nav_outcome(n)?,
-            TxBody::Evidence(e) => self.check_evidence(e)?,
-        }
+        self.check_body(tx)?;
         Self::check_signature_count(stx)
+    }
+
+    /// The checks of a transaction's body alone against this state (known robots, value ranges,
+    /// order), without its nonce or signatures: what a node checks before it signs a
+    /// transaction for its own robot, so that nothing is signed for a bad request.
+    pub fn check_body(&self, tx: &Transaction) -> Result<()> {
+        match &tx.body {
+            TxBody::Observe(o) => self.check_observe(o),
+            TxBody::Assist(a) => self.check_assist(a),
+            TxBody::NavOutcome(n) => self.check_nav_outcome(n),
+            TxBody::Evidence(e) => self.check_evidence(e),
+        }
     }
 
     /// True when `tx` can never apply on top of this state or any later one: its nonce is used

@@ -29,6 +29,7 @@ use std::sync::Arc;
 use ed25519_dalek::VerifyingKey;
 use navchain_core::{Hash, RobotId};
 
+use crate::assist::{AssistAsk, AssistOffer};
 use crate::block::{Block, CertifiedBlock, Header, Txs};
 use crate::codec::Encode;
 use crate::crypto::{Keypair, Namespace, PublicKey, Signature, signed_message, verify_tagged};
@@ -590,6 +591,32 @@ impl Signed for SignedTx {
         if let TxBody::Evidence(evidence) = &self.tx.body {
             evidence.equivocation.signed_items(out)?;
         }
+        Ok(())
+    }
+}
+
+/// The asker, the helped robot.
+impl Signed for AssistAsk {
+    fn signed_items(&self, out: &mut Vec<SignedItem>) -> Result<()> {
+        out.push(SignedItem {
+            signer: self.helped,
+            namespace: Namespace::AssistAsk,
+            tagged: signed_message(Namespace::AssistAsk, &self.signed_bytes()),
+            signature: self.signature,
+        });
+        Ok(())
+    }
+}
+
+/// The offer's author, the helper, over the transaction bytes.
+impl Signed for AssistOffer {
+    fn signed_items(&self, out: &mut Vec<SignedItem>) -> Result<()> {
+        out.push(SignedItem {
+            signer: self.tx.author(),
+            namespace: Namespace::Tx,
+            tagged: tagged(Namespace::Tx, &self.tx),
+            signature: self.signature,
+        });
         Ok(())
     }
 }

@@ -160,7 +160,8 @@ pub fn restore_from_snapshot(
         let certified = verifier
             .verify(certified)
             .map_err(|source| NodeError::Ledger { height, source })?;
-        state.apply_certified(&certified)
+        state
+            .apply_certified(&certified)
             .map_err(|source| NodeError::Ledger { height, source })?;
     }
     if tip > 0 {
@@ -228,7 +229,6 @@ fn load_snapshot(store: &Store, team: &TeamGenesis, tip: u64) -> Result<Option<S
     }
     Ok(None)
 }
-
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
