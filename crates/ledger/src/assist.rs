@@ -1,5 +1,5 @@
 //! The Assist agreement: how two robots' nodes come to sign one `Assist` over the network
-//! (docs/NETWORK.md section 6, bytes in docs/FORMAT.md section 9).
+//! (docs/NETWORK.md section 6, bytes in docs/FORMAT.md section 10).
 //!
 //! An `Assist` needs two signatures: the helper's, as its author, and the helped robot's, so
 //! that no robot can inflate the alpha it is given. Each node signs only for its own robot:
