@@ -15,6 +15,9 @@
 //!   every common landmark of each hop.
 //! - [`Chain`]: robots `[r_s, r_1, ..., r_k]` and landmarks `[l_0, ..., l_k]`; `r_i` and
 //!   `r_{i+1}` both see `l_i`, and `r_k` sees `l_k`, the goal. [`Chain::validate`] checks that.
+//! - [`ledger`]: the planners' inputs read from the ledger's finalized state ([`LedgerView`]),
+//!   and [`LedgerRoutes`], the route queries a robot's node answers (with the reason when there
+//!   is no route).
 //!
 //! # Example
 //! ```
@@ -40,11 +43,13 @@
 pub mod chain;
 pub mod error;
 pub mod graph;
+pub mod ledger;
 pub mod planner;
 pub mod reliability;
 
 pub use chain::Chain;
 pub use error::{PlanError, Result};
 pub use graph::{LandmarkGraph, SharedLandmark};
+pub use ledger::{LedgerRoutes, LedgerView, NoRoute, Route};
 pub use planner::{LedgerOrder, PlanInputs, Planner, PlannerKind, RscParams};
 pub use reliability::{ALPHA_FLOOR, Reliability};

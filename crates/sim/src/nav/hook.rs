@@ -22,13 +22,12 @@ use std::time::Instant;
 
 use navchain_core::{LandmarkId, RobotId};
 use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, NavOutcome, NavResult};
-use navchain_plan::{Chain, Planner, PlannerKind, RscParams};
+use navchain_plan::{Chain, LedgerView, Planner, PlannerKind, RscParams};
 use rand::Rng;
 
 use crate::error::SimError;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::nav::exec::{ExecConfig, ExecResult, execute, truly_sees};
-use crate::nav::ledger_view::LedgerView;
 use crate::rng::{Purpose, stream};
 use crate::scenario::Behaviour;
 use navchain_core::Recognition;
@@ -232,7 +231,7 @@ impl LoopHook for NavHook {
             loop_index,
             reason: format!("navigation: {e}"),
         };
-        let view = LedgerView::from_state(ctx.state()).map_err(bad)?;
+        let view = LedgerView::from_state(ctx.state());
         let (graph, inputs) = view.planning(self.config.rsc).map_err(bad)?;
         let slot = ctx.loop_index as usize;
         if self.truth_by_loop.len() <= slot {

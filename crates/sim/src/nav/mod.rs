@@ -4,16 +4,12 @@
 //!
 //! - [`exec`]: executing a route against the ground truth (absent and blocked landmarks,
 //!   robust fallbacks, homing radius), pure and testable alone;
-//! - [`ledger_view`]: the planners' inputs from the ledger state (latest observations, stakes,
-//!   alpha, ledger order);
 //! - [`hook`]: the navigation tasks of a run, as a `LoopHook`;
 //! - [`experiment`]: the liars sweep behind `navchain experiment liars`.
 
 pub mod exec;
 pub mod experiment;
 pub mod hook;
-pub mod ledger_view;
 
 pub use exec::{ExecConfig, ExecResult, Execution, HOMING_RADIUS, execute};
 pub use hook::{NavConfig, NavHook, TaskRecord};
-pub use ledger_view::LedgerView;

@@ -1,0 +1,293 @@
+//! Planning on the ledger's finalized state: what a robot's node answers a plan query with
+//! (docs/ROBOT_API.md), and what the simulator's navigators plan on.
+//!
+//! A robot plans from the chain, not from what the others see right now, so a liar's claims
+//! reach the planner exactly as the ledger holds them, and so does the stake those claims have
+//! cost it. [`LedgerView`] reads the planners' inputs from a `State` through the ledger's one
+//! conversion to the scoring inputs; [`LedgerRoutes`] builds the graph once per state and
+//! answers route queries on it, saying why when there is no route.
+
+use navchain_core::{Alpha, LandmarkId, Recognitions, RobotId};
+use navchain_ledger::state::State;
+
+use crate::chain::Chain;
+use crate::error::{PlanError, Result};
+use crate::graph::LandmarkGraph;
+use crate::planner::{LedgerOrder, PlanInputs, Planner, PlannerKind, RscParams};
+use crate::reliability::Reliability;
+
+/// The ledger's planning inputs, converted to core and plan types.
+#[derive(Clone, Debug)]
+pub struct LedgerView {
+    pub recognitions: Recognitions,
+    /// Stake units per robot (at least the ledger's `scoring::STAKE_FLOOR`).
+    pub stakes: Vec<f64>,
+    pub alpha: Alpha,
+    /// Robots by the height (then tick, then id) of their latest finalized observation;
+    /// robots without one come last.
+    pub order: Vec<RobotId>,
+}
+
+impl LedgerView {
+    /// Reads the state after the last finalized block, through the ledger's one conversion to
+    /// the scoring inputs (`State::scoring_inputs_all`), which the leader draw reads too.
+    pub fn from_state(state: &State) -> LedgerView {
+        let inputs = state.scoring_inputs_all();
+        LedgerView {
+            stakes: inputs.stakes_units(),
+            recognitions: inputs.recognitions,
+            alpha: inputs.alpha,
+            order: state.observation_order(),
+        }
+    }
+
+    /// The graph and the planner inputs (pos costs from stake and alpha, the ledger order).
+    pub fn planning(&self, rsc: RscParams) -> Result<(LandmarkGraph, PlanInputs)> {
+        let graph = LandmarkGraph::from_recognitions(&self.recognitions)?;
+        let reliability = Reliability::new(&graph, &self.stakes, &self.alpha)?;
+        let order = LedgerOrder::from_order(&self.order, graph.robots())?;
+        Ok((
+            graph,
+            PlanInputs {
+                reliability,
+                order,
+                rsc,
+            },
+        ))
+    }
+}
+
+/// A route found on the ledger.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Route {
+    pub chain: Chain,
+    /// The route's reliability in (0, 1]: the product over its hops that `pos` maximizes
+    /// ([`Reliability::chain_reliability`]), whichever planner found it, so routes of different
+    /// planners compare.
+    pub reliability: f64,
+    /// The tick of each route robot's finalized observation that the route rests on, in route
+    /// order (the claims the navigator will home along, and how old they are).
+    pub observed_ticks: Vec<u64>,
+}
+
+/// Why there is no route.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoRoute {
+    /// The navigator has no finalized observation: it is not in the graph yet.
+    NoObservation,
+    /// No robot's finalized observation lists the goal.
+    GoalUnseen,
+    /// Robots see the goal, but none is reachable from the navigator through shared
+    /// landmarks (or the randomized planner found no chain).
+    Unreachable,
+}
+
+impl NoRoute {
+    /// The name used in the robot API.
+    pub fn name(self) -> &'static str {
+        match self {
+            NoRoute::NoObservation => "no_observation",
+            NoRoute::GoalUnseen => "goal_unseen",
+            NoRoute::Unreachable => "unreachable",
+        }
+    }
+
+    /// One sentence for people.
+    pub fn explain(self) -> &'static str {
+        match self {
+            NoRoute::NoObservation => {
+                "this robot has no finalized observation yet, so no teammate can be reached"
+            }
+            NoRoute::GoalUnseen => "no robot's finalized observation lists the goal landmark",
+            NoRoute::Unreachable => {
+                "robots see the goal, but no chain of shared landmarks leads to them"
+            }
+        }
+    }
+}
+
+/// The graph of one finalized state and a planner over it.
+#[derive(Debug)]
+pub struct LedgerRoutes {
+    height: u64,
+    graph: LandmarkGraph,
+    inputs: PlanInputs,
+    planner: Planner,
+    observed_ticks: Vec<Option<u64>>,
+}
+
+impl LedgerRoutes {
+    /// Builds the graph of `state` (the cost is one pass over every observation on it; build
+    /// once per finalized height and reuse).
+    pub fn new(state: &State, rsc: RscParams) -> Result<LedgerRoutes> {
+        let view = LedgerView::from_state(state);
+        let (graph, inputs) = view.planning(rsc)?;
+        let planner = Planner::new(graph.robots());
+        let observed_ticks = (0..state.robot_count())
+            .map(|r| state.observation(RobotId(r)).map(|o| o.tick))
+            .collect();
+        Ok(LedgerRoutes {
+            height: state.height(),
+            graph,
+            inputs,
+            planner,
+            observed_ticks,
+        })
+    }
+
+    /// The finalized height planned on.
+    pub fn height(&self) -> u64 {
+        self.height
+    }
+
+    pub fn graph(&self) -> &LandmarkGraph {
+        &self.graph
+    }
+
+    pub fn inputs(&self) -> &PlanInputs {
+        &self.inputs
+    }
+
+    /// A route from `start` to `goal` with planner `kind`, or why there is none. A start or
+    /// goal outside the team is an error (a bad request, not a missing route).
+    pub fn route(
+        &mut self,
+        start: RobotId,
+        goal: LandmarkId,
+        kind: PlannerKind,
+        robust: bool,
+    ) -> Result<std::result::Result<Route, NoRoute>> {
+        if start.index() >= self.graph.robots() {
+            return Err(PlanError::RobotOutOfRange {
+                robot: start.0,
+                robots: self.graph.robots(),
+            });
+        }
+        if goal.index() >= self.graph.landmarks() {
+            return Err(PlanError::LandmarkOutOfRange {
+                landmark: goal.0,
+                landmarks: self.graph.landmarks(),
+            });
+        }
+        let chain = self
+            .planner
+            .plan(&self.graph, &self.inputs, kind, robust, start, goal)?;
+        let Some(chain) = chain else {
+            let reason = if self.graph.seen_by(goal.index()).0.is_empty() {
+                NoRoute::GoalUnseen
+            } else if self
+                .observed_ticks
+                .get(start.index())
+                .copied()
+                .flatten()
+                .is_none()
+            {
+                NoRoute::NoObservation
+            } else {
+                NoRoute::Unreachable
+            };
+            return Ok(Err(reason));
+        };
+        let reliability = self.inputs.reliability.chain_reliability(&self.graph, &chain);
+        let observed_ticks = chain
+            .robots
+            .iter()
+            .map(|r| {
+                self.observed_ticks
+                    .get(r.index())
+                    .copied()
+                    .flatten()
+                    .unwrap_or(0)
+            })
+            .collect();
+        Ok(Ok(Route {
+            chain,
+            reliability,
+            observed_ticks,
+        }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use navchain_core::{Quality, Recognition, Stake};
+    use navchain_ledger::config::LedgerConfig;
+    use navchain_ledger::crypto::Keypair;
+    use navchain_ledger::genesis::{Genesis, GenesisRobot};
+    use navchain_ledger::tx::{Observe, Transaction, TxBody};
+
+    /// Four robots; robots 0..3 observe `rows[i]` in one finalized block.
+    fn state(rows: &[&[u32]]) -> State {
+        let keys: Vec<Keypair> = (0..4u8).map(|i| Keypair::from_seed([i + 3; 32])).collect();
+        let genesis = Genesis {
+            robots: keys
+                .iter()
+                .map(|k| GenesisRobot {
+                    key: k.public(),
+                    stake: Stake::from_units(10),
+                })
+                .collect(),
+            landmark_count: 10,
+            distinctiveness_bps: Vec::new(),
+        };
+        let mut state = State::genesis(&genesis, &LedgerConfig::default()).unwrap();
+        let txs = rows
+            .iter()
+            .enumerate()
+            .map(|(i, row)| {
+                let tx = Transaction {
+                    nonce: 0,
+                    body: TxBody::Observe(Observe {
+                        robot: RobotId(i as u32),
+                        tick: 7 + i as u64,
+                        recognitions: row
+                            .iter()
+                            .map(|&l| Recognition::new(LandmarkId(l), Quality(9000)))
+                            .collect(),
+                    }),
+                }
+                .sign(&keys[i], None);
+                state.keys().verify(tx).unwrap()
+            })
+            .collect();
+        let block = state.propose_block(0, RobotId(0), 1, txs);
+        state.apply_block(&block).unwrap();
+        state
+    }
+
+    #[test]
+    fn routes_and_the_reasons_for_none() {
+        // Proves a route along shared landmarks with its reliability and observation ticks, and
+        // each reason for no route: goal unseen, no observation, unreachable.
+        let mut routes =
+            LedgerRoutes::new(&state(&[&[0], &[0, 1], &[1, 2], &[5]]), RscParams::default())
+                .unwrap();
+        let route = routes
+            .route(RobotId(0), LandmarkId(2), PlannerKind::Pos, false)
+            .unwrap()
+            .unwrap();
+        assert_eq!(route.chain.robots, vec![RobotId(0), RobotId(1), RobotId(2)]);
+        assert_eq!(route.observed_ticks, vec![7, 8, 9]);
+        assert!(route.reliability > 0.0 && route.reliability <= 1.0);
+        let none = |routes: &mut LedgerRoutes, start, goal| {
+            routes
+                .route(RobotId(start), LandmarkId(goal), PlannerKind::Bfs, false)
+                .unwrap()
+                .unwrap_err()
+        };
+        assert_eq!(none(&mut routes, 0, 9), NoRoute::GoalUnseen);
+        assert_eq!(none(&mut routes, 0, 5), NoRoute::Unreachable);
+        let mut fresh = LedgerRoutes::new(&state(&[&[], &[0, 1], &[1, 2]]), RscParams::default())
+            .unwrap();
+        assert_eq!(none(&mut fresh, 3, 2), NoRoute::NoObservation);
+        assert!(matches!(
+            routes.route(RobotId(9), LandmarkId(0), PlannerKind::Bfs, false),
+            Err(PlanError::RobotOutOfRange { .. })
+        ));
+        assert!(matches!(
+            routes.route(RobotId(0), LandmarkId(10), PlannerKind::Bfs, false),
+            Err(PlanError::LandmarkOutOfRange { .. })
+        ));
+    }
+}
