@@ -25,7 +25,12 @@ from importlib import metadata
 
 import zenoh
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+ASSIST_COUNTERS = (
+    "asks_sent", "offers_received", "cosigned", "declined", "refused_by_peer", "unanswered",
+    "asks_received", "offers_made", "refused_not_seen", "refused_no_observation",
+    "refused_rate_limited", "refused_busy", "refused_invalid", "offers_filled",
+)
 KEY_CHUNK = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 PUBLIC_KEY_HEX = re.compile(r"^[0-9a-f]{64}$")
 TELEMETRY_BYTES_MAX = 64 * 1024
@@ -65,6 +70,9 @@ def check_document(key, payload, team):
         "stake": is_number,
         "navigability": is_number,
         "timestamp_ms": lambda v: is_int(v) and v >= 0,
+        "assist": lambda v: isinstance(v, dict)
+        and set(v) == set(ASSIST_COUNTERS)
+        and all(is_int(v[k]) and v[k] >= 0 for k in v),
     }
     for field, ok in expected.items():
         if field not in doc:

@@ -7,8 +7,11 @@
 //! `NAVCHAIN_REQUIRE_PYTHON=1` (set by CI), which turns a missing venv into a failure.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
+mod python_support;
+
 use std::process::Command;
+
+use python_support::{python, repo_root, skip_or_fail};
 
 /// A short run (4 robots, 3 loops of 6 ticks, no plots) so the test stays fast in debug.
 const SCENARIO: &str = r#"
@@ -49,36 +52,6 @@ plots = false
 mcap = true
 "#;
 
-fn repo_root() -> PathBuf {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    root.canonicalize().unwrap_or(root)
-}
-
-/// The interpreter to use, or the path where it was looked for.
-fn python() -> Result<PathBuf, PathBuf> {
-    let candidate = std::env::var_os("NAVCHAIN_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo_root().join(".venv/bin/python"));
-    if candidate.exists() {
-        Ok(candidate)
-    } else {
-        Err(candidate)
-    }
-}
-
-/// Without an interpreter: print why and pass, or fail when CI requires Python.
-fn skip_or_fail(looked_at: &Path) {
-    let message = format!(
-        "no Python interpreter at {} (run scripts/python_env.sh, or set NAVCHAIN_PYTHON)",
-        looked_at.display()
-    );
-    assert!(
-        std::env::var("NAVCHAIN_REQUIRE_PYTHON").as_deref() != Ok("1"),
-        "NAVCHAIN_REQUIRE_PYTHON=1 but {message}"
-    );
-    println!("skipping python_mcap_reader_matches_report: {message}");
-}
-
 #[test]
 fn python_mcap_reader_matches_report() {
     // Proves that the Python mcap reader decodes every channel of run.mcap and finds the
@@ -86,7 +59,7 @@ fn python_mcap_reader_matches_report() {
     let python = match python() {
         Ok(python) => python,
         Err(looked_at) => {
-            skip_or_fail(&looked_at);
+            skip_or_fail("python_mcap_reader_matches_report", &looked_at);
             return;
         }
     };

@@ -61,6 +61,49 @@ pub fn admission(state: &State, tx: &Verified<SignedTx>) -> Result<()> {
     }
 }
 
+/// What code around an engine may read of it, whatever its verdicts: a host's view, and the
+/// view a test facility that rewrites an engine's effects (a Byzantine robot) works from.
+pub trait EngineView {
+    fn id(&self) -> RobotId;
+    fn keypair(&self) -> &Keypair;
+    /// The state of the last finalized block.
+    fn state(&self) -> &State;
+    /// The committee of the height being decided.
+    fn committee(&self) -> &Committee;
+}
+
+impl<V: Verdicts> EngineView for crate::engine::Engine<LedgerApp<V>> {
+    fn id(&self) -> RobotId {
+        crate::engine::Engine::id(self)
+    }
+
+    fn keypair(&self) -> &Keypair {
+        crate::engine::Engine::keypair(self)
+    }
+
+    fn state(&self) -> &State {
+        self.app().state()
+    }
+
+    fn committee(&self) -> &Committee {
+        crate::engine::Engine::committee(self)
+    }
+}
+
+/// Rewrites the effects of an engine before its host carries them out: how a testnet makes
+/// a robot Byzantine (an equivocating leader, a double voter) with the same code the
+/// simulated network's mocks use. A node that runs one is not honest.
+pub trait EffectRewrite: Send {
+    /// The behaviour's name (in logs and reports).
+    fn name(&self) -> &'static str;
+    /// The effects that actually go out, given what the honest engine asked for.
+    fn rewrite(
+        &mut self,
+        engine: &dyn EngineView,
+        effects: Vec<crate::Effect>,
+    ) -> Vec<crate::Effect>;
+}
+
 /// The ledger state of the last finalized block, the mempool, and the one block validated last
 /// (so that finalizing it does not execute it a second time).
 #[derive(Debug, Clone)]

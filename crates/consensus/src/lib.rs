@@ -31,5 +31,7 @@ pub use engine::{
     draw_leader, leader_weights_in_committee,
 };
 pub use error::{ConsensusError, Result};
-pub use ledger_app::{LedgerApp, NONCE_AHEAD_MAX, OwnVerdicts, Verdicts, admission};
+pub use ledger_app::{
+    EffectRewrite, EngineView, LedgerApp, NONCE_AHEAD_MAX, OwnVerdicts, Verdicts, admission,
+};
 pub use messages::{Message, NetMessage, VerifiedMessage, VerifiedProposal};

@@ -100,6 +100,7 @@ fn telemetry(team: &str, index: usize, tick: u64) -> Telemetry {
         stake: 100.0,
         navigability: 0.1 * index as f64,
         timestamp_ms: now_ms(),
+        assist: Default::default(),
     }
 }
 

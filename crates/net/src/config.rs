@@ -21,6 +21,12 @@ pub const CONSENSUS_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
 pub const TX_BYTES_MAX: usize = (64 << 10) + ENVELOPE_SLACK_BYTES;
 /// Largest telemetry JSON document accepted, in bytes.
 pub const TELEMETRY_BYTES_MAX: usize = 64 * 1024;
+/// Largest Assist ask or answer taken, in bytes (the largest ask is 4,213 bytes and the largest
+/// offer 4,223: docs/FORMAT.md section 10).
+pub const ASSIST_BYTES_MAX: usize = 8 * 1024;
+/// Asks waiting for the node before new ones are dropped (each is one signature check and a
+/// look at the robot's recognitions; a teammate may ask about a handful per observation).
+pub const ASSIST_QUEUE_CAPACITY: usize = 256;
 /// Capacity of each inbound queue (consensus, tx, telemetry, liveliness), in messages. A full
 /// queue drops the newest message and counts it: Zenoh's receive thread must never block on us.
 pub const INBOUND_QUEUE_CAPACITY: usize = 16 * 1024;

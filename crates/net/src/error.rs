@@ -20,6 +20,14 @@ pub enum NetError {
         endpoint: String,
     },
 
+    /// A robot API endpoint that another host could reach, or that is not an endpoint.
+    #[error("{field} = {endpoint:?}: {why}")]
+    LocalEndpoint {
+        field: &'static str,
+        endpoint: String,
+        why: String,
+    },
+
     /// Zenoh refused a configuration value we built.
     #[error("zenoh config key {key}: {reason}")]
     Config { key: &'static str, reason: String },

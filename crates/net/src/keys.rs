@@ -11,6 +11,10 @@
 //! | `navchain/<team>/tx/<from>`                 | put           | ledger envelope (FORMAT.md)   |
 //! | `navchain/<team>/alive/<robot>`             | liveliness    | none (token presence)         |
 //! | `navchain/<team>/telemetry/<robot>`         | put           | JSON ([`crate::Telemetry`])   |
+//! | `navchain/<team>/assist/<helper>/<asker>`   | query         | Assist ask / offer (FORMAT.md)|
+//!
+//! The robot API (docs/ROBOT_API.md) lives on a separate, local-only session, under
+//! `navchain/<team>/api/<robot>/<operation>`; see [`crate::api`].
 
 use crate::error::NetError;
 
@@ -28,6 +32,10 @@ pub const TX: &str = "tx";
 pub const ALIVE: &str = "alive";
 /// Chunk for JSON telemetry.
 pub const TELEMETRY: &str = "telemetry";
+/// Chunk for the Assist agreement's queries.
+pub const ASSIST: &str = "assist";
+/// Chunk for the robot API (on its local session only).
+pub const API: &str = "api";
 
 /// Longest team or robot chunk, in bytes; keeps keys short and bounded.
 pub const CHUNK_BYTES_MAX: usize = 64;
@@ -113,6 +121,21 @@ pub fn telemetry_any(team: &str) -> String {
     format!("{ROOT}/{team}/{TELEMETRY}/**")
 }
 
+/// `navchain/<team>/assist/<helper>/<asker>`: an ask from `asker` to `helper`.
+pub fn assist(team: &str, helper: &str, asker: &str) -> String {
+    format!("{ROOT}/{team}/{ASSIST}/{helper}/{asker}")
+}
+
+/// `navchain/<team>/assist/<helper>/*`: the asks robot `helper` answers.
+pub fn assist_any(team: &str, helper: &str) -> String {
+    format!("{ROOT}/{team}/{ASSIST}/{helper}/*")
+}
+
+/// `navchain/<team>/api/<robot>`: the prefix of one robot's API (local session only).
+pub fn api_prefix(team: &str, robot: &str) -> String {
+    format!("{ROOT}/{team}/{API}/{robot}")
+}
+
 /// The last chunk of a key: the sender of a put, or the robot of a token or queryable.
 ///
 /// Returns `None` when it is not a valid chunk, so a key that a wildcard subscription matched
@@ -157,6 +180,9 @@ mod tests {
         assert_eq!(alive("t", "r1"), "navchain/t/alive/r1");
         assert_eq!(telemetry("t", "r1"), "navchain/t/telemetry/r1");
         assert_eq!(telemetry_any("t"), "navchain/t/telemetry/**");
+        assert_eq!(assist("t", "r2", "r1"), "navchain/t/assist/r2/r1");
+        assert_eq!(assist_any("t", "r2"), "navchain/t/assist/r2/*");
+        assert_eq!(api_prefix("t", "r1"), "navchain/t/api/r1");
         assert_eq!(last_chunk("navchain/t/tx/r1"), Some("r1"));
         assert_eq!(last_chunk("navchain/t/tx/r*"), None);
     }

@@ -5,7 +5,7 @@
 //! crate a decoder; this crate owns the key expressions ([`keys`]), the bound on every inbound
 //! message and queue ([`Limits`]), the drop counters ([`NetStats`]) and the JSON telemetry
 //! ([`Telemetry`]). docs/NETWORK.md documents the keys and the telemetry schema for clients in
-//! any language.
+//! any language. [`api`] is the robot API's separate, local-only session (docs/ROBOT_API.md).
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), navchain_net::NetError> {
@@ -27,6 +27,7 @@
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+pub mod api;
 pub mod config;
 pub mod error;
 pub mod keys;
@@ -38,4 +39,7 @@ pub use config::{Limits, Mode, NetConfig};
 pub use error::NetError;
 pub use stats::{NetStats, Reject};
 pub use telemetry::{LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry};
-pub use transport::{AliveEvent, AliveWatch, Channel, Inbound, Received, Transport};
+pub use transport::{
+    AliveEvent, AliveWatch, AssistInbound, AssistQuery, Channel, Inbound, QueryReply, Received,
+    Transport,
+};

@@ -6,10 +6,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::api::json::AssistStats;
 use crate::stats::Reject;
 
 /// Version of the telemetry schema, in the `schema` field. Bumped on any incompatible change.
-pub const TELEMETRY_SCHEMA_VERSION: u32 = 1;
+pub const TELEMETRY_SCHEMA_VERSION: u32 = 2;
 
 /// A position in the world frame, in metres (the simulator's units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -37,7 +38,8 @@ pub struct Telemetry {
     pub robot: String,
     /// The robot's ed25519 public key, 64 lowercase hex characters.
     pub public_key: String,
-    /// Where the robot is, when it knows (`null` when it does not).
+    /// Where the robot is: the pose its software last reported with an observation through
+    /// the robot API (`null` before it reported one).
     pub position: Option<Position>,
     /// The landmarks it recognizes now.
     pub landmarks: Vec<LandmarkSeen>,
@@ -49,6 +51,8 @@ pub struct Telemetry {
     pub navigability: f64,
     /// Wall-clock time of the sample, milliseconds since the Unix epoch.
     pub timestamp_ms: u64,
+    /// The Assist agreement's counters (schema 2).
+    pub assist: AssistStats,
 }
 
 impl Telemetry {
@@ -100,6 +104,11 @@ mod tests {
             stake: 100.0,
             navigability: 0.25,
             timestamp_ms: 1_700_000_000_000,
+            assist: AssistStats {
+                asks_sent: 3,
+                cosigned: 2,
+                ..AssistStats::default()
+            },
         }
     }
 
@@ -127,6 +136,7 @@ mod tests {
             "stake",
             "navigability",
             "timestamp_ms",
+            "assist",
         ] {
             assert!(value.get(field).is_some(), "missing {field}");
         }

@@ -21,9 +21,13 @@ use zenoh::bytes::Encoding;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::{CongestionControl, Priority};
+use zenoh::query::{Query, Queryable};
 use zenoh::sample::{Locality, Sample, SampleKind};
 
-use crate::config::{ALIVE_QUERY_TIMEOUT_MS, Limits, NetConfig};
+use crate::api::ApiAnswer;
+use crate::config::{
+    ALIVE_QUERY_TIMEOUT_MS, ASSIST_BYTES_MAX, ASSIST_QUEUE_CAPACITY, Limits, NetConfig,
+};
 use crate::error::NetError;
 use crate::keys;
 use crate::stats::{Counters, NetStats, Reject, bump};
@@ -75,6 +79,46 @@ impl<M> Inbound<M> {
             .await
             .ok()
             .flatten()
+    }
+}
+
+/// An ask of the Assist agreement from a teammate (docs/NETWORK.md section 6), decoded by the
+/// caller's decoder, with the means to answer it.
+pub struct AssistQuery<M> {
+    /// The asker's key chunk (informational: the ask's signature says who asked).
+    pub from: String,
+    pub message: M,
+    pub reply: QueryReply,
+}
+
+/// The answer to one query from a teammate. Dropped unanswered, the asker times out.
+pub struct QueryReply {
+    query: Query,
+}
+
+impl QueryReply {
+    /// Answers with `bytes`.
+    pub async fn ok(self, bytes: Vec<u8>) {
+        let key = self.query.key_expr().clone();
+        let _ = self.query.reply(key, bytes).await;
+    }
+
+    /// Answers with an error reply of `bytes`.
+    pub async fn err(self, bytes: Vec<u8>) {
+        let _ = self.query.reply_err(bytes).await;
+    }
+}
+
+/// The asks this robot answers, decoded. Dropping it undeclares the queryable.
+pub struct AssistInbound<M> {
+    receiver: mpsc::Receiver<AssistQuery<M>>,
+    _queryable: Queryable<()>,
+}
+
+impl<M> AssistInbound<M> {
+    /// The next ask; `None` once the transport is closed.
+    pub async fn recv(&mut self) -> Option<AssistQuery<M>> {
+        self.receiver.recv().await
     }
 }
 
@@ -451,6 +495,100 @@ impl Transport {
             receiver,
             _subscribers: subscribers,
         })
+    }
+
+    /// Answers the Assist agreement's asks to this robot (`navchain/<team>/assist/<me>/*`):
+    /// each ask is bounded ([`ASSIST_BYTES_MAX`]), its sender chunk checked, decoded (and
+    /// its signature checked) by `decode` on Zenoh's thread, and queued (at most
+    /// [`ASSIST_QUEUE_CAPACITY`]; a full queue drops the ask, counted, and the asker times
+    /// out).
+    pub async fn serve_assist<M, D>(&self, decode: D) -> Result<AssistInbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
+        let key = keys::assist_any(&self.team, &self.robot);
+        let (sender, receiver) = mpsc::channel(ASSIST_QUEUE_CAPACITY);
+        let counters = Arc::clone(&self.counters);
+        let queryable = self
+            .session
+            .declare_queryable(&key)
+            .allowed_origin(Locality::Remote)
+            .callback(move |query: Query| {
+                let size = query.payload().map_or(0, |p| p.len());
+                if size > ASSIST_BYTES_MAX {
+                    bump(&counters.dropped_oversize);
+                    return;
+                }
+                let Some(from) = keys::last_chunk(query.key_expr().as_str()).map(str::to_string)
+                else {
+                    bump(&counters.dropped_bad_key);
+                    return;
+                };
+                let bytes = query
+                    .payload()
+                    .map(|p| p.to_bytes().to_vec())
+                    .unwrap_or_default();
+                let decoded = catch_unwind(AssertUnwindSafe(|| decode(&bytes)))
+                    .unwrap_or(Err(Reject::Malformed));
+                match decoded {
+                    Ok(message) => {
+                        let ask = AssistQuery {
+                            from,
+                            message,
+                            reply: QueryReply { query },
+                        };
+                        match sender.try_send(ask) {
+                            Ok(()) => bump(&counters.received),
+                            Err(_) => bump(&counters.dropped_queue_full),
+                        }
+                    }
+                    Err(reason) => counters.reject(reason),
+                }
+            })
+            .await
+            .map_err(|e| NetError::Declare {
+                what: "queryable",
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        Ok(AssistInbound {
+            receiver,
+            _queryable: queryable,
+        })
+    }
+
+    /// Sends an ask (`bytes`) to robot `helper` and waits up to `timeout` for its answer.
+    pub async fn ask_assist(
+        &self,
+        helper: &str,
+        bytes: Vec<u8>,
+        timeout: Duration,
+    ) -> Result<ApiAnswer, NetError> {
+        keys::check_chunk("robot", helper)?;
+        self.check_outbound("assist ask", &bytes, ASSIST_BYTES_MAX)?;
+        let key = keys::assist(&self.team, helper, &self.robot);
+        let replies = self
+            .session
+            .get(&key)
+            .payload(bytes)
+            .timeout(timeout)
+            .await
+            .map_err(|e| NetError::Query {
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        bump(&self.counters.published);
+        match replies.recv_async().await {
+            Ok(reply) => Ok(match reply.result() {
+                Ok(sample) => ApiAnswer::Ok(sample.payload().to_bytes().to_vec()),
+                Err(error) => ApiAnswer::Err(error.payload().to_bytes().to_vec()),
+            }),
+            Err(_) => Err(NetError::Query {
+                key,
+                reason: format!("no answer within {} ms", timeout.as_millis()),
+            }),
+        }
     }
 
     /// Declares this robot's liveliness token `navchain/<team>/alive/<robot>` (idempotent).

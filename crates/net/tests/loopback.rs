@@ -191,6 +191,7 @@ fn telemetry_of(robot: &str) -> Telemetry {
         stake: 10.0,
         navigability: 0.5,
         timestamp_ms: 1,
+        assist: Default::default(),
     }
 }
 

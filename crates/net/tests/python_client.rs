@@ -54,6 +54,7 @@ fn telemetry_of(robot: &str, tick: u64) -> Telemetry {
         stake: 50.0,
         navigability: 0.125,
         timestamp_ms: 1_765_612_800_000 + tick,
+        assist: Default::default(),
     }
 }
 

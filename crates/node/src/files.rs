@@ -238,6 +238,72 @@ impl Default for TimingSection {
     }
 }
 
+/// The `[robot_api]` table: where the robot's own software reaches its node
+/// (docs/ROBOT_API.md). Without it the node runs the ledger only, with no robot attached.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotApiSection {
+    /// `unixsock-stream/<path>` (a relative path is relative to the config file) or
+    /// `tcp/127.0.0.1:<port>`: never an address another host can reach.
+    pub listen: String,
+}
+
+/// The `[assist]` table: the Assist agreement with teammates (docs/NETWORK.md section 6).
+/// Times are logical ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AssistSection {
+    /// Ask a teammate for an Assist when both claim at least this many common landmarks.
+    pub common_min: u32,
+    /// Observations older than this (or this far apart) are not used for an Assist.
+    pub fresh_ticks: u64,
+    /// How long an offer waits for its co-signature before the nonce is filled.
+    pub offer_wait_ticks: u64,
+    /// How long an ask waits for an answer.
+    pub ask_wait_ticks: u64,
+    /// Asks one teammate may make in a burst, and the ticks that earn one more.
+    pub ask_burst: u32,
+    pub ask_refill_ticks: u64,
+    /// Own transactions not final after this many ticks are sent again.
+    pub resubmit_ticks: u64,
+}
+
+impl Default for AssistSection {
+    fn default() -> Self {
+        let agent = navchain_consensus::robot::AgentConfig::default();
+        AssistSection {
+            common_min: agent.assist_common_min,
+            fresh_ticks: agent.assist_fresh_ticks,
+            offer_wait_ticks: agent.offer_wait_ticks,
+            ask_wait_ticks: agent.ask_wait_ticks,
+            ask_burst: agent.ask_burst,
+            ask_refill_ticks: agent.ask_refill_ticks,
+            resubmit_ticks: agent.resubmit_ticks,
+        }
+    }
+}
+
+impl AssistSection {
+    /// The robot agent's config.
+    pub fn agent_config(&self) -> navchain_consensus::robot::AgentConfig {
+        navchain_consensus::robot::AgentConfig {
+            assist_common_min: self.common_min,
+            assist_fresh_ticks: self.fresh_ticks,
+            offer_wait_ticks: self.offer_wait_ticks,
+            ask_wait_ticks: self.ask_wait_ticks,
+            ask_burst: self.ask_burst,
+            ask_refill_ticks: self.ask_refill_ticks,
+            resubmit_ticks: self.resubmit_ticks,
+            ..navchain_consensus::robot::AgentConfig::default()
+        }
+    }
+}
+
+/// Longest Unix socket path the kernel takes (`sun_path` is 108 bytes with its NUL).
+pub const UNIX_SOCKET_PATH_BYTES_MAX: usize = 107;
+/// Bounds on the `[assist]` tick values (0 would refuse or fill at once; a day is a typo).
+pub const ASSIST_TICKS_RANGE: std::ops::RangeInclusive<u64> = 1..=1_000_000;
+
 /// Bounds on the config's timing values (a tick of 0 would spin; an hour-long tick is a typo).
 pub const TICK_MS_RANGE: std::ops::RangeInclusive<u64> = 1..=60_000;
 /// Bounds on the telemetry period.
@@ -256,6 +322,11 @@ pub struct NodeConfig {
     pub net: NetSection,
     #[serde(default)]
     pub timing: TimingSection,
+    /// The robot API; absent: no robot attached.
+    #[serde(default)]
+    pub robot_api: Option<RobotApiSection>,
+    #[serde(default)]
+    pub assist: AssistSection,
 }
 
 /// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`"
@@ -302,6 +373,12 @@ impl NodeConfig {
                 *p = base.join(&*p);
             }
         }
+        if let Some(api) = &mut config.robot_api
+            && let Some(socket) = api.listen.strip_prefix("unixsock-stream/")
+            && !socket.starts_with('/')
+        {
+            api.listen = format!("unixsock-stream/{}", base.join(socket).display());
+        }
         config.check(path, text)?;
         Ok(config)
     }
@@ -337,6 +414,38 @@ impl NodeConfig {
                 "timing.telemetry_ms",
                 format!("{} is outside {PERIOD_MS_RANGE:?}", t.telemetry_ms),
             ));
+        }
+        if let Some(api) = &self.robot_api {
+            navchain_net::api::check_local_endpoint("robot_api.listen", &api.listen)
+                .map_err(|e| bad("robot_api.listen", e.to_string()))?;
+            if let Some(socket) = api.listen.strip_prefix("unixsock-stream/")
+                && socket.len() > UNIX_SOCKET_PATH_BYTES_MAX
+            {
+                return Err(bad(
+                    "robot_api.listen",
+                    format!(
+                        "the socket path is {} bytes, longer than a Unix socket may be ({UNIX_SOCKET_PATH_BYTES_MAX}); use a shorter directory",
+                        socket.len()
+                    ),
+                ));
+            }
+        }
+        let a = &self.assist;
+        for (key, value) in [
+            ("assist.fresh_ticks", a.fresh_ticks),
+            ("assist.offer_wait_ticks", a.offer_wait_ticks),
+            ("assist.ask_wait_ticks", a.ask_wait_ticks),
+            ("assist.ask_refill_ticks", a.ask_refill_ticks),
+            ("assist.resubmit_ticks", a.resubmit_ticks),
+            ("assist.common_min", u64::from(a.common_min)),
+            ("assist.ask_burst", u64::from(a.ask_burst)),
+        ] {
+            if !ASSIST_TICKS_RANGE.contains(&value) {
+                return Err(bad(
+                    key,
+                    format!("{value} is outside {ASSIST_TICKS_RANGE:?}"),
+                ));
+            }
         }
         // The transport checks endpoints and limits; report its verdict against this file.
         let probe = self.net_config("team", "r0");

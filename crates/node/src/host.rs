@@ -33,25 +33,32 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use navchain_consensus::messages::{SYNC_BLOCKS_MAX, SyncResponse};
+use navchain_consensus::robot::RobotAgent;
 use navchain_consensus::{
-    ConsensusConfig, ConsensusError, Effect, Engine, Input, LedgerApp, Message, NetMessage,
-    SignedRecord, Timer, VerifiedMessage, VerifiedRecord,
+    ConsensusConfig, ConsensusError, Effect, EffectRewrite, Engine, Input, LedgerApp, Message,
+    NetMessage, SignedRecord, Timer, VerifiedMessage, VerifiedRecord,
 };
 use navchain_core::{Hash, RobotId};
+use navchain_ledger::assist::{AssistAsk, AssistOffer, AssistRefusal};
 use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::codec::{Encode, from_bytes};
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::error::LedgerError;
 use navchain_ledger::mempool::Pooled;
 use navchain_ledger::state::State;
+use navchain_ledger::tx::{SignedTx, TxBody};
 use navchain_ledger::verify::{SIG_CACHE_CAPACITY, Verified, Verifier};
-use navchain_net::{LandmarkSeen, Reject, Telemetry, Transport};
+use navchain_net::api::{ApiAnswer, ApiRequest, ApiServer};
+use navchain_net::config::ASSIST_BYTES_MAX;
+use navchain_net::{AssistQuery, LandmarkSeen, NetError, Position, Reject, Telemetry, Transport};
 use navchain_store::Store;
+use tokio::sync::mpsc;
 
 use crate::chain;
 use crate::error::NodeError;
 use crate::files::{NodeConfig, TeamGenesis, read_key_file};
 use crate::log::{finalized_line, log_line, stats_line, unix_ms};
+use crate::robot::{Reply, RobotSide};
 
 /// Most transactions taken from the inbound queue before the loop looks at its other inputs.
 pub const TX_DRAIN_MAX: usize = 1_024;
@@ -64,8 +71,12 @@ pub const TIMERS_MAX: usize = 4_096;
 /// changes. Debug builds check about ten times slower.
 pub const BLOCK_WORK_MS_PER_1000_TXS: u64 = if cfg!(debug_assertions) { 600 } else { 60 };
 
+/// Answers to this node's Assist asks waiting for the main loop.
+const ASK_RESULTS_CAPACITY: usize = 256;
+
 /// Reads the config, key, genesis and store, and runs the node until Ctrl-C or SIGTERM.
-pub fn run(config_path: &Path) -> Result<(), NodeError> {
+/// `rewrite` makes the robot Byzantine (a testnet facility; see `EffectRewrite`).
+pub fn run(config_path: &Path, rewrite: Option<Box<dyn EffectRewrite>>) -> Result<(), NodeError> {
     let config = NodeConfig::read(config_path)?;
     let keypair = read_key_file(&config.key_file)?;
     let team = TeamGenesis::read(&config.genesis_file)?;
@@ -86,7 +97,9 @@ pub fn run(config_path: &Path) -> Result<(), NodeError> {
         .enable_all()
         .build()
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
-    runtime.block_on(serve(config, team, keypair, me, store, state, snapshot))
+    runtime.block_on(serve(
+        config, team, keypair, me, store, state, snapshot, rewrite,
+    ))
 }
 
 /// Decodes a consensus message and checks every signature it carries (the node's boundary):
@@ -111,6 +124,20 @@ fn decode_tx(bytes: &[u8], team: &Hash) -> Result<Message, Reject> {
         message @ Message::Tx(_) => Ok(message),
         _ => Err(Reject::Malformed),
     }
+}
+
+/// Decodes an Assist ask from a teammate and checks its signature (the node's boundary).
+fn decode_ask(
+    bytes: &[u8],
+    team: &Hash,
+    verifier: &Mutex<Verifier>,
+) -> Result<Verified<AssistAsk>, Reject> {
+    let ask = from_bytes::<AssistAsk>(bytes).map_err(|_| Reject::Malformed)?;
+    if ask.team != *team {
+        return Err(Reject::WrongTeam);
+    }
+    let mut verifier = verifier.lock().map_err(|_| Reject::Malformed)?;
+    verifier.verify(ask).map_err(|_| Reject::BadSignature)
 }
 
 fn reject_of(error: ConsensusError) -> Reject {
@@ -191,8 +218,21 @@ struct Host {
     verifier: Arc<Mutex<Verifier>>,
     timers: Timers,
     finalized_count: u64,
+    robot: RobotSide,
+    api: Option<ApiServer>,
+    rewrite: Option<Box<dyn EffectRewrite>>,
+    ask_results: mpsc::Sender<(RobotId, Result<ApiAnswer, NetError>)>,
 }
 
+/// The next request of the robot API, or never when the node has none.
+async fn next_request(inbound: &mut Option<mpsc::Receiver<ApiRequest>>) -> Option<ApiRequest> {
+    match inbound {
+        Some(inbound) => inbound.recv().await,
+        None => std::future::pending().await,
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 async fn serve(
     config: NodeConfig,
     team: TeamGenesis,
@@ -201,6 +241,7 @@ async fn serve(
     store: Store,
     state: State,
     snapshot: Option<u64>,
+    rewrite: Option<Box<dyn EffectRewrite>>,
 ) -> Result<(), NodeError> {
     let team_hash = team.hash();
     let robot = TeamGenesis::robot_name(me);
@@ -217,6 +258,18 @@ async fn serve(
     let mut tx_in = transport
         .subscribe_tx(move |bytes: &[u8]| decode_tx(bytes, &team_hash))
         .await?;
+    let ask_verifier = Arc::clone(&verifier);
+    let mut asks_in = transport
+        .serve_assist(move |bytes: &[u8]| decode_ask(bytes, &team_hash, &ask_verifier))
+        .await?;
+    let (ask_results, mut ask_results_in) = mpsc::channel(ASK_RESULTS_CAPACITY);
+    let (api, mut api_in) = match &config.robot_api {
+        Some(section) => {
+            let (api, inbound) = ApiServer::open(&section.listen, &team.team, &robot).await?;
+            (Some(api), Some(inbound))
+        }
+        None => (None, None),
+    };
     let tip = store.tip().height;
     let restored = restart_record(store.consensus()?, &verifier).map_err(|reason| {
         NodeError::Store(navchain_store::StoreError::Corrupt {
@@ -234,6 +287,14 @@ async fn serve(
         ..ConsensusConfig::default()
     }
     .with_cadence(&team.ledger);
+    let agent = RobotAgent::new(
+        me,
+        keypair.clone(),
+        team_hash,
+        config.assist.agent_config(),
+        &state,
+    );
+    let robot_side = RobotSide::new(agent, team.team.clone(), &state);
     let engine = Engine::new(LedgerApp::new(state), keypair, me, consensus_config);
     let mut host = Host {
         team,
@@ -246,16 +307,25 @@ async fn serve(
         verifier,
         timers: Timers::default(),
         finalized_count: 0,
+        robot: robot_side,
+        api,
+        rewrite,
+        ask_results,
     };
     log_line(&format!(
-        "started robot={robot} height={tip} store={} restored={} snapshot={}",
+        "started robot={robot} height={tip} store={} restored={} snapshot={} api={}{}",
         config.store_path.display(),
         restored
             .as_ref()
             .map_or("none".to_string(), |r| format!("{}/{}", r.height, r.round)),
-        snapshot.map_or("none".to_string(), |h| h.to_string())
+        snapshot.map_or("none".to_string(), |h| h.to_string()),
+        host.api.as_ref().map_or("none", |api| api.endpoint()),
+        host.rewrite
+            .as_ref()
+            .map_or(String::new(), |r| format!(" byzantine={}", r.name()))
     ));
     let effects = host.engine.start(unix_ms() / tick_ms, restored);
+    let effects = host.rewritten(effects);
     host.apply(effects).await?;
 
     let mut tick = tokio::time::interval(Duration::from_millis(tick_ms));
@@ -289,8 +359,17 @@ async fn serve(
                 }
                 host.input_txs(batch).await
             }
+            Some(request) = next_request(&mut api_in) => host.api_request(request).await,
+            Some(ask) = asks_in.recv() => host.assist_ask(ask).await,
+            Some((helper, answer)) = ask_results_in.recv() => host.assist_answer(helper, answer).await,
             () = timer_sleep => host.fire_timers().await,
-            _ = tick.tick() => host.input(Input::Tick(unix_ms() / tick_ms)).await,
+            _ = tick.tick() => {
+                let now = unix_ms() / tick_ms;
+                match host.input(Input::Tick(now)).await {
+                    Ok(()) => host.robot_due(now).await,
+                    error => error,
+                }
+            }
             _ = telemetry.tick() => {
                 log_line(&stats_line(&transport.stats()));
                 host.publish_telemetry().await
@@ -301,7 +380,11 @@ async fn serve(
         }
     };
     let height = host.engine.height().saturating_sub(1);
+    if let Some(api) = host.api.take() {
+        api.close().await;
+    }
     drop(host);
+    drop(asks_in);
     drop(consensus_in);
     drop(tx_in);
     if let Ok(transport) = Arc::try_unwrap(transport) {
@@ -341,7 +424,144 @@ async fn shutdown_signal() -> &'static str {
 impl Host {
     async fn input(&mut self, input: Input) -> Result<(), NodeError> {
         let effects = self.engine.handle(input);
+        let effects = self.rewritten(effects);
         self.apply(effects).await
+    }
+
+    /// The engine's effects as they go out: rewritten when this robot runs a Byzantine
+    /// behaviour (a testnet facility), else as they are.
+    fn rewritten(&mut self, effects: Vec<Effect>) -> Vec<Effect> {
+        match self.rewrite.as_mut() {
+            Some(rewrite) => rewrite.rewrite(&self.engine, effects),
+            None => effects,
+        }
+    }
+
+    fn now(&self) -> u64 {
+        unix_ms() / self.tick_ms.max(1)
+    }
+
+    /// Submits transactions this node signed for its robot (the engine broadcasts them).
+    async fn submit_own(&mut self, txs: Vec<Pooled>) -> Result<(), NodeError> {
+        for tx in txs {
+            self.input(Input::SubmitTx(tx)).await?;
+        }
+        Ok(())
+    }
+
+    /// One request of the robot API: the robot side decides, the host replies and submits.
+    async fn api_request(&mut self, request: ApiRequest) -> Result<(), NodeError> {
+        let now = self.now();
+        let store = &self.store;
+        let handled = self.robot.handle(
+            request.op,
+            &request.payload,
+            self.engine.app().state(),
+            now,
+            |height| {
+                chain::read_certified(store, height)
+                    .map(|block| block.map(|b| b.to_bytes()))
+                    .map_err(|e| e.to_string())
+            },
+        );
+        let observed = request.op == navchain_net::api::ApiOp::Observe;
+        match handled.reply {
+            Reply::Json(bytes) => request.reply.json(bytes).await,
+            Reply::Bytes(bytes) => request.reply.bytes(bytes).await,
+            Reply::Error(error) => request.reply.error(&error).await,
+        }
+        let submitted = !handled.submit.is_empty();
+        self.submit_own(handled.submit).await?;
+        if observed && submitted {
+            self.send_asks().await;
+        }
+        Ok(())
+    }
+
+    /// Sends the Assist asks the agent wants sent now; each answer comes back to the main loop.
+    async fn send_asks(&mut self) {
+        let now = self.now();
+        let asks = self.robot.agent_mut().asks(self.engine.app().state(), now);
+        let wait = Duration::from_millis(
+            self.robot
+                .agent()
+                .config()
+                .ask_wait_ticks
+                .saturating_mul(self.tick_ms),
+        );
+        for ask in asks {
+            let helper = ask.helper;
+            let transport = Arc::clone(&self.transport);
+            let results = self.ask_results.clone();
+            tokio::spawn(async move {
+                let answer = transport
+                    .ask_assist(&TeamGenesis::robot_name(helper), ask.to_bytes(), wait)
+                    .await;
+                let _ = results.send((helper, answer)).await;
+            });
+        }
+    }
+
+    /// A teammate's ask (its signature checked on the receive thread): an offer or a refusal.
+    async fn assist_ask(&mut self, ask: AssistQuery<Verified<AssistAsk>>) -> Result<(), NodeError> {
+        let now = self.now();
+        let answer = self
+            .robot
+            .agent_mut()
+            .on_ask(self.engine.app().state(), now, &ask.message);
+        match answer {
+            Ok(offer) => ask.reply.ok(offer.to_bytes()).await,
+            Err(refusal) => ask.reply.err(refusal.to_bytes()).await,
+        }
+        Ok(())
+    }
+
+    /// The answer to one of this node's asks: co-sign and submit an offer the robot agrees
+    /// with; note a refusal or a silence.
+    async fn assist_answer(
+        &mut self,
+        helper: RobotId,
+        answer: Result<ApiAnswer, NetError>,
+    ) -> Result<(), NodeError> {
+        let agent = self.robot.agent_mut();
+        match answer {
+            Ok(ApiAnswer::Ok(bytes)) if bytes.len() <= ASSIST_BYTES_MAX => {
+                let offer = from_bytes::<AssistOffer>(&bytes).ok().and_then(|offer| {
+                    let mut verifier = self.verifier.lock().ok()?;
+                    verifier.verify(offer).ok()
+                });
+                let Some(offer) = offer else {
+                    self.transport.record_reject(Reject::Malformed);
+                    agent.on_refused(helper, Some(AssistRefusal::Invalid));
+                    return Ok(());
+                };
+                let now = unix_ms() / self.tick_ms.max(1);
+                if let Ok(tx) = agent.on_offer(self.engine.app().state(), now, offer) {
+                    self.input(Input::SubmitTx(tx)).await?;
+                }
+            }
+            Ok(ApiAnswer::Err(bytes)) => {
+                let reason = from_bytes::<AssistRefusal>(&bytes).ok();
+                agent.on_refused(helper, reason.or(Some(AssistRefusal::Invalid)));
+            }
+            Ok(ApiAnswer::Ok(_)) | Err(_) => agent.on_refused(helper, None),
+        }
+        Ok(())
+    }
+
+    /// What the robot agent has due at `now`: fillers to submit, own transactions to send
+    /// again.
+    async fn robot_due(&mut self, now: u64) -> Result<(), NodeError> {
+        let due = self.robot.agent_mut().due(self.engine.app().state(), now);
+        self.submit_own(due.fill).await?;
+        for tx in due.resend {
+            if self.engine.app().mempool().contains(&tx.id) {
+                self.send(None, Message::Tx(SignedTx::clone(&tx.tx))).await;
+            } else {
+                self.input(Input::SubmitTx(tx)).await?;
+            }
+        }
+        Ok(())
     }
 
     /// A burst of transactions: one batch signature check, then each verified one to the engine.
@@ -351,6 +571,7 @@ impl Host {
     ) -> Result<(), NodeError> {
         let mut senders = Vec::with_capacity(batch.len());
         let mut txs = Vec::with_capacity(batch.len());
+        let mut claims = false;
         for received in batch {
             if let Message::Tx(tx) = received.message {
                 senders.push(TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX)));
@@ -364,11 +585,18 @@ impl Host {
         for (from, verdict) in senders.into_iter().zip(verdicts) {
             match verdict {
                 Ok(tx) => {
-                    let message = VerifiedMessage::Tx(Pooled::new(tx));
+                    let pooled = Pooled::new(tx);
+                    claims |= matches!(pooled.tx.tx.body, TxBody::Observe(_));
+                    self.robot.agent_mut().on_tx(&pooled);
+                    let message = VerifiedMessage::Tx(pooled);
                     self.input(Input::Message { from, message }).await?;
                 }
                 Err(_) => self.transport.record_reject(Reject::BadSignature),
             }
+        }
+        if claims {
+            // A teammate observed: it may now share landmarks with this robot.
+            self.send_asks().await;
         }
         Ok(())
     }
@@ -397,7 +625,7 @@ impl Host {
                 // Before the messages that follow it go out (the engine orders it so).
                 Effect::RecordSigned(record) => self.store.put_consensus(&record.to_bytes())?,
                 Effect::Persist(certified) => self.persist(&certified)?,
-                Effect::Finalized(certified) => self.finalized(&certified),
+                Effect::Finalized(certified) => self.finalized(&certified).await,
                 Effect::SendBlocks { to, from_height } => self.send_blocks(to, from_height).await?,
                 Effect::EvidenceFound(evidence) => log_line(&format!(
                     "evidence offender={} height={} round={}",
@@ -474,45 +702,65 @@ impl Host {
         Ok(())
     }
 
-    fn finalized(&mut self, certified: &Verified<CertifiedBlock>) {
+    async fn finalized(&mut self, certified: &Verified<CertifiedBlock>) {
         self.finalized_count += 1;
         let header = &certified.block.header;
+        let at_ms = unix_ms();
         log_line(&finalized_line(
             header.height,
             &certified.block.hash(),
             certified.block.txs.len(),
             header.round,
-            unix_ms(),
+            at_ms,
         ));
+        self.robot
+            .agent_mut()
+            .on_block(self.engine.app().state(), &certified.block);
+        if let Some(api) = &self.api {
+            let event = crate::robot::finalized_event(&certified.block, at_ms);
+            api.publish_finalized(event, certified.to_bytes()).await;
+        }
     }
 
     async fn publish_telemetry(&mut self) -> Result<(), NodeError> {
         let state = self.engine.app().state();
         let me = self.me;
-        let landmarks = state
-            .observation(me)
-            .map(|o| {
-                o.recognitions
-                    .iter()
-                    .map(|r| LandmarkSeen {
-                        id: u64::from(r.landmark.0),
-                        quality: r.q(),
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let navigability = state.navigability().get(me.index()).copied().unwrap_or(0.0);
+        let seen = |r: &navchain_core::Recognition| LandmarkSeen {
+            id: u64::from(r.landmark.0),
+            quality: r.q(),
+        };
+        // What the robot reported last, else what the chain holds for it.
+        let landmarks = if self.robot.seen().is_empty() {
+            state
+                .observation(me)
+                .map(|o| o.recognitions.iter().map(seen).collect())
+                .unwrap_or_default()
+        } else {
+            self.robot.seen().iter().map(seen).collect()
+        };
+        let position = self.robot.pose().map(|pose| Position {
+            x_m: pose.x_m,
+            y_m: pose.y_m,
+        });
+        let assist = self.robot.assist_stats();
+        let navigability = self
+            .robot
+            .navigability(state)
+            .get(me.index())
+            .copied()
+            .unwrap_or(0.0);
         let sample = Telemetry {
             schema: navchain_net::TELEMETRY_SCHEMA_VERSION,
             team: self.team.team.clone(),
             robot: TeamGenesis::robot_name(me),
             public_key: self.engine.keypair().public().to_hex(),
-            position: None,
+            position,
             landmarks,
             finalized_height: state.height(),
             stake: state.stake_of(me).to_f64(),
             navigability,
             timestamp_ms: unix_ms(),
+            assist,
         };
         // Telemetry is best effort: a lost sample is replaced by the next one.
         let _ = self.transport.publish_telemetry(&sample).await;

@@ -16,6 +16,7 @@ pub mod faults;
 pub mod files;
 pub mod host;
 pub mod log;
+pub mod robot;
 pub mod testnet;
 
 pub use error::NodeError;

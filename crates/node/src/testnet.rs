@@ -66,6 +66,8 @@ pub struct Setup {
     pub landmarks: u32,
     pub ledger: LedgerConfig,
     pub tick_ms: u64,
+    /// `[assist] common_min` of every node.
+    pub assist_common_min: u32,
 }
 
 /// The files `setup` wrote.
@@ -80,6 +82,8 @@ pub struct Layout {
     pub stores: Vec<PathBuf>,
     pub logs: Vec<PathBuf>,
     pub endpoints: Vec<String>,
+    /// Each node's robot API endpoint (a Unix socket beside its config).
+    pub api_endpoints: Vec<String>,
 }
 
 fn io_error(path: &Path, action: &'static str) -> impl Fn(std::io::Error) -> NodeError {
@@ -151,6 +155,7 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
     let mut configs = Vec::new();
     let mut stores = Vec::new();
     let mut logs = Vec::new();
+    let mut api_endpoints = Vec::new();
     for node in 0..setup.nodes {
         let connect: Vec<String> = endpoints
             .iter()
@@ -159,15 +164,17 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
             .map(|(_, e)| format!("{e:?}"))
             .collect();
         let text = format!(
-            "# navchain testnet node {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick}\ntelemetry_ms = 500\n",
+            "# navchain testnet node {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick}\ntelemetry_ms = 500\n\n[robot_api]\nlisten = \"unixsock-stream/r{node}.api.sock\"\n\n[assist]\ncommon_min = {common_min}\n",
             listen = endpoints[node],
             connect = connect.join(", "),
             tick = setup.tick_ms,
+            common_min = setup.assist_common_min.max(1),
         );
         let path = dir.join(format!("r{node}.toml"));
         files::write_new(&path, text.as_bytes(), 0o644)?;
         // Check what we wrote with the parser the node uses.
-        crate::files::NodeConfig::parse(&path, &text)?;
+        let parsed = crate::files::NodeConfig::parse(&path, &text)?;
+        api_endpoints.push(parsed.robot_api.map(|api| api.listen).unwrap_or_default());
         configs.push(path);
         stores.push(dir.join(format!("r{node}.redb")));
         logs.push(dir.join(format!("r{node}.log")));
@@ -180,6 +187,7 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
         stores,
         logs,
         endpoints,
+        api_endpoints,
     })
 }
 

@@ -188,7 +188,10 @@ impl LedgerRoutes {
             };
             return Ok(Err(reason));
         };
-        let reliability = self.inputs.reliability.chain_reliability(&self.graph, &chain);
+        let reliability = self
+            .inputs
+            .reliability
+            .chain_reliability(&self.graph, &chain);
         let observed_ticks = chain
             .robots
             .iter()
@@ -260,9 +263,11 @@ mod tests {
     fn routes_and_the_reasons_for_none() {
         // Proves a route along shared landmarks with its reliability and observation ticks, and
         // each reason for no route: goal unseen, no observation, unreachable.
-        let mut routes =
-            LedgerRoutes::new(&state(&[&[0], &[0, 1], &[1, 2], &[5]]), RscParams::default())
-                .unwrap();
+        let mut routes = LedgerRoutes::new(
+            &state(&[&[0], &[0, 1], &[1, 2], &[5]]),
+            RscParams::default(),
+        )
+        .unwrap();
         let route = routes
             .route(RobotId(0), LandmarkId(2), PlannerKind::Pos, false)
             .unwrap()
@@ -278,8 +283,8 @@ mod tests {
         };
         assert_eq!(none(&mut routes, 0, 9), NoRoute::GoalUnseen);
         assert_eq!(none(&mut routes, 0, 5), NoRoute::Unreachable);
-        let mut fresh = LedgerRoutes::new(&state(&[&[], &[0, 1], &[1, 2]]), RscParams::default())
-            .unwrap();
+        let mut fresh =
+            LedgerRoutes::new(&state(&[&[], &[0, 1], &[1, 2]]), RscParams::default()).unwrap();
         assert_eq!(none(&mut fresh, 3, 2), NoRoute::NoObservation);
         assert!(matches!(
             routes.route(RobotId(9), LandmarkId(0), PlannerKind::Bfs, false),

@@ -4,18 +4,32 @@
 use std::path::PathBuf;
 
 use navchain_node::host;
+use navchain_simnet::mocks::{NODE_BEHAVIOURS, rewriter_by_name};
 
 use crate::CliError;
 
 #[derive(clap::Args)]
 pub struct NodeArgs {
-    /// The node config (TOML): key file, genesis file, store path, endpoints, timing.
+    /// The node config (TOML): key file, genesis file, store path, endpoints, timing, robot API.
     #[arg(long)]
     pub config: PathBuf,
+    /// Testnets only: run this robot as a Byzantine one (equivocator, double-voter, withholder,
+    /// bad-signature). The node is then not honest.
+    #[arg(long, value_name = "BEHAVIOUR")]
+    pub byzantine: Option<String>,
 }
 
 pub fn run(args: NodeArgs) -> Result<(), CliError> {
-    host::run(&args.config).map_err(|e| {
+    let rewrite = match &args.byzantine {
+        None => None,
+        Some(name) => Some(rewriter_by_name(name).ok_or_else(|| {
+            CliError::input(format!(
+                "--byzantine {name}: expected one of {}",
+                NODE_BEHAVIOURS.join(", ")
+            ))
+        })?),
+    };
+    host::run(&args.config, rewrite).map_err(|e| {
         if e.is_input() {
             CliError::input(e)
         } else {

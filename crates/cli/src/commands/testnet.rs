@@ -88,6 +88,7 @@ pub fn run(args: TestnetArgs) -> Result<(), CliError> {
         landmarks: args.landmarks,
         ledger,
         tick_ms: args.tick_ms,
+        assist_common_min: 1,
     };
     let layout = testnet::setup(&args.out, &setup).map_err(CliError::input)?;
     if args.setup_only {

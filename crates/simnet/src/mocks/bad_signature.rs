@@ -1,8 +1,8 @@
 //! A node whose proposals and votes all carry broken signatures.
 
 use crate::mocks::{Rewrite, Rewriting};
-use crate::net::SimEngine;
 use navchain_consensus::Effect;
+use navchain_consensus::EngineView;
 use navchain_consensus::Message;
 
 /// Runs an honest engine and flips one bit of the signature of every proposal, vote and gossip
@@ -16,7 +16,7 @@ pub struct CorruptSignatures;
 impl Rewrite for CorruptSignatures {
     const NAME: &'static str = "bad-signature";
 
-    fn rewrite(&mut self, _engine: &SimEngine, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, _engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect> {
         effects
             .into_iter()
             .map(|effect| match effect {

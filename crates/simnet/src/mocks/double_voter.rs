@@ -1,8 +1,8 @@
 //! A committee member that signs two different votes for one (height, round, kind).
 
 use crate::mocks::{Rewrite, Rewriting, split_send};
-use crate::net::SimEngine;
 use navchain_consensus::Effect;
+use navchain_consensus::EngineView;
 use navchain_consensus::Message;
 use navchain_core::Hash;
 use navchain_ledger::votes::Vote;
@@ -20,7 +20,7 @@ pub struct DoubleVote {
 impl Rewrite for DoubleVote {
     const NAME: &'static str = "double-voter";
 
-    fn rewrite(&mut self, engine: &SimEngine, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {

@@ -1,8 +1,8 @@
 //! A leader that signs two different blocks for one (height, round).
 
 use crate::mocks::{Rewrite, Rewriting, split_send};
-use crate::net::SimEngine;
 use navchain_consensus::Effect;
+use navchain_consensus::EngineView;
 use navchain_consensus::Message;
 use navchain_consensus::messages::Proposal;
 
@@ -19,7 +19,7 @@ pub struct Equivocate {
 impl Rewrite for Equivocate {
     const NAME: &'static str = "equivocator";
 
-    fn rewrite(&mut self, engine: &SimEngine, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect> {
         let mut out = Vec::with_capacity(effects.len());
         for effect in effects {
             match effect {
@@ -28,7 +28,7 @@ impl Rewrite for Equivocate {
                 {
                     let p = &signed.proposal;
                     let header = &p.block.header;
-                    let other = engine.app().state().propose_block(
+                    let other = engine.state().propose_block(
                         header.round,
                         header.proposer,
                         header.timestamp.saturating_add(1),

@@ -20,7 +20,7 @@ pub mod silent;
 pub mod twins;
 pub mod withholder;
 
-use navchain_consensus::{Effect, Input, Message, VerifiedRecord};
+use navchain_consensus::{Effect, EffectRewrite, EngineView, Input, Message, VerifiedRecord};
 use navchain_core::RobotId;
 
 use crate::net::{Node, SimEngine};
@@ -38,7 +38,7 @@ pub trait Rewrite: Default {
     /// The behaviour's name in reports.
     const NAME: &'static str;
     /// The effects that actually go out, given what the honest engine asked for.
-    fn rewrite(&mut self, engine: &SimEngine, effects: Vec<Effect>) -> Vec<Effect>;
+    fn rewrite(&mut self, engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect>;
     /// Conflicting pairs of signed messages sent so far.
     fn equivocations_sent(&self) -> u64 {
         0
@@ -90,7 +90,7 @@ impl<R: Rewrite> Node for Rewriting<R> {
 }
 
 /// The committee without `me`, split in two halves by position.
-pub(crate) fn halves(engine: &SimEngine) -> (Vec<RobotId>, Vec<RobotId>) {
+pub(crate) fn halves(engine: &dyn EngineView) -> (Vec<RobotId>, Vec<RobotId>) {
     let me = engine.id();
     let others: Vec<RobotId> = engine
         .committee()
@@ -104,7 +104,7 @@ pub(crate) fn halves(engine: &SimEngine) -> (Vec<RobotId>, Vec<RobotId>) {
 }
 
 /// Sends `a` to the first half of the committee and `b` to the second.
-pub(crate) fn split_send(engine: &SimEngine, a: Message, b: Message, out: &mut Vec<Effect>) {
+pub(crate) fn split_send(engine: &dyn EngineView, a: Message, b: Message, out: &mut Vec<Effect>) {
     let (first, second) = halves(engine);
     for to in first {
         out.push(Effect::Send {
@@ -133,6 +133,37 @@ pub fn by_name(name: &str, engine: SimEngine) -> Option<Box<dyn Node>> {
         _ => return None,
     })
 }
+
+/// A message-rewriting behaviour as the real node takes it (`navchain node --byzantine NAME`,
+/// for testnets): the same rewriting the simulated network's mock runs.
+struct NodeRewrite<R: Rewrite>(R);
+
+impl<R: Rewrite + Send> EffectRewrite for NodeRewrite<R> {
+    fn name(&self) -> &'static str {
+        R::NAME
+    }
+
+    fn rewrite(&mut self, engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect> {
+        self.0.rewrite(engine, effects)
+    }
+}
+
+/// The rewriting behaviours a real node can run, by name: `equivocator`, `double-voter`,
+/// `withholder`, `bad-signature` (the others are not rewritings of an honest engine's
+/// effects: a silent robot is a node that does not run).
+pub fn rewriter_by_name(name: &str) -> Option<Box<dyn EffectRewrite>> {
+    Some(match name {
+        "equivocator" => Box::new(NodeRewrite(equivocator::Equivocate::default())),
+        "double-voter" => Box::new(NodeRewrite(double_voter::DoubleVote::default())),
+        "withholder" => Box::new(NodeRewrite(withholder::Withhold)),
+        "bad-signature" => Box::new(NodeRewrite(bad_signature::CorruptSignatures)),
+        _ => return None,
+    })
+}
+
+/// The names [`rewriter_by_name`] knows.
+pub const NODE_BEHAVIOURS: [&str; 4] =
+    ["equivocator", "double-voter", "withholder", "bad-signature"];
 
 /// The names [`by_name`] knows.
 pub const BEHAVIOURS: [&str; 6] = [

@@ -1,8 +1,8 @@
 //! A committee member that proposes but keeps its votes to itself.
 
 use crate::mocks::{Rewrite, Rewriting};
-use crate::net::SimEngine;
 use navchain_consensus::Effect;
+use navchain_consensus::EngineView;
 use navchain_consensus::Message;
 
 /// Runs an honest engine and drops every vote it would send (also from its gossip bundles), so
@@ -16,7 +16,7 @@ pub struct Withhold;
 impl Rewrite for Withhold {
     const NAME: &'static str = "withholder";
 
-    fn rewrite(&mut self, engine: &SimEngine, effects: Vec<Effect>) -> Vec<Effect> {
+    fn rewrite(&mut self, engine: &dyn EngineView, effects: Vec<Effect>) -> Vec<Effect> {
         let me = engine.id();
         effects
             .into_iter()
