@@ -170,15 +170,17 @@ def test_telemetry_from_env():
 def test_check_document_rejects_bad_documents():
     """The schema check refuses a document for another robot and one without a public key."""
     good = {
-        "schema": 1, "team": "t", "robot": "r1", "public_key": "ab" * 32,
+        "schema": 2, "team": "t", "robot": "r1", "public_key": "ab" * 32,
         "position": None, "landmarks": [{"id": 1, "quality": 0.5}],
         "finalized_height": 3, "stake": 1.0, "navigability": 0.0, "timestamp_ms": 5,
+        "assist": {name: 0 for name in ASSIST_COUNTERS},
     }
     check_document("navchain/t/telemetry/r1", json.dumps(good).encode(), "t")
     for bad_key, change in [
         ("navchain/t/telemetry/r2", {}),
         ("navchain/t/telemetry/r1", {"public_key": "xyz"}),
-        ("navchain/t/telemetry/r1", {"schema": 2}),
+        ("navchain/t/telemetry/r1", {"schema": 1}),
+        ("navchain/t/telemetry/r1", {"assist": {"asks_sent": 1}}),
         ("navchain/t/telemetry/r1", {"landmarks": [{"id": 1, "quality": 1.5}]}),
     ]:
         try:
