@@ -12,10 +12,10 @@ use navchain_ledger::state::State;
 use navchain_ledger::tx::NavOutcome;
 
 use crate::error::SimError;
-use crate::ledger_host::LedgerHost;
 use crate::recognition::LoopView;
 use crate::scenario::Scenario;
 use crate::team::Team;
+use crate::team_ledger::TeamLedger;
 use crate::world::SimWorld;
 
 /// What a hook may look at and change.
@@ -30,7 +30,7 @@ pub struct LoopContext<'a> {
     pub team: &'a mut Team,
     /// This loop's recognitions.
     pub view: &'a LoopView,
-    pub ledger: &'a mut LedgerHost,
+    pub ledger: &'a mut dyn TeamLedger,
 }
 
 impl LoopContext<'_> {
@@ -39,9 +39,9 @@ impl LoopContext<'_> {
         self.ledger.state()
     }
 
-    /// Submit a navigation outcome, signed by `outcome.robot`.
-    pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) {
-        self.ledger.submit_nav_outcome(outcome);
+    /// Submit a navigation outcome of `outcome.robot` (signed by it, or by its node).
+    pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) -> Result<(), SimError> {
+        self.ledger.submit_nav_outcome(outcome)
     }
 }
 

@@ -23,6 +23,7 @@ use navchain_ledger::tx::{
     TxBody,
 };
 use navchain_ledger::verify::Verified;
+use navchain_plan::{Chain, LedgerRoutes, PlannerKind, RscParams};
 use navchain_simnet::mocks;
 use navchain_simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
 use rand::RngCore;
@@ -33,6 +34,7 @@ use crate::recognition::QUALITY_UNITS;
 use crate::rng::{Purpose, stream};
 use crate::scenario::{Behaviour, Scenario};
 use crate::team::Team;
+use crate::team_ledger::{FinalStat, LedgerRecord, TeamLedger};
 use crate::world::SimWorld;
 
 /// Transactions per signature batch checked at submission (one ed25519 batch each; big enough
@@ -60,6 +62,8 @@ pub struct LedgerHost {
     /// Wall-clock time spent signing the robots' transactions (a phase of its own in
     /// timings.json: the robots' work, not the ledger's).
     signing: Duration,
+    /// The route graph of the finalized state, and the rsc parameters it was built for.
+    routes: Option<(RscParams, LedgerRoutes)>,
 }
 
 impl LedgerHost {
@@ -169,30 +173,8 @@ impl LedgerHost {
             honest_nodes,
             config,
             signing: Duration::ZERO,
+            routes: None,
         })
-    }
-
-    /// chain.jsonl: the ledger's export of every final block with its certificate, one line
-    /// per block (docs/FORMAT.md), replayed from genesis so each certificate is checked against
-    /// the committee that voted. Transaction signatures are not checked a second time: each was
-    /// checked when it entered the simulated network, and every block was validated by the
-    /// engines that finalized it (at 10,000 robots the second check took most of the I/O time).
-    pub fn chain_jsonl(&self) -> Result<String, SimError> {
-        let fail = |context: String, error: navchain_ledger::error::LedgerError| SimError::Ledger {
-            context,
-            reason: error.to_string(),
-        };
-        let genesis = self.net.genesis_state().clone();
-        let mut exporter = navchain_ledger::export::Exporter::new(genesis);
-        let mut out = String::new();
-        for certified in self.chain() {
-            let line = exporter
-                .certified_line(certified)
-                .map_err(|e| fail(format!("export block {}", certified.block.height()), e))?;
-            out.push_str(&line);
-            out.push('\n');
-        }
-        Ok(out)
     }
 
     /// The ledger rules in force.
@@ -417,6 +399,133 @@ impl LedgerHost {
             heights.iter().copied().min().unwrap_or(0),
             heights.iter().copied().max().unwrap_or(0),
         )
+    }
+}
+
+impl TeamLedger for LedgerHost {
+    fn state(&self) -> &State {
+        LedgerHost::state(self)
+    }
+
+    fn submit_observes(
+        &mut self,
+        tick: u64,
+        observes: Vec<(u32, Vec<Recognition>, navchain_core::Point)>,
+    ) -> u32 {
+        LedgerHost::submit_observes(
+            self,
+            tick,
+            observes
+                .iter()
+                .map(|(robot, recognitions, _)| (*robot, recognitions.as_slice())),
+        )
+    }
+
+    fn submit_assists(&mut self, tick: u64, assists: Vec<(u32, u32, Vec<u32>)>) -> u32 {
+        LedgerHost::submit_assists(
+            self,
+            tick,
+            assists
+                .iter()
+                .map(|(helper, helped, landmarks)| (*helper, *helped, landmarks.as_slice())),
+        )
+    }
+
+    fn submit_nav_outcome(&mut self, outcome: NavOutcome) -> Result<(), SimError> {
+        LedgerHost::submit_nav_outcome(self, outcome);
+        Ok(())
+    }
+
+    fn plan(
+        &mut self,
+        navigator: u32,
+        goal: u32,
+        kind: PlannerKind,
+        robust: bool,
+        rsc: RscParams,
+    ) -> Result<Option<Chain>, SimError> {
+        let height = self.net.follower_state().height();
+        let stale = self
+            .routes
+            .as_ref()
+            .is_none_or(|(params, routes)| *params != rsc || routes.height() != height);
+        let bad = |e: navchain_plan::PlanError| SimError::Ledger {
+            context: format!("planning for robot {navigator}"),
+            reason: e.to_string(),
+        };
+        if stale {
+            let routes = LedgerRoutes::new(self.net.follower_state(), rsc).map_err(bad)?;
+            self.routes = Some((rsc, routes));
+        }
+        let Some((_, routes)) = self.routes.as_mut() else {
+            return Ok(None);
+        };
+        let route = routes
+            .route(RobotId(navigator), LandmarkId(goal), kind, robust)
+            .map_err(bad)?;
+        Ok(route.ok().map(|route| route.chain))
+    }
+
+    fn run_until(&mut self, tick: u64) -> Result<(), SimError> {
+        LedgerHost::run_until(self, tick);
+        Ok(())
+    }
+
+    fn new_blocks(&mut self) -> Vec<Verified<CertifiedBlock>> {
+        LedgerHost::new_blocks(self)
+    }
+
+    fn final_stats(&self) -> Vec<FinalStat> {
+        self.block_stats()
+            .into_iter()
+            .map(|s| FinalStat {
+                height: s.height,
+                round: s.round,
+                final_tick: s.first_final_tick,
+            })
+            .collect()
+    }
+
+    fn pending(&self) -> usize {
+        LedgerHost::pending(self)
+    }
+
+    fn observation_loop(
+        &self,
+        _robot: u32,
+        observed_tick: u64,
+        ticks_per_loop: u64,
+    ) -> Option<usize> {
+        Some((observed_tick / ticks_per_loop.max(1)) as usize)
+    }
+
+    fn tick_offset(&self) -> u64 {
+        0
+    }
+
+    fn signing_time(&self) -> Duration {
+        self.signing
+    }
+
+    fn finish(&mut self) -> Result<LedgerRecord, SimError> {
+        let (messages_sent, messages_dropped) = self.message_counts();
+        Ok(LedgerRecord {
+            genesis: self.net.genesis_state().clone(),
+            state: self.state().clone(),
+            chain: self.chain().to_vec(),
+            submitted: self.submitted(),
+            unfinalized: self.unfinalized(),
+            pending: LedgerHost::pending(self),
+            stale: self.stale(),
+            safety_violations: self.safety_violations().len(),
+            honest_chains_agree: self.honest_chains_agree(),
+            evidence_found: self.evidence_count(),
+            messages_sent,
+            messages_dropped,
+            honest_heights: self.honest_heights(),
+            chains_agree: None,
+            live: None,
+        })
     }
 }
 

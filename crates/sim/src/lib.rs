@@ -20,6 +20,7 @@ pub mod rng;
 pub mod run;
 pub mod scenario;
 pub mod team;
+pub mod team_ledger;
 pub mod world;
 
 pub use error::SimError;

@@ -55,6 +55,10 @@ pub struct Report {
     pub stakes_final: Vec<f64>,
     pub safety_violations: usize,
     pub honest_chains_agree: bool,
+    /// A team of real nodes (`navchain testnet --scenario`): whether every node's store holds
+    /// one chain. Absent for an in-process run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chains_agree: Option<bool>,
     pub evidence_found: usize,
     pub slashes: usize,
     pub byzantine: Vec<ByzantineSummary>,
@@ -62,6 +66,9 @@ pub struct Report {
     pub network: NetworkSummary,
     pub ledger: LedgerSummary,
     pub hooks: BTreeMap<String, serde_json::Value>,
+    /// A team of real nodes only: the processes, their tick and what the run sent them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live: Option<serde_json::Value>,
 }
 
 #[derive(Serialize)]
@@ -171,9 +178,10 @@ impl Report {
                 }
             })
             .collect();
-        let (sent, dropped) = run.ledger.message_counts();
-        let (low, high) = run.ledger.honest_heights();
-        let state = run.ledger.state();
+        let ledger = &run.ledger;
+        let (sent, dropped) = (ledger.messages_sent, ledger.messages_dropped);
+        let (low, high) = ledger.honest_heights;
+        let state = &ledger.state;
         Report {
             scenario: scenario.name.clone(),
             scenario_source: run.source.label.clone(),
@@ -190,10 +198,10 @@ impl Report {
             empty_blocks: run.blocks.iter().filter(|b| b.txs == 0).count() as u64,
             transactions: run.blocks.iter().map(|b| u64::from(b.txs)).sum(),
             transactions_by_kind: by_kind,
-            transactions_submitted: run.ledger.submitted(),
-            transactions_unfinalized: run.ledger.unfinalized(),
-            transactions_stale: run.ledger.stale(),
-            transactions_pending: run.ledger.pending(),
+            transactions_submitted: ledger.submitted,
+            transactions_unfinalized: ledger.unfinalized,
+            transactions_stale: ledger.stale,
+            transactions_pending: ledger.pending,
             common_landmarks: common,
             common_landmarks_per_loop: run
                 .loops
@@ -222,9 +230,10 @@ impl Report {
             stakes_final: (0..state.robot_count())
                 .map(|r| state.stake_of(navchain_core::RobotId(r)).to_f64())
                 .collect(),
-            safety_violations: run.ledger.safety_violations().len(),
-            honest_chains_agree: run.ledger.honest_chains_agree(),
-            evidence_found: run.ledger.evidence_count(),
+            safety_violations: ledger.safety_violations,
+            honest_chains_agree: ledger.honest_chains_agree,
+            chains_agree: ledger.chains_agree,
+            evidence_found: ledger.evidence_found,
             slashes: state.slashes().len(),
             byzantine: run
                 .team
@@ -255,6 +264,7 @@ impl Report {
                 slash_fraction: scenario.ledger.slash_fraction,
             },
             hooks: run.hook_reports.clone(),
+            live: ledger.live.clone(),
         }
     }
 

@@ -20,11 +20,13 @@ use crate::error::SimError;
 use crate::events::Events;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::ledger_host::LedgerHost;
+use crate::nav::{NavConfig, NavHook};
 use navchain_core::Recognition;
 
 use crate::recognition;
 use crate::scenario::{Behaviour, Scenario, ScenarioSource};
 use crate::team::Team;
+use crate::team_ledger::{FinalStat, LedgerRecord, TeamLedger};
 use crate::world::SimWorld;
 
 /// Hard bound on the ticks run after the last loop to let transactions finalize.
@@ -118,7 +120,7 @@ pub struct RunResult {
     pub team: Team,
     pub loops: Vec<LoopRecord>,
     pub blocks: Vec<BlockRecord>,
-    pub ledger: LedgerHost,
+    pub ledger: LedgerRecord,
     pub end_tick: u64,
     pub timings: Timings,
     pub hook_reports: BTreeMap<String, serde_json::Value>,
@@ -129,7 +131,7 @@ pub struct RunResult {
     pub baseline_navigability: Vec<(u64, f64)>,
 }
 
-/// Run a scenario with hooks, reporting progress.
+/// Run a scenario with hooks, reporting progress, on the team's engines in this process.
 pub fn run(
     scenario: &Scenario,
     source: &ScenarioSource,
@@ -137,16 +139,47 @@ pub fn run(
     hooks: &mut [&mut dyn LoopHook],
     progress: &mut dyn FnMut(Progress),
 ) -> Result<RunResult, SimError> {
+    run_with(
+        scenario,
+        source,
+        seed,
+        &mut |team, world| Ok(Box::new(LedgerHost::new(scenario, team, world, seed)?)),
+        hooks,
+        progress,
+    )
+}
+
+/// Makes the ledger a run drives, from the team and the world.
+pub type LedgerMaker<'a> =
+    dyn FnMut(&Team, &SimWorld) -> Result<Box<dyn TeamLedger>, SimError> + 'a;
+
+/// Run a scenario with hooks on the ledger `make_ledger` builds (in process, or a team of
+/// real nodes), reporting progress. The scenario's `[navigation]` tasks run as one more hook.
+pub fn run_with(
+    scenario: &Scenario,
+    source: &ScenarioSource,
+    seed: u64,
+    make_ledger: &mut LedgerMaker<'_>,
+    hooks: &mut [&mut dyn LoopHook],
+    progress: &mut dyn FnMut(Progress),
+) -> Result<RunResult, SimError> {
+    let mut navigation = (scenario.navigation.tasks_per_loop > 0)
+        .then(|| NavHook::new(NavConfig::from_scenario(&scenario.navigation)));
+    let mut hooks: Vec<&mut dyn LoopHook> = hooks.iter_mut().map(|h| &mut **h).collect();
+    if let Some(nav) = navigation.as_mut() {
+        hooks.push(nav);
+    }
     let started = Instant::now();
     let world = SimWorld::build(scenario, source, seed)?;
     let mut team = Team::new(scenario, &world);
     let events = Events::new(scenario);
-    let mut ledger = LedgerHost::new(scenario, &team, &world, seed)?;
+    let mut ledger = make_ledger(&team, &world)?;
+    let ledger = ledger.as_mut();
     let mut timings = Timings {
         setup: started.elapsed(),
         ..Timings::default()
     };
-    let mut meter = BlockMeter::new(&ledger);
+    let mut meter = BlockMeter::new(ledger);
     let mut loops = Vec::with_capacity(scenario.loops as usize);
     let ticks_per_loop = u64::from(scenario.ticks_per_loop);
     let ticks = scenario.ticks();
@@ -175,7 +208,7 @@ pub fn run(
                 world: &world,
                 team: &mut team,
                 view: &view,
-                ledger: &mut ledger,
+                ledger: &mut *ledger,
             };
             hook.on_loop(&mut ctx)?;
         }
@@ -191,9 +224,11 @@ pub fn run(
             tick0,
             view.claimed
                 .iter()
+                .zip(&positions)
                 .enumerate()
                 .filter(|(robot, _)| active.get(*robot).copied().unwrap_or(false))
-                .map(|(robot, claim)| (robot as u32, claim.as_slice())),
+                .map(|(robot, (claim, at))| (robot as u32, claim.clone(), *at))
+                .collect(),
         );
         timings.ledger += clock.elapsed();
 
@@ -203,7 +238,7 @@ pub fn run(
             if step == 1 || ticks_per_loop == 1 {
                 let clock = Instant::now();
                 assists = submit_assists(
-                    &mut ledger,
+                    &mut *ledger,
                     &pairs,
                     &active,
                     scenario.ledger.assist_common_min,
@@ -212,10 +247,10 @@ pub fn run(
                 timings.ledger += clock.elapsed();
             }
             let clock = Instant::now();
-            ledger.run_until(tick);
+            ledger.run_until(tick)?;
             timings.ledger += clock.elapsed();
             let clock = Instant::now();
-            meter.measure(&mut ledger, tick, &mut timings)?;
+            meter.measure(&mut *ledger, tick, &mut timings)?;
             timings.scoring += clock.elapsed();
             team.step();
             let clock = Instant::now();
@@ -228,7 +263,7 @@ pub fn run(
                     world: &world,
                     team: &mut team,
                     view: &view,
-                    ledger: &mut ledger,
+                    ledger: &mut *ledger,
                 };
                 hook.on_tick(&mut ctx)?;
             }
@@ -257,9 +292,9 @@ pub fn run(
     let drain_end = ticks + drain_ticks(scenario);
     while ledger.pending() > 0 && tick < drain_end {
         let clock = Instant::now();
-        ledger.run_until(tick);
+        ledger.run_until(tick)?;
         timings.ledger += clock.elapsed();
-        meter.measure(&mut ledger, tick, &mut timings)?;
+        meter.measure(&mut *ledger, tick, &mut timings)?;
         tick += 1;
     }
     // Submitting timed as ledger work above included the signing; count that apart.
@@ -269,6 +304,7 @@ pub fn run(
         .iter()
         .filter_map(|hook| hook.report().map(|value| (hook.name().to_string(), value)))
         .collect();
+    let ledger = ledger.finish()?;
     Ok(RunResult {
         scenario: scenario.clone(),
         source: source.clone(),
@@ -289,7 +325,7 @@ pub fn run(
 /// exchanges its views of the common landmarks, and alpha is directional (`alpha(helped,
 /// helper)`), so each robot records that it relied on the other. Returns how many were sent.
 fn submit_assists(
-    ledger: &mut LedgerHost,
+    ledger: &mut dyn TeamLedger,
     pairs: &[SharedPair],
     active: &[bool],
     min_common: u32,
@@ -305,10 +341,11 @@ fn submit_assists(
         })
         .flat_map(|pair| {
             [
-                (pair.b, pair.a, pair.landmarks.as_slice()),
-                (pair.a, pair.b, pair.landmarks.as_slice()),
+                (pair.b, pair.a, pair.landmarks.clone()),
+                (pair.a, pair.b, pair.landmarks.clone()),
             ]
-        });
+        })
+        .collect();
     ledger.submit_assists(tick, assists)
 }
 
@@ -367,7 +404,7 @@ struct BlockMeter {
 }
 
 impl BlockMeter {
-    fn new(ledger: &LedgerHost) -> BlockMeter {
+    fn new(ledger: &dyn TeamLedger) -> BlockMeter {
         BlockMeter {
             records: Vec::new(),
             last_state: ledger.state().clone(),
@@ -376,7 +413,7 @@ impl BlockMeter {
 
     fn measure(
         &mut self,
-        ledger: &mut LedgerHost,
+        ledger: &mut dyn TeamLedger,
         tick: u64,
         timings: &mut Timings,
     ) -> Result<(), SimError> {
@@ -385,10 +422,11 @@ impl BlockMeter {
             return Ok(());
         };
         let stats: BTreeMap<u64, (u32, u64)> = ledger
-            .block_stats()
+            .final_stats()
             .into_iter()
-            .map(|s| (s.height, (s.round, s.first_final_tick)))
+            .map(|s: FinalStat| (s.height, (s.round, s.final_tick)))
             .collect();
+        let offset = ledger.tick_offset();
         let mut state = self.last_state.clone();
         for certified in earlier {
             // Rare: two blocks final within one tick. Replay the earlier one on a copy to
@@ -401,10 +439,11 @@ impl BlockMeter {
                     reason: error.to_string(),
                 })?;
             timings.ledger += clock.elapsed();
-            self.records.push(record(certified, &state, &stats, tick));
+            self.records
+                .push(record(certified, &state, &stats, tick, offset));
         }
         let state = ledger.state();
-        self.records.push(record(last, state, &stats, tick));
+        self.records.push(record(last, state, &stats, tick, offset));
         self.last_state = state.clone();
         Ok(())
     }
@@ -415,6 +454,7 @@ fn record(
     state: &State,
     stats: &BTreeMap<u64, (u32, u64)>,
     tick: u64,
+    tick_offset: u64,
 ) -> BlockRecord {
     let block = &certified.block;
     let header = &block.header;
@@ -439,7 +479,7 @@ fn record(
         hash: block.hash().to_hex(),
         proposer: header.proposer.0,
         round,
-        tick: header.timestamp,
+        tick: header.timestamp.saturating_sub(tick_offset),
         final_tick,
         txs: block.txs.len() as u32,
         observe: count(TxKind::Observe),

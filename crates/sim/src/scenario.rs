@@ -67,7 +67,44 @@ pub struct Scenario {
     #[serde(default)]
     pub byzantine: Vec<ByzantineConfig>,
     #[serde(default)]
+    pub navigation: NavigationConfig,
+    #[serde(default)]
     pub output: OutputConfig,
+}
+
+/// Navigation tasks during the run (docs/SIMULATION.md, "Navigation"): each loop,
+/// `tasks_per_loop` honest robots with no route under way pick a goal they cannot see, plan a
+/// route on the ledger, home along it, and put the outcome on the ledger.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NavigationConfig {
+    /// Tasks started per loop; 0 (the default) runs none.
+    #[serde(default)]
+    pub tasks_per_loop: u32,
+    /// `bfs`, `rsc` or `pos`.
+    #[serde(default = "default_planner")]
+    pub planner: String,
+    /// Keep every common landmark of each hop to fall back on.
+    #[serde(default = "default_true")]
+    pub robust: bool,
+    /// Chance that homing to a landmark that is there fails anyway (an obstacle), in [0, 1].
+    #[serde(default)]
+    pub block_probability: f64,
+}
+
+fn default_planner() -> String {
+    "pos".to_string()
+}
+
+impl Default for NavigationConfig {
+    fn default() -> Self {
+        NavigationConfig {
+            tasks_per_loop: 0,
+            planner: default_planner(),
+            robust: true,
+            block_probability: 0.0,
+        }
+    }
 }
 
 /// The area, its landmarks and walls.
@@ -579,6 +616,26 @@ impl Scenario {
         self.validate_ledger()?;
         self.validate_events()?;
         self.validate_byzantine()?;
+        let nav = &self.navigation;
+        check(
+            nav.tasks_per_loop <= crate::nav::hook::TASKS_PER_LOOP_MAX,
+            "navigation.tasks_per_loop",
+            format!(
+                "must be <= {}, got {}",
+                crate::nav::hook::TASKS_PER_LOOP_MAX,
+                nav.tasks_per_loop
+            ),
+        )?;
+        check(
+            nav.planner.parse::<navchain_plan::PlannerKind>().is_ok(),
+            "navigation.planner",
+            format!("{:?}: expected bfs, rsc or pos", nav.planner),
+        )?;
+        check(
+            (0.0..=1.0).contains(&nav.block_probability),
+            "navigation.block_probability",
+            format!("must be in [0, 1], got {}", nav.block_probability),
+        )?;
         Ok(())
     }
 

@@ -159,6 +159,8 @@ pub fn experiment_scenario(
         t.count *= 2;
     }
     scenario.events.clear();
+    // The sweep brings its own navigation hook (one planner per cell).
+    scenario.navigation = crate::scenario::NavigationConfig::default();
     scenario.ledger.block_txs = BLOCK_TXS;
     scenario.ledger.committee = COMMITTEE;
     scenario.ledger.assist_common_min = ASSIST_COMMON_MIN;

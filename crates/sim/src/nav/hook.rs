@@ -20,9 +20,8 @@
 
 use std::time::Instant;
 
-use navchain_core::{LandmarkId, RobotId};
 use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, NavOutcome, NavResult};
-use navchain_plan::{Chain, LedgerView, Planner, PlannerKind, RscParams};
+use navchain_plan::{Chain, PlannerKind, RscParams};
 use rand::Rng;
 
 use crate::error::SimError;
@@ -47,6 +46,22 @@ pub struct NavConfig {
     pub rsc: RscParams,
     /// Make the navigator follow its homed legs.
     pub drive: bool,
+}
+
+impl NavConfig {
+    /// The navigation of a scenario's `[navigation]` table (validated: the planner parses).
+    pub fn from_scenario(config: &crate::scenario::NavigationConfig) -> NavConfig {
+        NavConfig {
+            planner: config.planner.parse().unwrap_or(PlannerKind::Pos),
+            robust: config.robust,
+            tasks_per_loop: config.tasks_per_loop,
+            exec: ExecConfig {
+                block_probability: config.block_probability,
+                ..ExecConfig::default()
+            },
+            ..NavConfig::default()
+        }
+    }
 }
 
 impl Default for NavConfig {
@@ -90,7 +105,6 @@ pub struct NavHook {
     pub tasks: Vec<TaskRecord>,
     /// Wall-clock planning time per task, microseconds (not deterministic: not in the report).
     pub plan_us: Vec<f64>,
-    planner: Planner,
     /// Each loop's ground truth (what every robot really recognized), by loop index, to judge
     /// the ledger's claims as of when they were made.
     truth_by_loop: Vec<Vec<Vec<Recognition>>>,
@@ -102,7 +116,6 @@ impl NavHook {
             config,
             tasks: Vec::new(),
             plan_us: Vec::new(),
-            planner: Planner::default(),
             truth_by_loop: Vec::new(),
         }
     }
@@ -126,7 +139,8 @@ impl NavHook {
             .map(|robot| {
                 state
                     .observation(navchain_core::RobotId(robot))
-                    .and_then(|o| self.truth_by_loop.get((o.tick / ticks_per_loop) as usize))
+                    .and_then(|o| ctx.ledger.observation_loop(robot, o.tick, ticks_per_loop))
+                    .and_then(|index| self.truth_by_loop.get(index))
                     .and_then(|truth| truth.get(robot as usize))
                     .cloned()
                     .unwrap_or_default()
@@ -226,13 +240,6 @@ impl LoopHook for NavHook {
         if tasks == 0 {
             return Ok(());
         }
-        let loop_index = ctx.loop_index;
-        let bad = move |e: navchain_plan::PlanError| SimError::Scoring {
-            loop_index,
-            reason: format!("navigation: {e}"),
-        };
-        let view = LedgerView::from_state(ctx.state());
-        let (graph, inputs) = view.planning(self.config.rsc).map_err(bad)?;
         let slot = ctx.loop_index as usize;
         if self.truth_by_loop.len() <= slot {
             self.truth_by_loop.resize(slot + 1, Vec::new());
@@ -246,17 +253,13 @@ impl LoopHook for NavHook {
                 continue;
             };
             let clock = Instant::now();
-            let chain = self
-                .planner
-                .plan(
-                    &graph,
-                    &inputs,
-                    self.config.planner,
-                    self.config.robust,
-                    RobotId(navigator),
-                    LandmarkId(goal),
-                )
-                .map_err(bad)?;
+            let chain = ctx.ledger.plan(
+                navigator,
+                goal,
+                self.config.planner,
+                self.config.robust,
+                self.config.rsc,
+            )?;
             self.plan_us.push(clock.elapsed().as_secs_f64() * 1e6);
             let mut record = TaskRecord {
                 loop_index: ctx.loop_index,
@@ -320,7 +323,7 @@ impl LoopHook for NavHook {
                     &exec.used,
                     exec.result,
                     ctx.tick,
-                ));
+                ))?;
             }
             if self.config.drive
                 && let Some(robot) = ctx.team.robots.get_mut(navigator as usize)
