@@ -294,7 +294,21 @@ impl Report {
             (
                 "transactions".to_string(),
                 paper::TRANSACTIONS.to_string(),
-                self.transactions.to_string(),
+                {
+                    let kind = |k: &str| self.transactions_by_kind.get(k).copied().unwrap_or(0);
+                    let own = kind("Observe") + kind("Assist");
+                    if own == self.transactions {
+                        self.transactions.to_string()
+                    } else {
+                        // The paper's team only observed and assisted.
+                        format!(
+                            "{} ({own} Observe and Assist, {} NavOutcome, {} Evidence)",
+                            self.transactions,
+                            kind("NavOutcome"),
+                            kind("Evidence")
+                        )
+                    }
+                },
             ),
             (
                 "common landmarks (min..max)".to_string(),
@@ -319,6 +333,24 @@ impl Report {
                 self.safety_violations.to_string(),
             ),
         ];
+        let mut rows = rows.to_vec();
+        if let Some(nav) = self.hooks.get("nav") {
+            let number = |key: &str| {
+                nav.get(key)
+                    .and_then(serde_json::Value::as_u64)
+                    .unwrap_or(0)
+            };
+            rows.push((
+                "navigation tasks reached".to_string(),
+                "-".to_string(),
+                format!(
+                    "{} of {} ({} routes found)",
+                    number("reached"),
+                    number("tasks"),
+                    number("found")
+                ),
+            ));
+        }
         let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(0);
         let mut out = String::new();
         let _ = writeln!(
