@@ -16,7 +16,7 @@ pub enum Reject {
 }
 
 /// A snapshot of the transport's counters (all since open).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct NetStats {
     /// Inbound messages decoded and handed to a queue (consensus, tx, telemetry).
     pub received: u64,

@@ -77,7 +77,10 @@ pub struct Layout {
     pub genesis: PathBuf,
     /// Key files of every robot, by robot id.
     pub keys: Vec<PathBuf>,
-    /// Config, store and log of each node, by node index (= robot id).
+    /// The robot each node runs for, by node index (in `navchain testnet --nodes N`, node `i`
+    /// is robot `i`).
+    pub nodes: Vec<usize>,
+    /// Config, store and log of each node, by node index.
     pub configs: Vec<PathBuf>,
     pub stores: Vec<PathBuf>,
     pub logs: Vec<PathBuf>,
@@ -109,8 +112,51 @@ pub fn free_ports(count: usize) -> Result<Vec<u16>, NodeError> {
         .map_err(io_error(Path::new("127.0.0.1:0"), "reading a free port"))
 }
 
-/// Writes keys, genesis and node configs into `dir` (which must be empty or absent).
+/// Writes keys, genesis and node configs into `dir` (which must be empty or absent): `nodes`
+/// robots with stake that run a node, and zero-stake robots beyond them that only submit.
 pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
+    let robots = setup.robots.max(setup.nodes);
+    let keys: Vec<Keypair> = (0..robots).map(|_| files::generate_keypair()).collect();
+    let team = TeamGenesis {
+        team: TESTNET_TEAM.to_string(),
+        genesis: Genesis {
+            robots: keys
+                .iter()
+                .enumerate()
+                .map(|(id, keypair)| GenesisRobot {
+                    key: keypair.public(),
+                    stake: if id < setup.nodes {
+                        Stake::from_units(NODE_STAKE_UNITS)
+                    } else {
+                        Stake::ZERO
+                    },
+                })
+                .collect(),
+            landmark_count: setup.landmarks,
+            distinctiveness_bps: Vec::new(),
+        },
+        ledger: setup.ledger.clone(),
+    };
+    let nodes: Vec<usize> = (0..setup.nodes).collect();
+    let assist = crate::files::AssistSection {
+        common_min: setup.assist_common_min.max(1),
+        ..crate::files::AssistSection::default()
+    };
+    setup_team(dir, &team, &keys, &nodes, setup.tick_ms, &assist)
+}
+
+/// Writes a team into `dir` (which must be empty or absent): a key file for every robot of
+/// `team` (`keys` in genesis order), the genesis, and a node config for each robot in `nodes`,
+/// with explicit tcp endpoints on free loopback ports (multicast scouting off) and a robot API
+/// on a Unix socket beside its config.
+pub fn setup_team(
+    dir: &Path,
+    team: &TeamGenesis,
+    keys: &[Keypair],
+    nodes: &[usize],
+    tick_ms: u64,
+    assist: &crate::files::AssistSection,
+) -> Result<Layout, NodeError> {
     std::fs::create_dir_all(dir).map_err(io_error(dir, "creating the testnet directory"))?;
     let entries = std::fs::read_dir(dir).map_err(io_error(dir, "listing the testnet directory"))?;
     if entries.count() > 0 {
@@ -120,55 +166,36 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
             source: std::io::Error::other("it is not empty; a testnet never reuses old files"),
         });
     }
-    let robots = setup.robots.max(setup.nodes);
-    let mut keys = Vec::with_capacity(robots);
-    let mut genesis_robots = Vec::with_capacity(robots);
-    for id in 0..robots {
-        let keypair = files::generate_keypair();
-        let path = dir.join(format!("r{id}.key"));
-        files::write_key_file(&path, &keypair)?;
-        let stake = if id < setup.nodes {
-            Stake::from_units(NODE_STAKE_UNITS)
-        } else {
-            Stake::ZERO
-        };
-        genesis_robots.push(GenesisRobot {
-            key: keypair.public(),
-            stake,
-        });
-        keys.push(path);
-    }
-    let team = TeamGenesis {
-        team: TESTNET_TEAM.to_string(),
-        genesis: Genesis {
-            robots: genesis_robots,
-            landmark_count: setup.landmarks,
-            distinctiveness_bps: Vec::new(),
-        },
-        ledger: setup.ledger.clone(),
-    };
     let genesis = dir.join("genesis.json");
     team.validate(&genesis)?;
+    let mut key_paths = Vec::with_capacity(keys.len());
+    for (id, keypair) in keys.iter().enumerate() {
+        let path = dir.join(format!("r{id}.key"));
+        files::write_key_file(&path, keypair)?;
+        key_paths.push(path);
+    }
     files::write_new(&genesis, team.to_json().as_bytes(), 0o644)?;
-    let ports = free_ports(setup.nodes)?;
+    let ports = free_ports(nodes.len())?;
     let endpoints: Vec<String> = ports.iter().map(|p| format!("tcp/127.0.0.1:{p}")).collect();
     let mut configs = Vec::new();
     let mut stores = Vec::new();
     let mut logs = Vec::new();
     let mut api_endpoints = Vec::new();
-    for node in 0..setup.nodes {
+    for (slot, &node) in nodes.iter().enumerate() {
         let connect: Vec<String> = endpoints
             .iter()
             .enumerate()
-            .filter(|(i, _)| *i != node)
+            .filter(|(i, _)| *i != slot)
             .map(|(_, e)| format!("{e:?}"))
             .collect();
         let text = format!(
-            "# navchain testnet node {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick}\ntelemetry_ms = 500\n\n[robot_api]\nlisten = \"unixsock-stream/r{node}.api.sock\"\n\n[assist]\ncommon_min = {common_min}\n",
-            listen = endpoints[node],
+            "# navchain testnet node of robot {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\n\n[timing]\ntick_ms = {tick_ms}\ntelemetry_ms = 500\n\n[robot_api]\nlisten = \"unixsock-stream/r{node}.api.sock\"\n\n[assist]\ncommon_min = {}\nfresh_ticks = {}\noffer_wait_ticks = {}\nask_wait_ticks = {}\n",
+            assist.common_min,
+            assist.fresh_ticks,
+            assist.offer_wait_ticks,
+            assist.ask_wait_ticks,
+            listen = endpoints[slot],
             connect = connect.join(", "),
-            tick = setup.tick_ms,
-            common_min = setup.assist_common_min.max(1),
         );
         let path = dir.join(format!("r{node}.toml"));
         files::write_new(&path, text.as_bytes(), 0o644)?;
@@ -182,7 +209,8 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
     Ok(Layout {
         dir: dir.to_path_buf(),
         genesis,
-        keys,
+        keys: key_paths,
+        nodes: nodes.to_vec(),
         configs,
         stores,
         logs,
@@ -212,6 +240,18 @@ pub fn spawn_node(
     log: &Path,
     reports: &Reports,
 ) -> Result<NodeProcess, NodeError> {
+    spawn_node_with(exe, index, config, log, reports, &[])
+}
+
+/// [`spawn_node`] with more arguments for `navchain node` (`--byzantine NAME`).
+pub fn spawn_node_with(
+    exe: &Path,
+    index: usize,
+    config: &Path,
+    log: &Path,
+    reports: &Reports,
+    args: &[&str],
+) -> Result<NodeProcess, NodeError> {
     let open_append = |path: &Path| {
         std::fs::OpenOptions::new()
             .create(true)
@@ -226,6 +266,7 @@ pub fn spawn_node(
         .arg("node")
         .arg("--config")
         .arg(config)
+        .args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::from(err_file))

@@ -35,6 +35,9 @@ pub enum SimError {
     /// Drawing a plot failed.
     #[error("plot {path}: {reason}")]
     Plot { path: String, reason: String },
+    /// A team of real nodes failed: a process, a robot API call, the block feed.
+    #[error("live team: {context}: {reason}")]
+    Live { context: String, reason: String },
 }
 
 fn line_suffix(line: Option<usize>) -> String {

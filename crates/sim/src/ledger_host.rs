@@ -66,59 +66,72 @@ pub struct LedgerHost {
     routes: Option<(RscParams, LedgerRoutes)>,
 }
 
+/// The team's keys (drawn from the seed), genesis (their stakes, the world's landmarks and
+/// distinctiveness) and ledger rules (from the scenario): the chain every run of this scenario
+/// and seed starts from, in process or on real nodes.
+pub fn team_genesis(
+    scenario: &Scenario,
+    team: &Team,
+    world: &SimWorld,
+    seed: u64,
+) -> (Vec<Keypair>, Genesis, LedgerConfig) {
+    let keys: Vec<Keypair> = team
+        .robots
+        .iter()
+        .map(|robot| {
+            let mut bytes = [0u8; 32];
+            stream(seed, Purpose::Keys, 0, u64::from(robot.id)).fill_bytes(&mut bytes);
+            Keypair::from_seed(bytes)
+        })
+        .collect();
+    let robots = keys
+        .iter()
+        .zip(team.stakes())
+        .map(|(key, stake)| GenesisRobot {
+            key: key.public(),
+            stake: Stake::from_units(stake),
+        })
+        .collect();
+    let distinctiveness_bps = if world.distinctiveness.iter().all(|d| *d == 1.0) {
+        Vec::new()
+    } else {
+        world
+            .distinctiveness
+            .iter()
+            .map(|d| ((d * QUALITY_UNITS).round() as u16).clamp(1, QUALITY_ONE))
+            .collect()
+    };
+    let genesis = Genesis {
+        robots,
+        landmark_count: world.landmarks.len() as u32,
+        distinctiveness_bps,
+    };
+    let rules = &scenario.ledger;
+    let config = LedgerConfig {
+        committee_size: rules.committee,
+        beta_bps: (rules.beta * QUALITY_UNITS).round() as u16,
+        mempool_capacity: rules.mempool_capacity,
+        block_txs_max: rules.block_txs,
+        block_interval_ticks: u64::from(rules.block_ticks),
+        alpha_window_blocks: u64::from(rules.alpha_window),
+        reward_helper_micro: (rules.reward_helper * STAKE_UNIT as f64).round() as u64,
+        penalty_contradicted_micro: (rules.penalty_contradicted * STAKE_UNIT as f64).round() as u64,
+        slash_bps: (rules.slash_fraction * QUALITY_UNITS).round() as u16,
+    };
+    (keys, genesis, config)
+}
+
 impl LedgerHost {
-    /// Genesis from the team's keys and stakes, the rules from the scenario, and the mocks for
-    /// Byzantine robots.
+    /// Genesis from the team's keys and stakes ([`team_genesis`]), and the mocks for Byzantine
+    /// robots.
     pub fn new(
         scenario: &Scenario,
         team: &Team,
         world: &SimWorld,
         seed: u64,
     ) -> Result<LedgerHost, SimError> {
-        let keys: Vec<Keypair> = team
-            .robots
-            .iter()
-            .map(|robot| {
-                let mut bytes = [0u8; 32];
-                stream(seed, Purpose::Keys, 0, u64::from(robot.id)).fill_bytes(&mut bytes);
-                Keypair::from_seed(bytes)
-            })
-            .collect();
-        let robots = keys
-            .iter()
-            .zip(team.stakes())
-            .map(|(key, stake)| GenesisRobot {
-                key: key.public(),
-                stake: Stake::from_units(stake),
-            })
-            .collect();
-        let distinctiveness_bps = if world.distinctiveness.iter().all(|d| *d == 1.0) {
-            Vec::new()
-        } else {
-            world
-                .distinctiveness
-                .iter()
-                .map(|d| ((d * QUALITY_UNITS).round() as u16).clamp(1, QUALITY_ONE))
-                .collect()
-        };
-        let genesis = Genesis {
-            robots,
-            landmark_count: world.landmarks.len() as u32,
-            distinctiveness_bps,
-        };
+        let (keys, genesis, config) = team_genesis(scenario, team, world, seed);
         let rules = &scenario.ledger;
-        let config = LedgerConfig {
-            committee_size: rules.committee,
-            beta_bps: (rules.beta * QUALITY_UNITS).round() as u16,
-            mempool_capacity: rules.mempool_capacity,
-            block_txs_max: rules.block_txs,
-            block_interval_ticks: u64::from(rules.block_ticks),
-            alpha_window_blocks: u64::from(rules.alpha_window),
-            reward_helper_micro: (rules.reward_helper * STAKE_UNIT as f64).round() as u64,
-            penalty_contradicted_micro: (rules.penalty_contradicted * STAKE_UNIT as f64).round()
-                as u64,
-            slash_bps: (rules.slash_fraction * QUALITY_UNITS).round() as u16,
-        };
         let consensus = ConsensusConfig {
             timeout_propose_ticks: u64::from(rules.timeout_propose_ticks),
             timeout_prevote_ticks: u64::from(rules.timeout_vote_ticks),

@@ -10,6 +10,7 @@ pub mod events;
 pub mod figures;
 pub mod hooks;
 pub mod ledger_host;
+pub mod live;
 pub mod mcap_out;
 pub mod nav;
 pub mod output;

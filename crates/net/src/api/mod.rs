@@ -416,6 +416,27 @@ fn accept(counters: &ApiCounters, sender: &mpsc::Sender<ApiRequest>, query: Quer
     }
 }
 
+/// A publication of the node received (`events` or `blocks`). Dropping it unsubscribes.
+pub struct ApiFeed {
+    receiver: mpsc::Receiver<Vec<u8>>,
+    _subscriber: Subscriber<()>,
+}
+
+impl ApiFeed {
+    /// The next publication if one is waiting now.
+    pub fn try_recv(&mut self) -> Option<Vec<u8>> {
+        self.receiver.try_recv().ok()
+    }
+
+    /// The next publication, or `None` after `timeout`.
+    pub async fn recv_timeout(&mut self, timeout: Duration) -> Option<Vec<u8>> {
+        tokio::time::timeout(timeout, self.receiver.recv())
+            .await
+            .ok()
+            .flatten()
+    }
+}
+
 /// What one API call returned: a reply, or an error reply (both as bytes).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ApiAnswer {
@@ -514,11 +535,7 @@ impl ApiClient {
 
     /// Receives what the node publishes on `topic` (`events` or `blocks`), at most
     /// `capacity` waiting (later ones are dropped until the receiver catches up).
-    pub async fn subscribe(
-        &self,
-        topic: &str,
-        capacity: usize,
-    ) -> Result<(mpsc::Receiver<Vec<u8>>, Subscriber<()>), NetError> {
+    pub async fn subscribe(&self, topic: &str, capacity: usize) -> Result<ApiFeed, NetError> {
         let key = format!("{}/{topic}", self.prefix);
         let (sender, receiver) = mpsc::channel(capacity.max(1));
         let subscriber = self
@@ -533,7 +550,10 @@ impl ApiClient {
                 key,
                 reason: e.to_string(),
             })?;
-        Ok((receiver, subscriber))
+        Ok(ApiFeed {
+            receiver,
+            _subscriber: subscriber,
+        })
     }
 
     pub async fn close(self) {
