@@ -72,7 +72,10 @@ fn a_scenario_runs_over_real_nodes_and_compares_with_the_simulator() {
     assert_eq!(report["safety_violations"], 0);
     let kinds = &report["transactions_by_kind"];
     for kind in ["Observe", "Assist", "NavOutcome"] {
-        assert!(kinds[kind].as_u64().unwrap() > 0, "no {kind} final: {kinds}");
+        assert!(
+            kinds[kind].as_u64().unwrap() > 0,
+            "no {kind} final: {kinds}"
+        );
     }
     assert_eq!(report["live"]["api"]["errors"], 0, "{}", report["live"]);
     let nodes = report["live"]["nodes"].as_array().unwrap();
@@ -96,7 +99,12 @@ fn a_scenario_runs_over_real_nodes_and_compares_with_the_simulator() {
         assert!(report.get(key).is_some(), "the live report lacks {key}");
     }
     assert_eq!(report["seed"], sim["seed"]);
-    for file in ["chain.jsonl", "metrics.csv", "timings.json", "comparison.md"] {
+    for file in [
+        "chain.jsonl",
+        "metrics.csv",
+        "timings.json",
+        "comparison.md",
+    ] {
         assert!(out.join(file).exists(), "{file} missing");
     }
     let blocks = std::fs::read_to_string(out.join("chain.jsonl")).unwrap();
@@ -106,7 +114,10 @@ fn a_scenario_runs_over_real_nodes_and_compares_with_the_simulator() {
     );
     let comparison = std::fs::read_to_string(out.join("comparison.md")).unwrap();
     for row in ["| blocks (empty) |", "| Assist |", "| navigation |"] {
-        assert!(comparison.contains(row), "comparison.md lacks {row}:\n{comparison}");
+        assert!(
+            comparison.contains(row),
+            "comparison.md lacks {row}:\n{comparison}"
+        );
     }
 }
 
@@ -129,5 +140,8 @@ fn scenario_mode_refuses_load_flags_and_a_used_out() {
         .unwrap();
     assert_eq!(output.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(stderr.contains("not empty") && stderr.lines().count() == 1, "{stderr}");
+    assert!(
+        stderr.contains("not empty") && stderr.lines().count() == 1,
+        "{stderr}"
+    );
 }

@@ -17,7 +17,7 @@ use navchain_net::api::json::{
     ObserveRequest, OutcomeRequest, PlanReply, PlanRequest, Pose, RouteJson, StatusReply,
     Submitted, TeamRobot, TxReply, TxRequest, TxSummary,
 };
-use navchain_plan::{LedgerRoutes, PlanError, PlannerKind, RscParams};
+use navchain_plan::{LedgerRoutes, PlanError, PlannerKind, RscParams, planning_digest};
 use serde::de::DeserializeOwned;
 
 use crate::files::TeamGenesis;
@@ -89,8 +89,9 @@ pub struct RobotSide {
     seen: Vec<Recognition>,
     routes: Option<LedgerRoutes>,
     rsc: RscParams,
-    /// Every robot's navigability at `navigability.0`.
-    navigability: (u64, Vec<f64>),
+    /// Every robot's navigability at a height, and the planning digest of that state (the
+    /// scoring reads the same inputs).
+    navigability: (u64, Hash, Vec<f64>),
 }
 
 impl RobotSide {
@@ -102,7 +103,7 @@ impl RobotSide {
             seen: Vec::new(),
             routes: None,
             rsc: RscParams::default(),
-            navigability: (state.height(), state.navigability()),
+            navigability: (state.height(), planning_digest(state), state.navigability()),
         }
     }
 
@@ -124,12 +125,18 @@ impl RobotSide {
         &self.seen
     }
 
-    /// Every robot's navigability on `state` (computed once per height).
+    /// Every robot's navigability on `state` (computed again only when a block changed what
+    /// it is computed from).
     pub fn navigability(&mut self, state: &State) -> &[f64] {
-        if self.navigability.0 != state.height() || self.navigability.1.is_empty() {
-            self.navigability = (state.height(), state.navigability());
+        if self.navigability.0 != state.height() {
+            let digest = planning_digest(state);
+            if digest != self.navigability.1 {
+                self.navigability.2 = state.navigability();
+            }
+            self.navigability.0 = state.height();
+            self.navigability.1 = digest;
         }
-        &self.navigability.1
+        &self.navigability.2
     }
 
     /// Handles one API request on the finalized `state` at logical time `now`; `block_at`
@@ -204,8 +211,13 @@ impl RobotSide {
             .as_ref()
             .is_none_or(|r| r.height() != state.height())
         {
-            let routes = LedgerRoutes::new(state, self.rsc)
-                .map_err(|e| ErrorReply::new("internal", None, e.to_string()))?;
+            // A new block: the graph is rebuilt only when the block changed what planning
+            // reads (its digest).
+            let routes = match self.routes.take() {
+                Some(routes) => routes.refresh(state, self.rsc),
+                None => LedgerRoutes::new(state, self.rsc),
+            }
+            .map_err(|e| ErrorReply::new("internal", None, e.to_string()))?;
             self.routes = Some(routes);
         }
         let Some(routes) = self.routes.as_mut() else {

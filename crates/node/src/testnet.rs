@@ -406,6 +406,22 @@ impl World {
             .collect()
     }
 
+    /// An `Observe` of robot `author`'s recognitions now, signed with its next nonce.
+    pub fn observe_tx(&mut self, author: usize) -> Option<SignedTx> {
+        let key = self.keys.get(author)?;
+        let nonce = self.nonces[author];
+        self.nonces[author] += 1;
+        let tx = Transaction {
+            nonce,
+            body: TxBody::Observe(Observe {
+                robot: RobotId(u32::try_from(author).ok()?),
+                tick: self.tick,
+                recognitions: self.recognitions(author),
+            }),
+        };
+        Some(tx.sign(key, None))
+    }
+
     /// The next transaction, signed: authors in turn, so every author's nonces stay close to the
     /// chain's; an `Assist` when the author shares a landmark with a random teammate, else an
     /// `Observe`. Returns the author, its nonce and the transaction.
@@ -606,7 +622,9 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
     )
 }
 
-async fn wait_online(transport: &Transport, nodes: usize) {
+/// Waits (up to `ONLINE_WAIT_MS`) until `nodes` robots of the team have declared their liveliness
+/// token.
+pub async fn wait_online(transport: &Transport, nodes: usize) {
     let deadline = Instant::now() + Duration::from_millis(ONLINE_WAIT_MS);
     while Instant::now() < deadline {
         if let Ok(alive) = transport.alive_robots().await

@@ -7,7 +7,7 @@
 //! conversion to the scoring inputs; [`LedgerRoutes`] builds the graph once per state and
 //! answers route queries on it, saying why when there is no route.
 
-use navchain_core::{Alpha, LandmarkId, Recognitions, RobotId};
+use navchain_core::{Alpha, Hash, LandmarkId, Recognitions, RobotId};
 use navchain_ledger::state::State;
 
 use crate::chain::Chain;
@@ -55,6 +55,40 @@ impl LedgerView {
             },
         ))
     }
+}
+
+/// A digest of everything the planners read from a state: every robot's stake and latest
+/// observation, and the alpha counts. Two states with one digest plan alike, so a host keeps
+/// its route graph across blocks that change none of it (an empty block, a block of Assists
+/// that move no count inside the window...), which at 1,000 robots saves a rebuild of about
+/// 100 ms per block.
+pub fn planning_digest(state: &State) -> Hash {
+    let mut hasher = blake3::Hasher::new();
+    hasher.update(&state.robot_count().to_le_bytes());
+    for robot in 0..state.robot_count() {
+        let robot = RobotId(robot);
+        hasher.update(&state.stake_of(robot).0.to_le_bytes());
+        match state.observation(robot) {
+            None => {
+                hasher.update(&[0]);
+            }
+            Some(o) => {
+                hasher.update(&[1]);
+                hasher.update(&o.tick.to_le_bytes());
+                hasher.update(&(o.recognitions.len() as u64).to_le_bytes());
+                for r in &o.recognitions {
+                    hasher.update(&r.landmark.0.to_le_bytes());
+                    hasher.update(&r.quality.0.to_le_bytes());
+                }
+            }
+        }
+    }
+    for ((helped, helper), count) in state.alpha_counts() {
+        hasher.update(&helped.0.to_le_bytes());
+        hasher.update(&helper.0.to_le_bytes());
+        hasher.update(&count.to_le_bytes());
+    }
+    Hash(*hasher.finalize().as_bytes())
 }
 
 /// A route found on the ledger.
@@ -110,6 +144,7 @@ impl NoRoute {
 #[derive(Debug)]
 pub struct LedgerRoutes {
     height: u64,
+    digest: Hash,
     graph: LandmarkGraph,
     inputs: PlanInputs,
     planner: Planner,
@@ -128,6 +163,7 @@ impl LedgerRoutes {
             .collect();
         Ok(LedgerRoutes {
             height: state.height(),
+            digest: planning_digest(state),
             graph,
             inputs,
             planner,
@@ -135,9 +171,26 @@ impl LedgerRoutes {
         })
     }
 
-    /// The finalized height planned on.
+    /// The finalized height the graph was built at.
     pub fn height(&self) -> u64 {
         self.height
+    }
+
+    /// The [`planning_digest`] of the state the graph was built from.
+    pub fn digest(&self) -> Hash {
+        self.digest
+    }
+
+    /// Keeps this graph for `state` when it plans alike (same digest), else builds `state`'s.
+    pub fn refresh(self, state: &State, rsc: RscParams) -> Result<LedgerRoutes> {
+        if self.inputs.rsc == rsc && self.digest == planning_digest(state) {
+            Ok(LedgerRoutes {
+                height: state.height(),
+                ..self
+            })
+        } else {
+            LedgerRoutes::new(state, rsc)
+        }
     }
 
     pub fn graph(&self) -> &LandmarkGraph {
@@ -257,6 +310,41 @@ mod tests {
         let block = state.propose_block(0, RobotId(0), 1, txs);
         state.apply_block(&block).unwrap();
         state
+    }
+
+    #[test]
+    fn the_digest_moves_with_what_planning_reads_only() {
+        // Proves that an empty block keeps the digest (and `refresh` the graph), while an
+        // observation changes both.
+        let mut s = state(&[&[0], &[0, 1]]);
+        let before = planning_digest(&s);
+        let routes = LedgerRoutes::new(&s, RscParams::default()).unwrap();
+        let empty = s.propose_block(0, RobotId(0), 2, Vec::new());
+        s.apply_block(&empty).unwrap();
+        assert_eq!(
+            planning_digest(&s),
+            before,
+            "an empty block changes nothing planned on"
+        );
+        let routes = routes.refresh(&s, RscParams::default()).unwrap();
+        assert_eq!((routes.height(), routes.digest()), (2, before));
+        let keys: Vec<Keypair> = (0..4u8).map(|i| Keypair::from_seed([i + 3; 32])).collect();
+        let tx = Transaction {
+            nonce: 1,
+            body: TxBody::Observe(Observe {
+                robot: RobotId(0),
+                tick: 20,
+                recognitions: vec![Recognition::new(LandmarkId(3), Quality(9000))],
+            }),
+        }
+        .sign(&keys[0], None);
+        let block = s.propose_block(0, RobotId(0), 3, vec![s.keys().verify(tx).unwrap()]);
+        s.apply_block(&block).unwrap();
+        assert_ne!(planning_digest(&s), before);
+        assert_ne!(
+            routes.refresh(&s, RscParams::default()).unwrap().digest(),
+            before
+        );
     }
 
     #[test]

@@ -467,7 +467,12 @@ impl TeamLedger for LedgerHost {
             reason: e.to_string(),
         };
         if stale {
-            let routes = LedgerRoutes::new(self.net.follower_state(), rsc).map_err(bad)?;
+            let state = self.net.follower_state();
+            let routes = match self.routes.take() {
+                Some((_, routes)) => routes.refresh(state, rsc),
+                None => LedgerRoutes::new(state, rsc),
+            }
+            .map_err(bad)?;
             self.routes = Some((rsc, routes));
         }
         let Some((_, routes)) = self.routes.as_mut() else {
