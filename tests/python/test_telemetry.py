@@ -3,7 +3,7 @@
 
 Connects to an explicit TCP endpoint (multicast scouting off), subscribes to
 navchain/<team>/telemetry/**, decodes each sample's JSON and checks it against the schema in
-docs/NETWORK.md section 6. Exits 0 once every expected robot sent a valid document, 1 when a
+docs/NETWORK.md section 7. Exits 0 once every expected robot sent a valid document, 1 when a
 document is invalid or the timeout passes first, 2 on bad arguments. Prints one JSON summary
 line on stdout.
 

@@ -543,6 +543,49 @@ tick_ms = 5
         assert!(message.contains("store_path"), "{message}");
     }
 
+    // The robot API endpoint: a relative socket is made relative to the config's folder, and an
+    // endpoint another host could reach, or a socket path too long for the kernel, is refused
+    // naming the key.
+    #[test]
+    fn robot_api_endpoints_are_local_only() {
+        let text = format!("{GOOD}\n[robot_api]\nlisten = \"unixsock-stream/r0.api.sock\"\n");
+        let config = NodeConfig::parse(Path::new("/etc/nav/node.toml"), &text).unwrap();
+        assert_eq!(
+            config.robot_api.unwrap().listen,
+            "unixsock-stream//etc/nav/r0.api.sock"
+        );
+        let loopback = text.replace("unixsock-stream/r0.api.sock", "tcp/127.0.0.1:7600");
+        assert!(NodeConfig::parse(Path::new("n.toml"), &loopback).is_ok());
+        for bad in [
+            "tcp/0.0.0.0:7600",
+            "tcp/10.0.0.7:7600",
+            "udp/127.0.0.1:7600",
+        ] {
+            let text = text.replace("unixsock-stream/r0.api.sock", bad);
+            let message = NodeConfig::parse(Path::new("n.toml"), &text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                message.contains("n.toml") && message.contains("robot_api.listen"),
+                "{message}"
+            );
+        }
+        let deep = format!("/{}/r0.api.sock", "d".repeat(120));
+        let text = text.replace(
+            "unixsock-stream/r0.api.sock",
+            &format!("unixsock-stream/{deep}"),
+        );
+        let message = NodeConfig::parse(Path::new("n.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("longer than a Unix socket"), "{message}");
+        let bad_assist = format!("{GOOD}\n[assist]\nfresh_ticks = 0\n");
+        let message = NodeConfig::parse(Path::new("n.toml"), &bad_assist)
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("assist.fresh_ticks"), "{message}");
+    }
+
     // A key file roundtrips, and one whose public key does not match its seed is refused.
     #[test]
     fn key_file_roundtrip_and_mismatch() {

@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod events;
+pub mod experiment;
 pub mod figures;
 pub mod hooks;
 pub mod ledger_host;

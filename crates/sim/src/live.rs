@@ -852,15 +852,22 @@ pub fn comparison_table(live: &crate::report::Report, sim: &crate::report::Repor
             kind(sim, "Assist").to_string(),
             kind(live, "Assist").to_string(),
             format!(
-                "In process both Assists of every pair sharing landmarks are signed at once; \
-                 real nodes agree on each by asking (asks {}, offers {}, co-signed {}, refused \
-                 {}, unanswered {}): a helper signs only what its robot recognizes at that \
-                 moment, and only fresh observations count.",
+                "In process both Assists of each pair that shares landmarks are signed at once; \
+                 real nodes agree on each over the network (asks {}, offers {}, co-signed {}, \
+                 declined {}, refused {}, unanswered {}){}. From the first navigation task on, \
+                 each run's navigators drive the routes they planned on their own chain, so \
+                 the robots' positions, what they see and which pairs share landmarks differ.",
                 counter("asks_sent"),
                 counter("offers_made"),
                 counter("cosigned"),
+                counter("declined"),
                 counter("refused_by_peer"),
-                counter("unanswered")
+                counter("unanswered"),
+                if counter("declined") + counter("refused_by_peer") + counter("unanswered") > 0 {
+                    "; a refused, declined or unanswered ask makes no Assist"
+                } else {
+                    ""
+                }
             ),
         ),
         (
@@ -891,7 +898,9 @@ pub fn comparison_table(live: &crate::report::Report, sim: &crate::report::Repor
             "common landmarks (min..max)",
             format!("{}..{}", sim.common_landmarks.min, sim.common_landmarks.max),
             format!("{}..{}", live.common_landmarks.min, live.common_landmarks.max),
-            "The world, the motion and the recognitions are the simulator's in both runs.".into(),
+            "The same world, motion and recognition draws; the robots' positions differ once \
+             navigators drive different routes."
+                .into(),
         ),
         (
             "proposer counts (max..min)",
@@ -905,7 +914,10 @@ pub fn comparison_table(live: &crate::report::Report, sim: &crate::report::Repor
             "navigability, last block (mean)",
             navigability(sim),
             navigability(live),
-            "Alpha counts the confirmed Assists, so fewer Assists mean lower navigability.".into(),
+            "The mean of alpha x consensus score: alpha counts the confirmed Assists of the last \
+             alpha_window blocks, so a run with more (empty) blocks has fewer Assists in the \
+             window at its end; and the robots' positions differ after the first navigation."
+                .into(),
         ),
         (
             "navigation",

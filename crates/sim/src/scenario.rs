@@ -32,6 +32,8 @@ pub const LANDMARKS_MAX: u32 = 1_000_000;
 pub const LOOPS_MAX: u32 = 100_000;
 pub const TICKS_PER_LOOP_MAX: u32 = 10_000;
 pub const WALLS_MAX: u32 = 100_000;
+/// Most navigation tasks started in one loop.
+pub const TASKS_PER_LOOP_MAX: u32 = 10_000;
 
 /// One experiment.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -618,12 +620,11 @@ impl Scenario {
         self.validate_byzantine()?;
         let nav = &self.navigation;
         check(
-            nav.tasks_per_loop <= crate::nav::hook::TASKS_PER_LOOP_MAX,
+            nav.tasks_per_loop <= TASKS_PER_LOOP_MAX,
             "navigation.tasks_per_loop",
             format!(
                 "must be <= {}, got {}",
-                crate::nav::hook::TASKS_PER_LOOP_MAX,
-                nav.tasks_per_loop
+                TASKS_PER_LOOP_MAX, nav.tasks_per_loop
             ),
         )?;
         check(

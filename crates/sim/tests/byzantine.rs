@@ -1,5 +1,5 @@
-//! The `byzantine` scenario (a liar, an equivocator, a silent robot, 5% loss) finalizes every
-//! transaction the robots submit, except those an applied `Evidence` took the nonce of.
+//! The `byzantine` scenario (a liar, an equivocator, a silent robot, 5% loss, navigation)
+//! finalizes every transaction the robots submit, and slashes the equivocator.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -7,8 +7,9 @@ use navchain_sim::report::Report;
 use navchain_sim::run;
 use navchain_sim::scenario;
 
-// No robot is left behind a nonce hole: nothing is pending at the end, and each stale
-// transaction is matched by an engine's `Evidence` that applied under the same author.
+// No robot is left behind a nonce hole: nothing is pending at the end, and nothing is stale
+// (an engine's `Evidence` is outside its reporter's nonce sequence, so it takes no robot's
+// nonce: before, an Evidence and the robot's own transaction raced for one).
 #[test]
 fn byzantine_run_leaves_no_transaction_behind() {
     let (mut scenario, source) = scenario::load("byzantine").expect("byzantine scenario");
@@ -25,11 +26,7 @@ fn byzantine_run_leaves_no_transaction_behind() {
         .get("Evidence")
         .copied()
         .unwrap_or(0);
-    assert!(
-        report.transactions_stale as u64 <= evidence,
-        "{} stale transactions but only {evidence} evidence applied",
-        report.transactions_stale
-    );
+    assert_eq!(report.transactions_stale, 0, "a transaction lost its nonce");
     assert_eq!(
         report.transactions_unfinalized,
         report.transactions_stale + report.transactions_pending

@@ -1,12 +1,12 @@
 //! `navchain experiment liars`: the sweep that shows what Proof of Stake buys a navigating team
 //! (liar fraction x planner x robust, over seeds). The sweep itself is
-//! `navchain_sim::nav::experiment`; this command parses arguments, shows progress and writes the
+//! `navchain_sim::experiment`; this command parses arguments, shows progress and writes the
 //! CSVs, the markdown table and the plots.
 
 use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use navchain_sim::nav::experiment::{self, SEEDS_MAX};
+use navchain_sim::experiment::{self, SEEDS_MAX};
 
 use crate::CliError;
 

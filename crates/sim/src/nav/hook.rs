@@ -31,8 +31,8 @@ use crate::rng::{Purpose, stream};
 use crate::scenario::Behaviour;
 use navchain_core::Recognition;
 
-/// Most navigation tasks started in one loop.
-pub const TASKS_PER_LOOP_MAX: u32 = 10_000;
+/// Most navigation tasks started in one loop (the scenario's bound).
+pub use crate::scenario::TASKS_PER_LOOP_MAX;
 /// Goal draws per task before the task is skipped (no suitable goal for this navigator).
 const GOAL_DRAWS_MAX: u32 = 64;
 

@@ -4,11 +4,10 @@
 //!
 //! - [`exec`]: executing a route against the ground truth (absent and blocked landmarks,
 //!   robust fallbacks, homing radius), pure and testable alone;
-//! - [`hook`]: the navigation tasks of a run, as a `LoopHook`;
-//! - [`experiment`]: the liars sweep behind `navchain experiment liars`.
+//! - [`hook`]: the navigation tasks of a run, as a `LoopHook` (the liars sweep behind
+//!   `navchain experiment liars` is [`crate::experiment`]).
 
 pub mod exec;
-pub mod experiment;
 pub mod hook;
 
 pub use exec::{ExecConfig, ExecResult, Execution, HOMING_RADIUS, execute};
