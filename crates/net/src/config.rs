@@ -197,16 +197,25 @@ impl NetConfig {
             ("adminspace/enabled", json(&false)),
             ("timestamping/enabled", json(&false)),
         ];
-        for (key, value) in entries {
-            config
-                .insert_json5(key, &value)
-                .map_err(|e| NetError::Config {
-                    key,
-                    reason: e.to_string(),
-                })?;
-        }
+        insert_all(&mut config, entries)?;
         Ok(config)
     }
+}
+
+/// Sets each `(key, JSON5 value)` of a Zenoh config, naming the key that Zenoh refused.
+pub(crate) fn insert_all(
+    config: &mut zenoh::Config,
+    entries: impl IntoIterator<Item = (&'static str, String)>,
+) -> Result<(), NetError> {
+    for (key, value) in entries {
+        config
+            .insert_json5(key, &value)
+            .map_err(|e| NetError::Config {
+                key,
+                reason: e.to_string(),
+            })?;
+    }
+    Ok(())
 }
 
 fn check_endpoints(field: &'static str, endpoints: &[String]) -> Result<(), NetError> {

@@ -568,27 +568,8 @@ impl Transport {
         keys::check_chunk("robot", helper)?;
         self.check_outbound("assist ask", &bytes, ASSIST_BYTES_MAX)?;
         let key = keys::assist(&self.team, helper, &self.robot);
-        let replies = self
-            .session
-            .get(&key)
-            .payload(bytes)
-            .timeout(timeout)
-            .await
-            .map_err(|e| NetError::Query {
-                key: key.clone(),
-                reason: e.to_string(),
-            })?;
         bump(&self.counters.published);
-        match replies.recv_async().await {
-            Ok(reply) => Ok(match reply.result() {
-                Ok(sample) => ApiAnswer::Ok(sample.payload().to_bytes().to_vec()),
-                Err(error) => ApiAnswer::Err(error.payload().to_bytes().to_vec()),
-            }),
-            Err(_) => Err(NetError::Query {
-                key,
-                reason: format!("no answer within {} ms", timeout.as_millis()),
-            }),
-        }
+        crate::api::query_once(&self.session, key, bytes, timeout).await
     }
 
     /// Declares this robot's liveliness token `navchain/<team>/alive/<robot>` (idempotent).

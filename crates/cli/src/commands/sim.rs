@@ -31,6 +31,29 @@ pub struct SimArgs {
     pub list: bool,
 }
 
+/// The progress bar of a run of `ticks` ticks (hidden when `quiet`), on stderr.
+pub fn run_bar(quiet: bool, ticks: u64, prefix: String) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(ticks), ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {prefix} [{bar:40}] tick {pos}/{len} {msg} ({elapsed})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(prefix);
+    bar
+}
+
+/// Shows a run's progress on its bar.
+pub fn show_progress(bar: &ProgressBar, p: Progress) {
+    bar.set_position(p.tick.min(p.ticks));
+    bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
+}
+
 fn cli_error(error: SimError) -> CliError {
     if error.is_input() {
         CliError::input(error)
@@ -52,25 +75,12 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let (scenario, source) = scenario::load(&args.scenario).map_err(cli_error)?;
     let seed = args.seed.unwrap_or(scenario.seed);
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let bar =
-            ProgressBar::with_draw_target(Some(scenario.ticks()), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} {prefix} [{bar:40}] tick {pos}/{len} {msg} ({elapsed})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(format!("{} seed {seed}", scenario.name));
-        bar
-    };
-    let mut on_progress = |p: Progress| {
-        bar.set_position(p.tick.min(p.ticks));
-        bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
-    };
+    let bar = run_bar(
+        args.quiet,
+        scenario.ticks(),
+        format!("{} seed {seed}", scenario.name),
+    );
+    let mut on_progress = |p: Progress| show_progress(&bar, p);
     let mut result =
         run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?;
     if !scenario.events.is_empty() && scenario.output.plots {

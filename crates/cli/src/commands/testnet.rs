@@ -16,7 +16,6 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use navchain_ledger::config::LedgerConfig;
 use navchain_node::testnet::{self, RunOptions, Setup};
 use navchain_sim::live::{LiveOptions, comparison_table, nodes_dir, run_live};
@@ -25,6 +24,7 @@ use navchain_sim::run::Progress;
 use navchain_sim::{SimError, output, run, scenario};
 
 use crate::CliError;
+use crate::commands::sim::{run_bar, show_progress};
 
 /// Tick length of a scenario run when `--tick-ms` is not given: one simulator tick is this much
 /// wall time on the nodes.
@@ -152,26 +152,13 @@ fn run_scenario(name: &str, args: &TestnetArgs, tick_ms: u64) -> Result<(), CliE
         dir: nodes_dir(&args.out),
         tick_ms,
     };
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        let bar =
-            ProgressBar::with_draw_target(Some(scenario.ticks()), ProgressDrawTarget::stderr());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{spinner} {prefix} [{bar:40}] tick {pos}/{len} {msg} ({elapsed})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        bar.set_prefix(format!("{} seed {seed} on real nodes", scenario.name));
-        bar.set_message("starting the nodes");
-        bar
-    };
-    let mut on_progress = |p: Progress| {
-        bar.set_position(p.tick.min(p.ticks));
-        bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
-    };
+    let bar = run_bar(
+        args.quiet,
+        scenario.ticks(),
+        format!("{} seed {seed} on real nodes", scenario.name),
+    );
+    bar.set_message("starting the nodes");
+    let mut on_progress = |p: Progress| show_progress(&bar, p);
     let result =
         run_live(&scenario, &source, seed, &options, &mut on_progress).map_err(sim_error)?;
     bar.set_message("the in-process run, for the comparison");

@@ -149,14 +149,7 @@ fn api_zenoh_config(endpoint: &str, server: bool) -> Result<zenoh::Config, NetEr
         ("adminspace/enabled", "false".into()),
         ("timestamping/enabled", "false".into()),
     ];
-    for (key, value) in entries {
-        config
-            .insert_json5(key, &value)
-            .map_err(|e| NetError::Config {
-                key,
-                reason: e.to_string(),
-            })?;
-    }
+    crate::config::insert_all(&mut config, entries)?;
     Ok(config)
 }
 
@@ -444,6 +437,35 @@ pub enum ApiAnswer {
     Err(Vec<u8>),
 }
 
+/// One Zenoh query: `payload` to `key`, and the first reply within `timeout` (a reply or an
+/// error reply); `NetError::Query` when none came.
+pub(crate) async fn query_once(
+    session: &Session,
+    key: String,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<ApiAnswer, NetError> {
+    let replies = session
+        .get(&key)
+        .payload(payload)
+        .timeout(timeout)
+        .await
+        .map_err(|e| NetError::Query {
+            key: key.clone(),
+            reason: e.to_string(),
+        })?;
+    match replies.recv_async().await {
+        Ok(reply) => Ok(match reply.result() {
+            Ok(sample) => ApiAnswer::Ok(sample.payload().to_bytes().to_vec()),
+            Err(error) => ApiAnswer::Err(error.payload().to_bytes().to_vec()),
+        }),
+        Err(_) => Err(NetError::Query {
+            key,
+            reason: format!("no answer within {} ms", timeout.as_millis()),
+        }),
+    }
+}
+
 /// A robot's side of its node's API.
 pub struct ApiClient {
     session: Session,
@@ -490,26 +512,7 @@ impl ApiClient {
         timeout: Duration,
     ) -> Result<ApiAnswer, NetError> {
         let key = format!("{}/{}", self.prefix, op.name());
-        let replies = self
-            .session
-            .get(&key)
-            .payload(payload)
-            .timeout(timeout)
-            .await
-            .map_err(|e| NetError::Query {
-                key: key.clone(),
-                reason: e.to_string(),
-            })?;
-        match replies.recv_async().await {
-            Ok(reply) => Ok(match reply.result() {
-                Ok(sample) => ApiAnswer::Ok(sample.payload().to_bytes().to_vec()),
-                Err(error) => ApiAnswer::Err(error.payload().to_bytes().to_vec()),
-            }),
-            Err(_) => Err(NetError::Query {
-                key,
-                reason: format!("no answer within {} ms", timeout.as_millis()),
-            }),
-        }
+        query_once(&self.session, key, payload, timeout).await
     }
 
     /// Calls `op` with a JSON request and parses the JSON reply (or error reply).
