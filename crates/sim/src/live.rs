@@ -126,8 +126,9 @@ fn live_error(context: impl Into<String>) -> impl FnOnce(String) -> SimError {
     move |reason| SimError::Live { context, reason }
 }
 
-/// The team name of a scenario: its name as one key chunk.
-fn team_name(scenario: &Scenario) -> String {
+/// The team name of a scenario: its name as one key chunk (also genesis.json's `team` in a
+/// `navchain sim` out folder, so both runs of a scenario write the same file).
+pub fn team_name(scenario: &Scenario) -> String {
     let name: String = scenario
         .name
         .chars()

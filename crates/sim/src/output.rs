@@ -3,6 +3,8 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use navchain_node::TeamGenesis;
+
 use crate::error::SimError;
 use crate::report::{self, Report};
 use crate::run::RunResult;
@@ -14,11 +16,40 @@ pub struct Written {
     pub plots: Duration,
 }
 
-/// Write report.json, metrics.csv, chain.jsonl, run.mcap, the plots and timings.json.
+/// The run's team genesis file (docs/NODE.md, "Files"): the one `navchain node` reads, so that
+/// a reader of the outputs can rebuild the genesis hash (the `parent` of chain.jsonl's first
+/// line) with every robot's key, a silent robot's included, and the exact fixed-point rules.
+///
+/// Rebuilt from the scenario, team, world and seed the run started from (`team_genesis`), and
+/// checked against the genesis hash the run's ledger actually had: a file that named another
+/// chain would be worse than none.
+pub fn team_genesis_file(run: &RunResult) -> Result<TeamGenesis, SimError> {
+    let (_, genesis, ledger) =
+        crate::ledger_host::team_genesis(&run.scenario, &run.team, &run.world, run.seed);
+    let team = TeamGenesis {
+        team: crate::live::team_name(&run.scenario),
+        genesis,
+        ledger,
+    };
+    let written = team.hash();
+    let ran = run.ledger.genesis.genesis_hash();
+    if written != ran {
+        return Err(SimError::Ledger {
+            context: "genesis.json".to_string(),
+            reason: format!("the rebuilt genesis hash {written} is not the run's {ran}"),
+        });
+    }
+    Ok(team)
+}
+
+/// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, the plots and
+/// timings.json.
 pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
     let started = Instant::now();
     std::fs::create_dir_all(dir).map_err(|error| SimError::output(dir, error))?;
     let mut files = Vec::new();
+    report::write(dir, "genesis.json", &team_genesis_file(run)?.to_json())?;
+    files.push(dir.join("genesis.json"));
     report::write(dir, "report.json", &report.to_json())?;
     files.push(dir.join("report.json"));
     report::write(dir, "metrics.csv", &report::metrics_csv(run))?;

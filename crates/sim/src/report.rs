@@ -29,6 +29,9 @@ pub struct Report {
     pub scenario_source: String,
     pub description: String,
     pub seed: u64,
+    /// The chain's identity, hex: blake3 of the genesis and ledger rules of genesis.json
+    /// (docs/FORMAT.md section 5), the `parent` of chain.jsonl's first line.
+    pub genesis_hash: String,
     pub robots: usize,
     pub landmarks: usize,
     pub walls: usize,
@@ -124,6 +127,7 @@ pub struct NetworkSummary {
 pub struct LedgerSummary {
     pub block_txs: u32,
     pub block_ticks: u32,
+    pub mempool_capacity: u32,
     pub committee: u32,
     pub beta: f64,
     pub alpha_window: u32,
@@ -187,6 +191,7 @@ impl Report {
             scenario_source: run.source.label.clone(),
             description: scenario.description.clone(),
             seed: run.seed,
+            genesis_hash: ledger.genesis.genesis_hash().to_hex(),
             robots: n,
             landmarks: run.world.landmarks.len(),
             walls: run.world.walls.len(),
@@ -256,6 +261,7 @@ impl Report {
             ledger: LedgerSummary {
                 block_txs: scenario.ledger.block_txs,
                 block_ticks: scenario.ledger.block_ticks,
+                mempool_capacity: scenario.ledger.mempool_capacity,
                 committee: scenario.ledger.committee,
                 beta: scenario.ledger.beta,
                 alpha_window: scenario.ledger.alpha_window,

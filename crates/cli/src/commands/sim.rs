@@ -1,5 +1,6 @@
 //! `navchain sim`: run a robot team on the ledger (default: the paper's experiment) and write
-//! report.json, metrics.csv, chain.jsonl, run.mcap and the plots into the out folder.
+//! report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap and the plots into the out
+//! folder.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -20,7 +21,7 @@ pub struct SimArgs {
     /// Seed of every random draw (default: the scenario's `seed`).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Folder for report.json, metrics.csv, chain.jsonl, run.mcap and the plots.
+    /// Folder for report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap and the plots.
     #[arg(long, default_value = "navchain-out", value_name = "DIR")]
     pub out: PathBuf,
     /// No progress bar and no closing table; errors only.
