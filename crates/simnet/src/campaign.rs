@@ -66,7 +66,7 @@ impl Default for CampaignConfig {
     fn default() -> Self {
         CampaignConfig {
             nodes_min: 4,
-            nodes_max: 10,
+            nodes_max: 40,
             loss_ppm_max: 300_000,
             heights: 3,
             byzantine: true,

@@ -8,11 +8,20 @@ const SEEDS_DEFAULT: u64 = 1000;
 const THREADS: u64 = 2;
 
 fn campaign(seeds: u64, config: &CampaignConfig) -> (CampaignSummary, Vec<SeedReport>) {
+    campaign_from(0, seeds, config)
+}
+
+/// `seeds` seeds from `start` on.
+fn campaign_from(
+    start: u64,
+    seeds: u64,
+    config: &CampaignConfig,
+) -> (CampaignSummary, Vec<SeedReport>) {
     let reports: Vec<SeedReport> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..THREADS)
             .map(|worker| {
                 scope.spawn(move || {
-                    (0..seeds)
+                    (start..start + seeds)
                         .filter(|seed| seed % THREADS == worker)
                         .map(|seed| run_seed(seed, config).unwrap())
                         .collect::<Vec<_>>()
@@ -42,13 +51,21 @@ fn seeds() -> u64 {
         .unwrap_or(SEEDS_DEFAULT)
 }
 
+/// The small teams most seeds draw (fast: most of CI's seeds).
+fn small_teams() -> CampaignConfig {
+    CampaignConfig {
+        nodes_max: 10,
+        ..CampaignConfig::default()
+    }
+}
+
 // Over 1000 seeds (4 to 10 nodes, Byzantine stake below 1/3, up to 30% loss, partitions that
 // heal, honest nodes crash-restarted from their disk, several at once), honest nodes never
 // finalize different blocks at one height, finality resumes within the bounded rounds after
 // the heal and the restarts, and every detected equivocation ends slashed on chain.
 #[test]
 fn seeded_faults_keep_safety_liveness_and_accountability() {
-    let (summary, reports) = campaign(seeds(), &CampaignConfig::default());
+    let (summary, reports) = campaign(seeds(), &small_teams());
     assert_eq!(summary.safety_violations, 0);
     assert!(
         summary.failed.is_empty(),
@@ -70,6 +87,29 @@ fn seeded_faults_keep_safety_liveness_and_accountability() {
     );
 }
 
+// Teams of 11 to 40 nodes, as `navchain check` draws by default: larger teams failed on
+// accountability before evidence stopped taking a nonce (issue 15: 0.4% of seeds at 11..40,
+// 2.7% at 41..60). A seed takes ten times a small team's, so CI runs 100 of them (starting
+// where the issue's failures were found).
+#[test]
+fn large_teams_keep_safety_liveness_and_accountability() {
+    let config = CampaignConfig {
+        nodes_min: 11,
+        nodes_max: 40,
+        ..CampaignConfig::default()
+    };
+    let (summary, reports) = campaign_from(600_000, seeds() / 10, &config);
+    assert_eq!(summary.safety_violations, 0);
+    assert!(
+        summary.failed.is_empty(),
+        "failed seeds: {:?}",
+        summary.failed
+    );
+    assert!(reports.iter().all(|r| (11..=40).contains(&r.nodes)));
+    assert!(reports.iter().any(|r| r.nodes > 30), "no team above 30 nodes");
+    assert!(reports.iter().any(|r| !r.offenders_slashed.is_empty()));
+}
+
 // On a network without loss or partitions every mock equivocator that sent conflicting
 // messages is detected by an honest node and slashed: what the lossy campaign cannot promise
 // (loss can hide one half of an equivocation from every honest node) holds here for all.
@@ -78,7 +118,7 @@ fn lossless_campaign_detects_and_slashes_every_equivocation() {
     let config = CampaignConfig {
         loss_ppm_max: 0,
         partitions: false,
-        ..CampaignConfig::default()
+        ..small_teams()
     };
     let (summary, reports) = campaign(seeds() / 5, &config);
     assert!(

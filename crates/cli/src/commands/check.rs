@@ -28,7 +28,7 @@ pub struct CheckArgs {
     #[arg(long, default_value_t = 0)]
     pub start: u64,
     /// Team size: `N` or `MIN..MAX` (inclusive).
-    #[arg(long, default_value = "4..10")]
+    #[arg(long, default_value = "4..40")]
     pub nodes: String,
     /// Highest message loss drawn, in percent (0 to 100).
     #[arg(long, default_value_t = 30.0)]
