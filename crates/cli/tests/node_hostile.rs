@@ -57,3 +57,52 @@ fn hostile_messages_are_dropped_and_the_node_keeps_finalizing() {
     let clean = team.stop_all();
     assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
 }
+
+// The sync-request flood of issue 15: 20,000 requests for every block from height 1 under
+// 20,000 made-up names (half a replay of a request robot 1 really signed, half signed by an
+// impostor). Before the fix every node answered each name with up to 32 blocks and stopped
+// finalizing for the whole flood. Now a node answers robot 1 at most once per retry period and
+// drops the rest: what it publishes stays far below one answer per name, and the team
+// finalizes through the flood.
+#[test]
+fn a_sync_request_flood_is_not_amplified() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut team = Team::setup(&dir.path().join("tn"), 4);
+    for node in 0..4 {
+        team.start(node);
+    }
+    // Enough blocks that an answer from height 1 is a full response of 32.
+    team.wait_height(0, 40, Duration::from_secs(90));
+    std::thread::sleep(Duration::from_millis(1_200));
+    let before = last_stats(&team);
+    let config = NodeConfig::read(&team.config(0)).unwrap();
+    let genesis = TeamGenesis::read(&config.genesis_file).unwrap();
+    let robot1 = navchain_node::files::read_key_file(&team.config(1).with_file_name("r1.key"))
+        .unwrap();
+    let height_before = team.height(0);
+    const NAMES: u64 = 20_000;
+    let sent = faults::send_sync_flood(
+        &genesis,
+        &config.net.listen,
+        (&robot1, navchain_core::RobotId(1)),
+        NAMES,
+    )
+    .unwrap();
+    assert_eq!(sent, NAMES);
+    team.wait_height(0, height_before + 5, Duration::from_secs(30));
+    std::thread::sleep(Duration::from_millis(1_200));
+    let after = last_stats(&team);
+    let count = |stats: &serde_json::Value, key: &str| stats[key].as_u64().unwrap();
+    let published = count(&after, "published") - count(&before, "published");
+    // One answer per name would be 10,000 responses at least; honest traffic over these few
+    // seconds is a few hundred messages.
+    assert!(
+        published < NAMES / 10,
+        "node 0 published {published} messages during a flood of {NAMES}"
+    );
+    let dropped = count(&after, "dropped_bad_signature") - count(&before, "dropped_bad_signature");
+    println!("flood of {NAMES}: node 0 published {published}, dropped {dropped} as badly signed");
+    assert!(dropped >= NAMES / 2 / 2, "only {dropped} forged requests dropped");
+    let clean = team.stop_all();
+    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+}

@@ -6,8 +6,10 @@
 mod node_support;
 
 use navchain_node::log::parse_finalized_line;
+use std::time::Duration;
+
 use navchain_store::Store;
-use node_support::run_testnet;
+use node_support::{Team, run_testnet};
 
 // Node 0 of a 4-node testnet under load is SIGKILLed at least 20 times at random points; every
 // (height, hash) it ever logged as final is in its store afterwards, the store verifies on open,
@@ -63,4 +65,51 @@ fn sigkill_loses_no_reported_block() {
         lives_with_blocks >= 1,
         "only {lives_with_blocks} lives finalized anything"
     );
+}
+
+// Issue 15, item 1: all four nodes kill -9'd together, restarted, and again, eight times. Before
+// the fix a restarted node abstained at the height it had voted at, and within 3 to 10 rounds
+// all four abstained forever. Each node now re-sends what it signed, so the team finalizes new
+// blocks after every round of kills.
+#[test]
+fn all_nodes_killed_together_again_and_again_keep_finalizing() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut team = Team::setup(&dir.path().join("tn"), 4);
+    for node in 0..4 {
+        team.start(node);
+    }
+    team.wait_height(0, 2, Duration::from_secs(60));
+    for round in 0..8u64 {
+        // Kill at different points of a height: right away, or after a little while.
+        std::thread::sleep(Duration::from_millis(150 * (round % 4)));
+        for node in 0..4 {
+            team.kill(node);
+        }
+        let height = (0..4).map(|n| team.height(n)).max().unwrap();
+        for node in 0..4 {
+            team.start(node);
+        }
+        // Some node must finalize two new heights after each round of kills.
+        let deadline = std::time::Instant::now() + Duration::from_secs(60);
+        while (0..4).map(|n| team.height(n)).max().unwrap() < height + 2 {
+            assert!(
+                std::time::Instant::now() < deadline,
+                "round {round}: the team halted at height {height}; node 0 log: {}",
+                std::fs::read_to_string(team.log(0)).unwrap_or_default()
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    let clean = team.stop_all();
+    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    // The stores agree on every height they share.
+    let stores: Vec<_> = (0..4).map(|n| Store::open(&team.store(n)).unwrap()).collect();
+    let tip = stores.iter().map(|s| s.tip().height).min().unwrap();
+    for height in 1..=tip {
+        let hashes: Vec<_> = stores
+            .iter()
+            .map(|s| s.block(height).unwrap().unwrap().hash)
+            .collect();
+        assert!(hashes.windows(2).all(|w| w[0] == w[1]), "height {height} differs");
+    }
 }

@@ -5,6 +5,7 @@
 
 use std::time::Duration;
 
+use navchain_consensus::messages::SyncRequest;
 use navchain_consensus::{Message, NetMessage};
 use navchain_core::{Hash, RobotId};
 use navchain_ledger::crypto::Keypair;
@@ -36,16 +37,8 @@ pub fn send_hostile(
     rounds: u64,
     oversize_bytes: usize,
 ) -> Result<Sent, NodeError> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let (runtime, transport) = attacker(team, endpoints)?;
     runtime.block_on(async {
-        let config = NetConfig::new(&team.team, ATTACKER).connect(endpoints.to_vec());
-        let transport = Transport::open(config).await?;
-        // Let the connections come up before sending.
-        tokio::time::sleep(Duration::from_millis(1_000)).await;
         let consensus = keys::consensus_broadcast(&team.team, ATTACKER);
         let tx_key = keys::tx(&team.team, ATTACKER);
         let team_hash = team.hash();
@@ -108,6 +101,69 @@ pub fn send_hostile(
                 sent.bad_signature += 1;
             }
             tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        let _ = transport.close().await;
+        Ok(sent)
+    })
+}
+
+/// A runtime and a transport on the team's network under the name [`ATTACKER`], connected to
+/// `endpoints`, its connections given time to come up.
+fn attacker(
+    team: &TeamGenesis,
+    endpoints: &[String],
+) -> Result<(tokio::runtime::Runtime, Transport), NodeError> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let transport = runtime.block_on(async {
+        let config = NetConfig::new(&team.team, ATTACKER).connect(endpoints.to_vec());
+        let transport = Transport::open(config).await?;
+        tokio::time::sleep(Duration::from_millis(1_000)).await;
+        Ok::<_, NodeError>(transport)
+    })?;
+    Ok((runtime, transport))
+}
+
+/// The sync-request flood of issue 15: for each of `names` made-up robot names
+/// (`r<1000+i>`), one request for every block from height 1, sent on that name's consensus key.
+/// Half carry a replay of a request `replayed` really signed (its robot asked once; an attacker
+/// copies the bytes), half a request an impostor signed for a robot that does not exist. A node
+/// answers the replays to their signer at most once per retry period, whatever name they came
+/// under, and drops the rest as badly signed. Returns how many requests were sent.
+pub fn send_sync_flood(
+    team: &TeamGenesis,
+    endpoints: &[String],
+    replayed: (&Keypair, RobotId),
+    names: u64,
+) -> Result<u64, NodeError> {
+    let (runtime, transport) = attacker(team, endpoints)?;
+    runtime.block_on(async {
+        let team_hash = team.hash();
+        let impostor = Keypair::from_seed([0x67; 32]);
+        let envelope = |request: SyncRequest| {
+            NetMessage {
+                team: team_hash,
+                message: Message::SyncRequest(request),
+            }
+            .encode()
+            .map_err(|e| NodeError::Runtime(format!("encoding a sync request: {e}")))
+        };
+        let replay = envelope(SyncRequest::sign(1, replayed.1, replayed.0))?;
+        let mut sent = 0;
+        for i in 0..names {
+            let name = format!("r{}", 1_000 + i);
+            let key = keys::consensus_broadcast(&team.team, &name);
+            let bytes = if i % 2 == 0 {
+                replay.clone()
+            } else {
+                let fake = RobotId(u32::try_from(1_000 + i).unwrap_or(u32::MAX));
+                envelope(SyncRequest::sign(1, fake, &impostor))?
+            };
+            transport.put_raw(&key, bytes).await?;
+            sent += 1;
         }
         let _ = transport.close().await;
         Ok(sent)
