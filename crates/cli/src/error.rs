@@ -20,6 +20,24 @@ impl CliError {
         CliError::Run(message.to_string())
     }
 
+    /// A store error: input (exit 2) when the user pointed at the wrong thing, run otherwise.
+    pub fn store(error: navchain_store::StoreError) -> Self {
+        if error.is_input() {
+            CliError::input(error)
+        } else {
+            CliError::run(error)
+        }
+    }
+
+    /// A node error: input (exit 2) for a bad config, key, genesis or store path, run otherwise.
+    pub fn node(error: navchain_node::NodeError) -> Self {
+        if error.is_input() {
+            CliError::input(error)
+        } else {
+            CliError::run(error)
+        }
+    }
+
     pub fn exit_code(&self) -> i32 {
         match self {
             CliError::Input(_) => 2,

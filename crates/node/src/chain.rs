@@ -134,9 +134,48 @@ pub fn restore_from_snapshot(
     path: &Path,
     team: &TeamGenesis,
 ) -> Result<(Store, State, Option<u64>), NodeError> {
-    let store = Store::open_or_create(path, anchor(team))?;
+    let store = open_store(path, team)?;
+    let (state, origin) = replay(&store, team)?;
+    Ok((store, state, origin))
+}
+
+/// Opens (or creates) a node's store for writing. A store written with redb 2 (navchain before
+/// redb 5) is migrated first, keeping the original beside it; a store whose node was killed is
+/// repaired by redb from its last commit. Both are logged.
+pub fn open_store(path: &Path, team: &TeamGenesis) -> Result<Store, NodeError> {
+    let store = match Store::open_or_create(path, anchor(team)) {
+        Err(StoreError::OldFormat { version, .. }) => {
+            crate::log::log_line(&format!(
+                "store {}: written with redb file format v{version} (navchain before redb 5); migrating",
+                path.display()
+            ));
+            let migration = navchain_store::migrate_from_redb2(path)?;
+            crate::log::log_line(&format!(
+                "store {}: migrated to redb 5 at height {}; the original is kept at {}",
+                path.display(),
+                migration.tip_height,
+                migration.original.display()
+            ));
+            Store::open_or_create(path, anchor(team))?
+        }
+        other => other?,
+    };
+    if store.repaired() {
+        crate::log::log_line(&format!(
+            "store {}: was not closed cleanly (the node was killed?); redb repaired it from its last commit",
+            path.display()
+        ));
+    }
+    Ok(store)
+}
+
+/// Rebuilds the state at the tip of an open store (see the module docs), without writing: also
+/// what `navchain inspect --genesis` runs on a store opened read-only. Returns the state and the
+/// height of the full snapshot it started from (`None`: it replayed from the genesis).
+pub fn replay(store: &Store, team: &TeamGenesis) -> Result<(State, Option<u64>), NodeError> {
+    let path = store.path();
     let tip = store.tip().height;
-    let (mut state, origin) = match load_snapshot(&store, team, tip)? {
+    let (mut state, origin) = match load_snapshot(store, team, tip)? {
         Some(state) => {
             let height = state.height();
             (state, Some(height))
@@ -149,7 +188,7 @@ pub fn restore_from_snapshot(
     };
     let mut verifier = Verifier::new(state.keys().clone(), VERIFIER_CACHE);
     for height in state.height() + 1..=tip {
-        let certified = read_certified(&store, height)?.ok_or_else(|| {
+        let certified = read_certified(store, height)?.ok_or_else(|| {
             NodeError::Store(StoreError::Corrupt {
                 path: path.to_path_buf(),
                 table: "blocks",
@@ -182,7 +221,7 @@ pub fn restore_from_snapshot(
             }));
         }
     }
-    Ok((store, state, origin))
+    Ok((state, origin))
 }
 
 /// The newest full snapshot among the retained records, checked against the stored block at

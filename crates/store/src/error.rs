@@ -34,6 +34,34 @@ pub enum StoreError {
     /// `open` found no store file.
     #[error("store {path}: no store file there")]
     NotFound { path: PathBuf },
+    /// The path is a directory, not a store file.
+    #[error("store {path}: is a directory, not a store file")]
+    NotAFile { path: PathBuf },
+    /// The store was written by redb 2 (file format v{version}); this build reads redb 5.
+    #[error(
+        "store {path}: written by an earlier navchain (redb file format v{version}); `navchain node` migrates it on its next start, keeping the original beside it"
+    )]
+    OldFormat { path: PathBuf, version: u8 },
+    /// Another process has the store open for writing.
+    #[error("store {path}: another process has it open for writing (is its node still running?)")]
+    InUse { path: PathBuf },
+    /// A read-only open found a file that needs a repair only a writer may make.
+    #[error(
+        "store {path}: needs a repair (it was not closed cleanly); opening it for writing (`navchain node`, or `navchain inspect --repair`) repairs it"
+    )]
+    NeedsRepair { path: PathBuf },
+    /// A write on a store opened read-only.
+    #[error("store {path}: opened read-only; no write is allowed")]
+    ReadOnly { path: PathBuf },
+    /// Migrating a redb 2 store failed; the original file is untouched.
+    #[error(
+        "store {path}: migrating from redb 2: {action}: {message} (the original file is untouched)"
+    )]
+    Migration {
+        path: PathBuf,
+        action: &'static str,
+        message: String,
+    },
     /// The file exists but is empty, for example after a truncation. It is not re-initialised.
     #[error("store {path}: the file is empty (truncated?); refusing to initialise over it")]
     EmptyFile { path: PathBuf },
@@ -83,4 +111,19 @@ pub enum StoreError {
     /// verifies it) rather than retrying blind.
     #[error("store {path}: an earlier write failed ({cause}); this handle accepts no more writes")]
     Poisoned { path: PathBuf, cause: String },
+}
+
+impl StoreError {
+    /// True when the fault is in what the user pointed at, not in running: no store there, a
+    /// directory, a store of another chain, or one this build must migrate first. A caller
+    /// exits 2 on these and 1 on the rest.
+    pub fn is_input(&self) -> bool {
+        matches!(
+            self,
+            StoreError::NotFound { .. }
+                | StoreError::NotAFile { .. }
+                | StoreError::AnchorMismatch { .. }
+                | StoreError::OldFormat { .. }
+        )
+    }
 }

@@ -17,10 +17,13 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod error;
+pub mod guard;
+mod migrate;
 pub mod record;
 mod store;
 
 pub use error::StoreError;
+pub use migrate::{Migration, migrate_from_redb2};
 pub use store::{
     Finalized, HASH_BYTES, Link, RECORD_PAYLOAD_BYTES_MAX, SNAPSHOTS_RETAINED,
     STORE_FORMAT_VERSION, Store, StoredBlock, VerifyReport,

@@ -4,7 +4,12 @@
 use std::path::{Path, PathBuf};
 
 use navchain_core::Hash;
-use redb::{Database, ReadableTable, ReadableTableMetadata, StorageBackend, TableDefinition};
+use redb::backends::FileBackend;
+use redb::{
+    Builder, ConcurrencyMode, Database, DatabaseError, ReadOnlyDatabase, ReadTransaction,
+    ReadableDatabase, ReadableTable, ReadableTableMetadata, StorageBackend, StorageError,
+    TableDefinition, TransactionError,
+};
 
 use crate::error::StoreError;
 use crate::record;
@@ -73,14 +78,116 @@ pub struct VerifyReport {
     pub snapshots: u64,
 }
 
+/// The redb database of a store: writable (the node), or read-only (tools).
+enum Db {
+    Write(Database),
+    Read(ReadOnlyDatabase),
+}
+
+impl std::fmt::Debug for Db {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Db::Write(_) => "Db::Write",
+            Db::Read(_) => "Db::Read",
+        })
+    }
+}
+
 /// An open store. Writes go through `&mut self`; a failed write poisons the handle.
 #[derive(Debug)]
 pub struct Store {
-    db: Database,
+    db: Db,
     path: PathBuf,
     anchor: Link,
     tip: Link,
     poisoned: Option<String>,
+    /// Whether redb repaired the file when it was opened (it was not closed cleanly).
+    repaired: bool,
+}
+
+/// The redb settings of every store: one writer process, any number of read-only readers
+/// beside it (so `navchain inspect` reads a running node's store without touching it), and the
+/// checksum of every page of the committed trees verified on open (a damaged file is an error,
+/// never a panic or a silent repair of what redb did not write).
+fn builder() -> Builder {
+    let mut builder = Builder::new();
+    builder
+        .set_concurrency_mode(ConcurrencyMode::SingleWriter)
+        .set_check_integrity_on_open(true);
+    builder
+}
+
+/// The store error of a failed redb open.
+fn open_error(path: &Path, error: DatabaseError) -> StoreError {
+    match error {
+        DatabaseError::UpgradeRequired(version) => StoreError::OldFormat {
+            path: path.to_path_buf(),
+            version,
+        },
+        DatabaseError::DatabaseAlreadyOpen | DatabaseError::LockProtocolMismatch => {
+            StoreError::InUse {
+                path: path.to_path_buf(),
+            }
+        }
+        DatabaseError::RepairAborted => StoreError::NeedsRepair {
+            path: path.to_path_buf(),
+        },
+        DatabaseError::Storage(StorageError::Corrupted(detail)) => StoreError::Corrupt {
+            path: path.to_path_buf(),
+            table: "redb",
+            key: "file".into(),
+            detail,
+        },
+        DatabaseError::Storage(StorageError::Io(io))
+            if io.kind() == std::io::ErrorKind::UnexpectedEof =>
+        {
+            StoreError::Corrupt {
+                path: path.to_path_buf(),
+                table: "redb",
+                key: "file".into(),
+                detail: format!("the file ends before its contents do (truncated?): {io}"),
+            }
+        }
+        other => StoreError::Database {
+            path: path.to_path_buf(),
+            action: "opening the database",
+            message: other.to_string(),
+        },
+    }
+}
+
+/// Runs an open of the file at `path`; a panic inside redb on a damaged file becomes
+/// [`StoreError::Corrupt`] naming it.
+fn guarded_open(
+    path: &Path,
+    open: impl FnOnce() -> Result<Store, StoreError>,
+) -> Result<Store, StoreError> {
+    crate::guard::guarded(open).unwrap_or_else(|message| {
+        Err(StoreError::Corrupt {
+            path: path.to_path_buf(),
+            table: "redb",
+            key: "file".into(),
+            detail: format!("redb failed while reading it: {message}"),
+        })
+    })
+}
+
+/// redb's file header: its magic number, then the "god byte" whose bit `RECOVERY_REQUIRED` a
+/// writer sets while it has the file open and clears when it closes it cleanly (redb 5
+/// `tree_store/page_store/header.rs`). Read before opening, it says whether the last writer was
+/// killed.
+const REDB_MAGIC: [u8; 9] = [b'r', b'e', b'd', b'b', 0x1A, 0x0A, 0xA9, 0x0D, 0x0A];
+const REDB_RECOVERY_REQUIRED: u8 = 2;
+
+/// Whether the last writer of the redb file at `path` did not close it cleanly.
+fn closed_uncleanly(path: &Path) -> bool {
+    let mut header = [0u8; REDB_MAGIC.len() + 1];
+    std::fs::File::open(path)
+        .and_then(|mut file| std::io::Read::read_exact(&mut file, &mut header))
+        .is_ok_and(|()| {
+            header[..REDB_MAGIC.len()] == REDB_MAGIC
+                && header[REDB_MAGIC.len()] & REDB_RECOVERY_REQUIRED != 0
+        })
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -124,66 +231,6 @@ fn decode_block(height: u64, payload: &[u8]) -> Option<StoredBlock> {
     })
 }
 
-/// The redb file header magic (redb 2, file formats 2 and 3).
-const REDB_MAGIC: [u8; 9] = [b'r', b'e', b'd', b'b', 0x1A, 0x0A, 0xA9, 0x0D, 0x0A];
-/// Bytes of the redb header fields read by `check_redb_layout`.
-const REDB_LAYOUT_BYTES: usize = 32;
-
-/// Checks that the file is at least as long as the layout its redb header declares. redb 2
-/// asserts on that instead of returning an error, so a truncated file is caught here first, with
-/// a message that says what happened. The offsets are those of redb 2's `header.rs` (pinned major).
-fn check_redb_layout(path: &Path, len_bytes: u64) -> Result<(), StoreError> {
-    let corrupt = |detail: String| StoreError::Corrupt {
-        path: path.to_path_buf(),
-        table: "redb",
-        key: "header".into(),
-        detail,
-    };
-    let mut header = [0u8; REDB_LAYOUT_BYTES];
-    let mut file = std::fs::File::open(path).map_err(|source| StoreError::Io {
-        path: path.to_path_buf(),
-        action: "opening the store file",
-        source,
-    })?;
-    std::io::Read::read_exact(&mut file, &mut header).map_err(|_| {
-        corrupt(format!(
-            "the file is only {len_bytes} bytes, shorter than a redb header (truncated?)"
-        ))
-    })?;
-    if header[..REDB_MAGIC.len()] != REDB_MAGIC {
-        return Err(corrupt("not a redb file (bad magic number)".into()));
-    }
-    let field = |at: usize| {
-        u64::from(u32::from_le_bytes([
-            header[at],
-            header[at + 1],
-            header[at + 2],
-            header[at + 3],
-        ]))
-    };
-    let page_size = field(12);
-    let region_header_pages = field(16);
-    let region_max_data_pages = field(20);
-    let full_regions = field(24);
-    let trailing_data_pages = field(28);
-    let region_len = (region_header_pages + region_max_data_pages) * page_size;
-    let trailing_len = if trailing_data_pages > 0 {
-        (region_header_pages + trailing_data_pages) * page_size
-    } else {
-        0
-    };
-    let declared = page_size + full_regions * region_len + trailing_len;
-    if full_regions == 0 && trailing_data_pages == 0 {
-        return Err(corrupt("the header declares no regions".into()));
-    }
-    if len_bytes < declared {
-        return Err(corrupt(format!(
-            "the file is {len_bytes} bytes but its header declares {declared} bytes (truncated?)"
-        )));
-    }
-    Ok(())
-}
-
 impl Store {
     /// Creates a new store at `path`, anchored at `anchor` (the genesis: height and hash). Fails if
     /// any file already exists at `path`.
@@ -204,8 +251,8 @@ impl Store {
                     source,
                 },
             })?;
-        let db = Database::builder()
-            .create_file(file)
+        let db = builder()
+            .create_with_backend(FileBackend::new(file))
             .map_err(db_error(path, "creating the database"))?;
         Self::initialise(db, path.to_path_buf(), anchor)
     }
@@ -216,7 +263,7 @@ impl Store {
         anchor: Link,
     ) -> Result<Store, StoreError> {
         let path = PathBuf::from("<backend>");
-        let db = Database::builder()
+        let db = Builder::new()
             .create_with_backend(backend)
             .map_err(db_error(&path, "creating the database"))?;
         Self::initialise(db, path, anchor)
@@ -249,53 +296,72 @@ impl Store {
         txn.commit()
             .map_err(db_error(&path, "committing the initial transaction"))?;
         Ok(Store {
-            db,
+            db: Db::Write(db),
             path,
             anchor,
             tip: anchor,
             poisoned: None,
+            repaired: false,
         })
     }
 
-    /// Opens an existing store and verifies all of it (every checksum, every chain link, the
-    /// tip). Any fault is an error; the file is left as it is.
+    /// Opens an existing store for writing and verifies all of it (every page checksum of
+    /// redb's committed trees, every record checksum, every chain link, the tip). Any fault is
+    /// an error. A file that was not closed cleanly (the node was killed) is repaired by redb
+    /// from its last commit, and [`Store::repaired`] says so; a store of redb 2 is
+    /// [`StoreError::OldFormat`] ([`crate::migrate_from_redb2`] converts it).
     pub fn open(path: &Path) -> Result<Store, StoreError> {
-        let len_bytes = std::fs::metadata(path)
-            .map_err(|source| match source.kind() {
-                std::io::ErrorKind::NotFound => StoreError::NotFound {
-                    path: path.to_path_buf(),
-                },
-                _ => StoreError::Io {
-                    path: path.to_path_buf(),
-                    action: "reading the store file's metadata",
-                    source,
-                },
-            })?
-            .len();
-        if len_bytes == 0 {
+        Self::check_file(path)?;
+        let unclean = closed_uncleanly(path);
+        let mut store = guarded_open(path, || {
+            let db = builder().open(path).map_err(|e| open_error(path, e))?;
+            Self::from_database(Db::Write(db), path.to_path_buf())
+        })?;
+        store.repaired = unclean;
+        Ok(store)
+    }
+
+    /// Opens an existing store read-only and verifies it as [`Store::open`] does, without
+    /// writing a byte, even to a file that was not closed cleanly or that a node has open.
+    /// Writes return [`StoreError::ReadOnly`].
+    pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
+        Self::check_file(path)?;
+        guarded_open(path, || {
+            let db = builder()
+                .open_read_only(path)
+                .map_err(|e| open_error(path, e))?;
+            Self::from_database(Db::Read(db), path.to_path_buf())
+        })
+    }
+
+    /// Whether redb repaired the file on open because it was not closed cleanly.
+    pub fn repaired(&self) -> bool {
+        self.repaired
+    }
+
+    /// A regular, non-empty file at `path`.
+    fn check_file(path: &Path) -> Result<(), StoreError> {
+        let metadata = std::fs::metadata(path).map_err(|source| match source.kind() {
+            std::io::ErrorKind::NotFound => StoreError::NotFound {
+                path: path.to_path_buf(),
+            },
+            _ => StoreError::Io {
+                path: path.to_path_buf(),
+                action: "reading the store file's metadata",
+                source,
+            },
+        })?;
+        if metadata.is_dir() {
+            return Err(StoreError::NotAFile {
+                path: path.to_path_buf(),
+            });
+        }
+        if metadata.len() == 0 {
             return Err(StoreError::EmptyFile {
                 path: path.to_path_buf(),
             });
         }
-        check_redb_layout(path, len_bytes)?;
-        // Builder::open never initialises a file. After an unclean shutdown redb repairs its own
-        // allocator state from the last committed transaction; our records are untouched by that.
-        // redb 2 asserts on some malformed files instead of returning an error; a panic there is
-        // turned into a corruption report so that bad input never crashes the node.
-        let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let db = Database::builder()
-                .open(path)
-                .map_err(db_error(path, "opening the database"))?;
-            Self::from_database(db, path.to_path_buf())
-        }));
-        opened.unwrap_or_else(|_| {
-            Err(StoreError::Corrupt {
-                path: path.to_path_buf(),
-                table: "redb",
-                key: "file".into(),
-                detail: "redb could not read the file structure (it aborted while opening)".into(),
-            })
-        })
+        Ok(())
     }
 
     /// Opens the store at `path` if a file exists there (checking it belongs to `anchor`), or
@@ -318,7 +384,7 @@ impl Store {
         }
     }
 
-    fn from_database(db: Database, path: PathBuf) -> Result<Store, StoreError> {
+    fn from_database(db: Db, path: PathBuf) -> Result<Store, StoreError> {
         let mut store = Store {
             db,
             path,
@@ -331,6 +397,7 @@ impl Store {
                 hash: Hash::ZERO,
             },
             poisoned: None,
+            repaired: false,
         };
         let report = store.verify()?;
         store.anchor = report.anchor;
@@ -379,14 +446,31 @@ impl Store {
         Ok(())
     }
 
-    fn check_writable(&self) -> Result<(), StoreError> {
-        match &self.poisoned {
-            Some(cause) => Err(StoreError::Poisoned {
+    fn check_writable(&self) -> Result<&Database, StoreError> {
+        if let Some(cause) = &self.poisoned {
+            return Err(StoreError::Poisoned {
                 path: self.path.clone(),
                 cause: cause.clone(),
-            }),
-            None => Ok(()),
+            });
         }
+        match &self.db {
+            Db::Write(db) => Ok(db),
+            Db::Read(_) => Err(StoreError::ReadOnly {
+                path: self.path.clone(),
+            }),
+        }
+    }
+
+    fn begin_read(&self) -> Result<ReadTransaction, StoreError> {
+        let read = match &self.db {
+            Db::Write(db) => db.begin_read(),
+            Db::Read(db) => db.begin_read(),
+        };
+        read.map_err(|e: TransactionError| StoreError::Database {
+            path: self.path.clone(),
+            action: "beginning a read",
+            message: e.to_string(),
+        })
     }
 
     /// Writes one finalized block with its certificate and the state after it, in one atomic
@@ -430,14 +514,14 @@ impl Store {
 
     fn write_finalized(&self, finalized: &Finalized<'_>, tip: &Link) -> Result<(), StoreError> {
         let path = &self.path;
+        let db = self.check_writable()?;
         let height = finalized.height;
         let key = height.to_be_bytes();
         let mut block_payload = Vec::with_capacity(2 * HASH_BYTES + finalized.block.len());
         block_payload.extend_from_slice(&finalized.hash.0);
         block_payload.extend_from_slice(&finalized.parent.0);
         block_payload.extend_from_slice(finalized.block);
-        let txn = self
-            .db
+        let txn = db
             .begin_write()
             .map_err(db_error(path, "beginning a block transaction"))?;
         {
@@ -497,11 +581,10 @@ impl Store {
     /// Records the host's consensus state (for example its last signed vote, so that a restart
     /// never signs a conflicting one). Durable when this returns.
     pub fn put_consensus(&mut self, payload: &[u8]) -> Result<(), StoreError> {
-        self.check_writable()?;
+        let db = self.check_writable()?;
         self.check_size("consensus record", payload.len())?;
         let result = (|| {
-            let txn = self
-                .db
+            let txn = db
                 .begin_write()
                 .map_err(db_error(&self.path, "beginning a consensus transaction"))?;
             {
@@ -529,10 +612,7 @@ impl Store {
     }
 
     fn read_meta(&self, key: &'static str) -> Result<Option<Vec<u8>>, StoreError> {
-        let txn = self
-            .db
-            .begin_read()
-            .map_err(db_error(&self.path, "beginning a read"))?;
+        let txn = self.begin_read()?;
         let meta = txn
             .open_table(META)
             .map_err(db_error(&self.path, "opening table meta"))?;
@@ -553,10 +633,7 @@ impl Store {
         name: &'static str,
         height: u64,
     ) -> Result<Option<Vec<u8>>, StoreError> {
-        let txn = self
-            .db
-            .begin_read()
-            .map_err(db_error(&self.path, "beginning a read"))?;
+        let txn = self.begin_read()?;
         let table = txn
             .open_table(table)
             .map_err(db_error(&self.path, "opening a table"))?;
@@ -660,10 +737,7 @@ impl Store {
     }
 
     fn verify_blocks(&self, anchor: &Link, tip: &Link) -> Result<u64, StoreError> {
-        let txn = self
-            .db
-            .begin_read()
-            .map_err(db_error(&self.path, "beginning a read"))?;
+        let txn = self.begin_read()?;
         let table = txn
             .open_table(BLOCKS)
             .map_err(db_error(&self.path, "opening table blocks"))?;
@@ -736,10 +810,7 @@ impl Store {
         tip: &Link,
         every_height: bool,
     ) -> Result<u64, StoreError> {
-        let txn = self
-            .db
-            .begin_read()
-            .map_err(db_error(&self.path, "beginning a read"))?;
+        let txn = self.begin_read()?;
         let table = txn
             .open_table(definition)
             .map_err(db_error(&self.path, "opening a table"))?;

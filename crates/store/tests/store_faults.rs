@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use navchain_core::Hash;
 use navchain_store::{Finalized, Link, Store, StoreError};
-use redb::StorageBackend;
 use redb::backends::InMemoryBackend;
+use redb::{BackendError, StorageBackend};
 
 /// An in-memory backend whose writes start failing when the switch is flipped.
 #[derive(Debug)]
@@ -19,24 +19,24 @@ struct FailingBackend {
 }
 
 impl StorageBackend for FailingBackend {
-    fn len(&self) -> Result<u64, io::Error> {
+    fn len(&self) -> Result<u64, BackendError> {
         self.inner.len()
     }
-    fn read(&self, offset: u64, len: usize) -> Result<Vec<u8>, io::Error> {
-        self.inner.read(offset, len)
+    fn read(&self, offset: u64, out: &mut [u8]) -> Result<(), BackendError> {
+        self.inner.read(offset, out)
     }
-    fn set_len(&self, len: u64) -> Result<(), io::Error> {
+    fn set_len(&self, len: u64) -> Result<(), BackendError> {
         self.inner.set_len(len)
     }
-    fn sync_data(&self, eventual: bool) -> Result<(), io::Error> {
+    fn sync_data(&self) -> Result<(), BackendError> {
         if self.fail.load(Ordering::SeqCst) {
-            return Err(io::Error::other("injected sync failure"));
+            return Err(io::Error::other("injected sync failure").into());
         }
-        self.inner.sync_data(eventual)
+        self.inner.sync_data()
     }
-    fn write(&self, offset: u64, data: &[u8]) -> Result<(), io::Error> {
+    fn write(&self, offset: u64, data: &[u8]) -> Result<(), BackendError> {
         if self.fail.load(Ordering::SeqCst) {
-            return Err(io::Error::other("injected write failure"));
+            return Err(io::Error::other("injected write failure").into());
         }
         self.inner.write(offset, data)
     }

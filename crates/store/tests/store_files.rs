@@ -191,20 +191,25 @@ fn corrupt_byte_is_reported_and_refused() {
     }
     std::fs::write(&path, &bytes).unwrap();
     for _ in 0..2 {
-        // Twice: the failed open left the corruption in place rather than "fixing" it.
-        let error = Store::open(&path).unwrap_err();
-        let message = error.to_string();
-        match &error {
-            StoreError::Corrupt {
-                table, key, detail, ..
-            } => {
-                assert_eq!(*table, "blocks");
-                assert_eq!(key, "7");
-                assert!(detail.contains("checksum mismatch"), "{message}");
-            }
-            other => panic!("expected a corruption error, got {other}"),
+        // Twice, and read-only too: the failed open left the corruption in place rather than
+        // "fixing" it. redb's page checksums catch the flip before our record checksum does.
+        for error in [
+            Store::open(&path).unwrap_err(),
+            Store::open_read_only(&path).unwrap_err(),
+        ] {
+            let message = error.to_string();
+            assert!(
+                matches!(
+                    &error,
+                    StoreError::Corrupt {
+                        table: "redb" | "blocks",
+                        ..
+                    }
+                ),
+                "expected a corruption error, got {message}"
+            );
+            assert!(message.contains(path.to_str().unwrap()), "{message}");
         }
-        assert!(message.contains(path.to_str().unwrap()), "{message}");
     }
     let after = std::fs::read(&path).unwrap();
     assert_eq!(
@@ -224,24 +229,32 @@ fn truncated_file_is_refused() {
     let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
     file.set_len(len / 2).unwrap();
     drop(file);
-    let error = Store::open(&path).unwrap_err();
-    assert!(
-        matches!(&error, StoreError::Corrupt { table: "redb", .. }),
-        "{error}"
-    );
-    assert!(error.to_string().contains("truncated"), "{error}");
-    assert!(
-        error.to_string().contains(path.to_str().unwrap()),
-        "{error}"
-    );
+    for error in [
+        Store::open(&path).unwrap_err(),
+        Store::open_read_only(&path).unwrap_err(),
+    ] {
+        assert!(
+            matches!(&error, StoreError::Corrupt { table: "redb", .. }),
+            "{error}"
+        );
+        assert!(error.to_string().contains("truncated"), "{error}");
+        assert!(
+            error.to_string().contains(path.to_str().unwrap()),
+            "{error}"
+        );
+    }
     // Truncation inside the header itself is reported too.
     let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
     file.set_len(20).unwrap();
     drop(file);
-    assert!(matches!(
-        Store::open(&path),
-        Err(StoreError::Corrupt { table: "redb", .. })
-    ));
+    for opened in [Store::open(&path), Store::open_read_only(&path)] {
+        let error = opened.unwrap_err();
+        assert!(
+            matches!(&error, StoreError::Corrupt { table: "redb", .. })
+                && error.to_string().contains("truncated"),
+            "{error}"
+        );
+    }
 
     let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
     file.set_len(0).unwrap();
@@ -282,4 +295,76 @@ fn consensus_record_roundtrips() {
         store.consensus().unwrap().unwrap(),
         b"last vote: height 1 round 0".to_vec()
     );
+}
+
+// A path that is a directory is named as such (not "shorter than a redb header").
+#[test]
+fn a_directory_is_not_a_store() {
+    let dir = tempfile::tempdir().unwrap();
+    for opened in [Store::open(dir.path()), Store::open_read_only(dir.path())] {
+        let error = opened.unwrap_err();
+        assert!(matches!(error, StoreError::NotAFile { .. }), "{error}");
+        assert!(error.to_string().contains("is a directory"), "{error}");
+    }
+}
+
+// A read-only open changes no byte: a store whose writer was killed is refused as needing a
+// repair (left as it is), one that a writer has open is read, and a write through it is
+// refused. Opening for writing after the crash repairs the file and says so.
+#[test]
+fn read_only_opens_change_nothing_and_repairs_are_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 6);
+    assert!(!Store::open(&path).unwrap().repaired(), "a clean store");
+    // A writer "killed": the file as it is on disk while a writer has it open (what a kill -9
+    // leaves), copied aside so that no lock is held on it.
+    let writer = Store::open(&path).unwrap();
+    let crashed = dir.path().join("crashed.redb");
+    std::fs::copy(&path, &crashed).unwrap();
+    drop(writer);
+    let path = crashed;
+    let before = std::fs::read(&path).unwrap();
+    let refused = Store::open_read_only(&path).unwrap_err();
+    assert!(
+        matches!(refused, StoreError::NeedsRepair { .. }),
+        "{refused}"
+    );
+    assert!(refused.to_string().contains("--repair"), "{refused}");
+    assert_eq!(
+        std::fs::read(&path).unwrap(),
+        before,
+        "read-only changed the file"
+    );
+    // Opening for writing repairs it, and says so; then readers follow the writer.
+    let mut writer = Store::open(&path).unwrap();
+    assert!(writer.repaired(), "the killed writer's file was repaired");
+    put(&mut writer, 7);
+    let mut reader = Store::open_read_only(&path).unwrap();
+    assert_eq!(reader.tip().height, 7);
+    assert_eq!(reader.block(3).unwrap().unwrap().bytes, block_bytes(3));
+    let refused = reader.put_consensus(b"x").unwrap_err();
+    assert!(matches!(refused, StoreError::ReadOnly { .. }), "{refused}");
+    // And a second writer is refused while the first one runs.
+    let second = Store::open(&path).unwrap_err();
+    assert!(matches!(second, StoreError::InUse { .. }), "{second}");
+}
+
+// A store zero-extended past its end opens as it was, every time, and is not reported
+// corrupt.
+#[test]
+fn a_zero_extended_store_opens_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("chain.redb");
+    store_with(&path, 5);
+    let len = std::fs::metadata(&path).unwrap().len();
+    let file = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+    file.set_len(len * 3).unwrap();
+    drop(file);
+    assert_eq!(Store::open_read_only(&path).unwrap().tip().height, 5);
+    for _ in 0..2 {
+        let store = Store::open(&path).unwrap();
+        assert_eq!(store.tip().height, 5);
+        assert_eq!(store.block(5).unwrap().unwrap().bytes, block_bytes(5));
+    }
 }

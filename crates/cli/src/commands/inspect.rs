@@ -1,9 +1,11 @@
 //! `navchain inspect --store PATH` or `navchain inspect --chain chain.jsonl`: prints heights and
 //! hashes and verifies the file.
 //!
-//! For a store, opening it verifies every record checksum and every parent link; then each block
-//! is decoded and its hash recomputed, and with `--genesis` the whole chain is replayed (every
-//! certificate and block checked against the state). For a `chain.jsonl`, each line's `hash` is
+//! For a store, opening it (read-only: the file is never changed, and a running node's store can
+//! be read) verifies every page and record checksum and every parent link; then each block is
+//! decoded and its hash recomputed, and with `--genesis` the whole chain is replayed (every
+//! certificate and block checked against the state). `--repair` first opens it for writing, so
+//! that a store whose node was killed is repaired, and says whether it was. For a `chain.jsonl`, each line's `hash` is
 //! recomputed as blake3 of its `header_bytes`, and the `parent` links are followed.
 
 use std::path::{Path, PathBuf};
@@ -28,9 +30,27 @@ pub struct InspectArgs {
     /// Print only the summary, not one line per block.
     #[arg(long)]
     pub quiet: bool,
+    /// With --store: open the store for writing first, so that redb repairs a store whose node
+    /// was killed, and say whether it did. Without it the store is opened read-only and never
+    /// changed.
+    #[arg(long)]
+    pub repair: bool,
 }
 
 pub fn run(args: InspectArgs) -> Result<(), CliError> {
+    // Never silently ignored (issue 15): a chain.jsonl names its genesis hash itself.
+    if args.store.is_none() {
+        for (given, flag) in [
+            (args.genesis.is_some(), "--genesis"),
+            (args.repair, "--repair"),
+        ] {
+            if given {
+                return Err(CliError::input(format!(
+                    "inspect: {flag} works on a node store and needs --store; a chain.jsonl is checked on its own"
+                )));
+            }
+        }
+    }
     match (&args.store, &args.chain) {
         (Some(store), _) => inspect_store(store, &args),
         (None, Some(chain)) => inspect_jsonl(chain, args.quiet),
@@ -41,8 +61,20 @@ pub fn run(args: InspectArgs) -> Result<(), CliError> {
 }
 
 fn inspect_store(path: &Path, args: &InspectArgs) -> Result<(), CliError> {
-    let store = Store::open(path).map_err(CliError::run)?;
-    let report = store.verify().map_err(CliError::run)?;
+    if args.repair {
+        let store = Store::open(path).map_err(CliError::store)?;
+        println!(
+            "{}: {}",
+            path.display(),
+            if store.repaired() {
+                "was not closed cleanly; repaired from its last commit"
+            } else {
+                "closed cleanly; nothing to repair"
+            }
+        );
+    }
+    let store = Store::open_read_only(path).map_err(CliError::store)?;
+    let report = store.verify().map_err(CliError::store)?;
     let mut txs_total = 0usize;
     for height in 1..=report.tip.height {
         let certified = chain::read_certified(&store, height)
@@ -70,8 +102,7 @@ fn inspect_store(path: &Path, args: &InspectArgs) -> Result<(), CliError> {
                 team.hash()
             )));
         }
-        drop(store);
-        chain::restore(path, &team).map_err(CliError::run)?;
+        chain::replay(&store, &team).map_err(CliError::run)?;
         println!(
             "replayed {} blocks from genesis: every certificate and block valid",
             report.tip.height

@@ -1,0 +1,128 @@
+//! A node's store as an operator meets it (issue 15): `inspect` never changes a store whose node
+//! was killed, a repair is asked for and reported, and a store written by the navchain of redb 2
+//! is migrated by its node, which goes on finalizing.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+mod node_support;
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use node_support::{Team, navchain};
+use redb::{ReadableDatabase, ReadableTable};
+
+fn inspect(args: &[&str]) -> Output {
+    Command::new(navchain())
+        .arg("inspect")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn text(output: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    )
+}
+
+const U64_TABLES: [&str; 3] = ["blocks", "certificates", "snapshots"];
+
+/// Rewrites the redb 5 store at `from` as navchain wrote it with redb 2 at `to`: the same tables
+/// and the same record bytes, in redb's file format v2.
+fn downgrade_to_redb2(from: &Path, to: &Path) {
+    let new = redb::Database::open(from).unwrap();
+    let read = new.begin_read().unwrap();
+    let old = redb2::Database::create(to).unwrap();
+    let write = old.begin_write().unwrap();
+    for name in U64_TABLES {
+        let source = read
+            .open_table(redb::TableDefinition::<u64, &[u8]>::new(name))
+            .unwrap();
+        let mut target = write
+            .open_table(redb2::TableDefinition::<u64, &[u8]>::new(name))
+            .unwrap();
+        for entry in source.iter().unwrap() {
+            let (key, value) = entry.unwrap();
+            target.insert(key.value(), value.value()).unwrap();
+        }
+    }
+    let source = read
+        .open_table(redb::TableDefinition::<&str, &[u8]>::new("meta"))
+        .unwrap();
+    let mut target = write
+        .open_table(redb2::TableDefinition::<&str, &[u8]>::new("meta"))
+        .unwrap();
+    for entry in source.iter().unwrap() {
+        let (key, value) = entry.unwrap();
+        target.insert(key.value(), value.value()).unwrap();
+    }
+    drop(target);
+    write.commit().unwrap();
+}
+
+#[test]
+fn inspect_leaves_a_killed_store_and_a_redb2_store_is_migrated_by_its_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut team = Team::setup(&dir.path().join("tn"), 4);
+    for node in 0..4 {
+        team.start(node);
+    }
+    team.wait_height(0, 6, Duration::from_secs(60));
+
+    // Node 0 killed mid-run: a read-only inspect refuses to repair and changes nothing.
+    team.kill(0);
+    let store = team.store(0);
+    let before = std::fs::read(&store).unwrap();
+    let output = inspect(&["--store", store.to_str().unwrap(), "--quiet"]);
+    assert_eq!(output.status.code(), Some(1), "{}", text(&output));
+    assert!(text(&output).contains("--repair"), "{}", text(&output));
+    assert_eq!(
+        std::fs::read(&store).unwrap(),
+        before,
+        "inspect changed the store"
+    );
+    // Asked for, the repair is made and reported; the store then verifies read-only.
+    let output = inspect(&["--store", store.to_str().unwrap(), "--quiet", "--repair"]);
+    assert!(output.status.success(), "{}", text(&output));
+    assert!(
+        text(&output).contains("was not closed cleanly; repaired"),
+        "{}",
+        text(&output)
+    );
+    let output = inspect(&["--store", store.to_str().unwrap(), "--quiet"]);
+    assert!(output.status.success(), "{}", text(&output));
+    team.start(0);
+
+    // Node 1 stopped cleanly, its store rewritten as the navchain of redb 2 wrote it.
+    assert!(team.stop(1));
+    let store = team.store(1);
+    let height = navchain_store::Store::open_read_only(&store)
+        .unwrap()
+        .tip()
+        .height;
+    let old = dir.path().join("old.redb");
+    downgrade_to_redb2(&store, &old);
+    std::fs::rename(&old, &store).unwrap();
+    let output = inspect(&["--store", store.to_str().unwrap(), "--quiet"]);
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output));
+    assert!(
+        text(&output).contains("earlier navchain"),
+        "{}",
+        text(&output)
+    );
+    team.start(1);
+    team.wait_height(1, height + 3, Duration::from_secs(60));
+    let log = std::fs::read_to_string(team.log(1)).unwrap();
+    assert!(log.contains("migrating"), "{log}");
+    assert!(
+        log.contains(&format!("migrated to redb 5 at height {height}")),
+        "{log}"
+    );
+    assert!(store.with_extension("redb.redb2").exists());
+    let clean = team.stop_all();
+    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+}
