@@ -52,20 +52,44 @@ fn exit_on_usage(error: clap::Error) -> ! {
         | ErrorKind::DisplayVersion
         | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => error.exit(),
         _ => {
+            // clap puts what is wrong before its "Usage:" lines, sometimes over several lines
+            // ("the following required arguments were not provided:" then the flags): keep it
+            // all, on one line.
             let rendered = error.render().to_string();
-            let first = rendered
+            let what: Vec<&str> = rendered
                 .lines()
                 .map(str::trim)
-                .find(|line| !line.is_empty())
-                .unwrap_or("invalid arguments");
-            let message = first.strip_prefix("error: ").unwrap_or(first);
+                .take_while(|line| !line.starts_with("Usage:") && !line.starts_with("For more"))
+                .filter(|line| !line.is_empty())
+                .collect();
+            let message = what.join(" ");
+            let message = message.strip_prefix("error: ").unwrap_or(&message);
+            let message = if message.is_empty() {
+                "invalid arguments"
+            } else {
+                message
+            };
             eprintln!("navchain: {message} (try --help)");
             std::process::exit(2);
         }
     }
 }
 
+/// A panic is a bug: one line that says so, never a page of trace. A panic the store turns into
+/// an error (redb on a damaged file, `navchain_store::guard`) prints nothing here; its error
+/// line comes later.
+fn install_panic_hook() {
+    std::panic::set_hook(Box::new(|info| {
+        if navchain_store::guard::is_guarded() {
+            return;
+        }
+        let what = info.to_string().replace('\n', " ");
+        eprintln!("navchain: internal error (a bug, please report it): {what}");
+    }));
+}
+
 fn main() {
+    install_panic_hook();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(error) => exit_on_usage(error),

@@ -147,17 +147,20 @@ fn inspect_verifies_and_refuses_corrupt_stores() {
     let output = run(&["inspect", "--store", store.to_str().unwrap()]);
     assert_eq!(output.status.code(), Some(1));
     let message = stderr(&output);
+    // redb 5 checks every page's checksum on open, so the flip is found there, before our own
+    // record checksum would name the table and key.
     assert!(
-        message.contains("table 'certificates' at key 1"),
+        message.contains("table 'certificates' at key 1")
+            || message.contains("table 'redb' at key file"),
         "{message}"
     );
+    assert!(message.contains("r0.redb: corrupt record"), "{message}");
     team.start(0);
     let deadline = std::time::Instant::now() + Duration::from_secs(20);
     let log = team.log(0);
     loop {
         let text = std::fs::read_to_string(team.dir.join("r0.err")).unwrap_or_default();
-        if text.contains("certificates") {
-            assert!(text.contains("corrupt record"), "{text}");
+        if text.contains("corrupt record") {
             break;
         }
         assert!(
@@ -167,4 +170,112 @@ fn inspect_verifies_and_refuses_corrupt_stores() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+// A keygen that fails while writing (here the file size limit, as on a full disk) exits 1 and
+// leaves no file behind, so the retry works; a key file other users may read is refused by
+// every command that reads it, naming the fix (issue 15).
+#[test]
+fn failed_keygen_leaves_nothing_and_shared_keys_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("r0.key");
+    // SIGXFSZ ignored (it stays ignored across exec), so the write fails with EFBIG instead.
+    let output = Command::new("sh")
+        .arg("-c")
+        .arg("trap '' XFSZ; ulimit -f 0; exec \"$0\" keygen --out \"$1\"")
+        .arg(navchain())
+        .arg(&key)
+        .output()
+        .unwrap();
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
+    assert_eq!(stderr(&output).lines().count(), 1, "{}", stderr(&output));
+    assert!(!key.exists(), "a failed keygen left {}", key.display());
+    let retry = run(&["keygen", "--out", key.to_str().unwrap()]);
+    assert!(retry.status.success(), "{}", stderr(&retry));
+
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let robot = format!("{}=1", key.display());
+    let genesis = dir.path().join("genesis.json");
+    let output = run(&[
+        "genesis",
+        "--team",
+        "alpha",
+        "--robot",
+        &robot,
+        "--out",
+        genesis.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    let message = stderr(&output);
+    assert!(
+        message.contains("r0.key") && message.contains("0644") && message.contains("chmod 600"),
+        "{message}"
+    );
+    assert!(!genesis.exists());
+}
+
+// A config naming a key, genesis or store that is not there exits 2 (bad input), naming the
+// file; so does a listen port past 65535, before any network is opened (issue 15).
+#[test]
+fn missing_files_and_bad_ports_are_input_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("r0.key");
+    assert!(
+        run(&["keygen", "--out", key.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let genesis = dir.path().join("genesis.json");
+    let robot = format!("{}=1", key.display());
+    let made = run(&[
+        "genesis",
+        "--team",
+        "alpha",
+        "--robot",
+        &robot,
+        "--out",
+        genesis.to_str().unwrap(),
+    ]);
+    assert!(made.status.success(), "{}", stderr(&made));
+    let config = |key: &str, genesis: &str, store: &str, listen: &str| {
+        let path = dir.path().join("node.toml");
+        std::fs::write(
+            &path,
+            format!(
+                "key_file = \"{key}\"\ngenesis_file = \"{genesis}\"\nstore_path = \"{store}\"\n\n[net]\nlisten = [\"{listen}\"]\nmulticast_scouting = false\n"
+            ),
+        )
+        .unwrap();
+        run(&["node", "--config", path.to_str().unwrap()])
+    };
+    let cases = [
+        (
+            config("nope.key", "genesis.json", "r0.redb", "tcp/127.0.0.1:0"),
+            "nope.key",
+        ),
+        (
+            config("r0.key", "nope.json", "r0.redb", "tcp/127.0.0.1:0"),
+            "nope.json",
+        ),
+        (
+            config("r0.key", "genesis.json", "gone/r0.redb", "tcp/127.0.0.1:0"),
+            "store_path",
+        ),
+        (
+            config("r0.key", "genesis.json", ".", "tcp/127.0.0.1:0"),
+            "is a directory",
+        ),
+        (
+            config("r0.key", "genesis.json", "r0.redb", "tcp/127.0.0.1:99999"),
+            "tcp/127.0.0.1:99999",
+        ),
+    ];
+    for (output, named) in cases {
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{message}");
+        assert_eq!(message.lines().count(), 1, "{message}");
+        assert!(message.contains(named), "{named}: {message}");
+        assert!(!message.contains(".cargo"), "{message}");
+    }
+    assert!(!dir.path().join("r0.redb").exists());
 }

@@ -289,6 +289,13 @@ fn bad_inputs_exit_2_with_one_line() {
             "alpha: has 1 rows but there are 2 robots",
         ),
         (
+            // A repeated key was silently the last one (issue 15).
+            "duplicate.json",
+            r#"{"robots": [[0, 0]], "landmarks": [], "robots": [[1, 1]]}"#.to_string(),
+            vec![],
+            "appears twice in one object",
+        ),
+        (
             "toplevel.json",
             "[]".to_string(),
             vec![],

@@ -136,3 +136,91 @@ fn usage_errors_are_one_line() {
     assert_one_line(&stderr);
     assert!(stderr.contains("many"), "{stderr}");
 }
+
+// Values that overflowed, ran for hours or failed deep in the ledger with no file or key named
+// are refused up front: exit 2, one line, the file and the key (issue 15).
+#[test]
+fn absurd_values_are_refused_with_their_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cases = [
+        (
+            "count = 4\n",
+            "count = 4294967295\n",
+            "robot_types[0].count",
+        ),
+        (
+            "stake = 100 ",
+            "stake = 18446744073709551615 ",
+            "robot_types[0].stake",
+        ),
+        (
+            "committee = 100 ",
+            "committee = 4000000000 ",
+            "ledger.committee",
+        ),
+        (
+            "alpha_window = 50 ",
+            "alpha_window = 4000000000 ",
+            "ledger.alpha_window",
+        ),
+    ];
+    for (replace, with, key) in cases {
+        let file = write_scenario(&dir, &paper_with(replace, with));
+        let (code, stderr) = sim(&["--scenario", &file, "--quiet", "--out", "/nonexistent/x"]);
+        assert_eq!(code, 2, "{key}: {stderr}");
+        assert_one_line(&stderr);
+        assert!(
+            stderr.contains("bad.toml") && stderr.contains(key),
+            "{stderr}"
+        );
+    }
+    let liar = include_str!("../../../scenarios/byzantine.toml").replacen(
+        "fake_landmarks = 3",
+        "fake_landmarks = 4294967295",
+        1,
+    );
+    let file = write_scenario(&dir, &liar);
+    let (code, stderr) = sim(&["--scenario", &file, "--quiet"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("byzantine[0].fake_landmarks"), "{stderr}");
+}
+
+// --out naming a file is refused before the run, not after it (issue 15).
+#[test]
+fn out_that_is_a_file_is_refused_first() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("taken");
+    std::fs::write(&file, "x").expect("write");
+    let (code, stderr) = sim(&["--quiet", "--out", file.to_str().expect("utf8")]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(
+        stderr.contains("--out") && stderr.contains("taken"),
+        "{stderr}"
+    );
+    // Before the fix the run went on and only writing failed, with exit 1.
+    assert_eq!(std::fs::read_to_string(&file).expect("read"), "x");
+}
+
+// A missing required flag is named in the one line (issue 15), and a flag that only means
+// something with another is refused rather than ignored.
+#[test]
+fn missing_and_conflicting_flags_are_named() {
+    let out = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .arg("node")
+        .output()
+        .expect("run navchain");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("--config"), "{stderr}");
+    let out = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .args(["inspect", "--chain", "c.jsonl", "--genesis", "g.json"])
+        .output()
+        .expect("run navchain");
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("--store"), "{stderr}");
+}

@@ -225,8 +225,14 @@ fn check_endpoints(field: &'static str, endpoints: &[String]) -> Result<(), NetE
                 field,
                 endpoint: endpoint.clone(),
             })?;
-        // Only the TCP link is compiled in (minimal features); say so now, not at open.
-        if parsed.protocol().as_str() != "tcp" {
+        // Only the TCP link is compiled in (minimal features), and zenoh's own parse of a bad
+        // port fails deep inside its runtime: say so now, not at open.
+        let address = parsed.address();
+        let port_ok = address
+            .as_str()
+            .rsplit_once(':')
+            .is_some_and(|(host, port)| !host.is_empty() && port.parse::<u16>().is_ok());
+        if parsed.protocol().as_str() != "tcp" || !port_ok {
             return Err(NetError::InvalidEndpoint {
                 field,
                 endpoint: endpoint.clone(),
@@ -297,6 +303,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("listen") && err.contains("udp/"), "{err}");
+        // A port past 65535 is caught here, not deep in zenoh's runtime (issue 15).
+        for bad in ["tcp/127.0.0.1:99999", "tcp/127.0.0.1", "tcp/:7447"] {
+            let err = NetConfig::new("t", "r0")
+                .listen([bad])
+                .validate()
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("listen") && err.contains(bad), "{err}");
+        }
         let err = NetConfig::new("t/x", "r0")
             .validate()
             .unwrap_err()

@@ -35,6 +35,16 @@ pub enum NodeError {
         key_path: PathBuf,
         genesis_path: PathBuf,
     },
+    /// An input file (config, key, genesis) is missing or cannot be read.
+    #[error("{path}: {action}: {reason}")]
+    Unreadable {
+        path: PathBuf,
+        action: &'static str,
+        reason: String,
+    },
+    /// A file that must be new already exists (it is never overwritten).
+    #[error("{path}: a file already exists there; refusing to overwrite it")]
+    Exists { path: PathBuf },
     /// Writing a file failed.
     #[error("{path}: {action}: {source}")]
     Io {
@@ -62,10 +72,11 @@ impl NodeError {
         matches!(
             self,
             NodeError::Config { .. }
+                | NodeError::Unreadable { .. }
+                | NodeError::Exists { .. }
                 | NodeError::KeyFile { .. }
                 | NodeError::GenesisFile { .. }
                 | NodeError::NotInGenesis { .. }
-                | NodeError::Store(StoreError::AnchorMismatch { .. })
-        )
+        ) || matches!(self, NodeError::Store(e) if e.is_input())
     }
 }

@@ -25,26 +25,22 @@ pub const KEY_FILE_VERSION: u32 = 1;
 pub const FILE_BYTES_MAX: u64 = 64 * 1024 * 1024;
 
 fn read_text(path: &Path, what: &'static str) -> Result<String, NodeError> {
-    let io = |source| NodeError::Io {
+    let unreadable = |reason: String| NodeError::Unreadable {
         path: path.to_path_buf(),
         action: what,
-        source,
+        reason,
     };
-    let len = std::fs::metadata(path).map_err(io)?.len();
-    if len > FILE_BYTES_MAX {
-        return Err(NodeError::Io {
-            path: path.to_path_buf(),
-            action: what,
-            source: std::io::Error::other(format!(
-                "{len} bytes, above the {FILE_BYTES_MAX}-byte bound"
-            )),
-        });
+    let metadata = std::fs::metadata(path).map_err(|e| unreadable(e.to_string()))?;
+    if metadata.is_dir() {
+        return Err(unreadable("is a directory, not a file".to_string()));
     }
-    std::fs::read_to_string(path).map_err(|source| NodeError::Io {
-        path: path.to_path_buf(),
-        action: what,
-        source,
-    })
+    if metadata.len() > FILE_BYTES_MAX {
+        return Err(unreadable(format!(
+            "{} bytes, above the {FILE_BYTES_MAX}-byte bound",
+            metadata.len()
+        )));
+    }
+    std::fs::read_to_string(path).map_err(|e| unreadable(e.to_string()))
 }
 
 /// Writes `bytes` to a new file at `path` (never replacing one), with `mode` permissions.
@@ -61,9 +57,25 @@ pub fn write_new(path: &Path, bytes: &[u8], mode: u32) -> Result<(), NodeError> 
         .create_new(true)
         .mode(mode)
         .open(path)
-        .map_err(|e| io("creating (it must not exist yet)", e))?;
-    file.write_all(bytes).map_err(|e| io("writing", e))?;
-    file.sync_all().map_err(|e| io("syncing", e))
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                NodeError::Exists {
+                    path: path.to_path_buf(),
+                }
+            } else {
+                io("creating", e)
+            }
+        })?;
+    let written = file
+        .write_all(bytes)
+        .map_err(|e| io("writing", e))
+        .and_then(|()| file.sync_all().map_err(|e| io("syncing", e)));
+    if written.is_err() {
+        // A partial file (a full disk) would block the retry: take it away again.
+        drop(file);
+        let _ = std::fs::remove_file(path);
+    }
+    written
 }
 
 // ------------------------------------------------------------------ key file
@@ -106,6 +118,7 @@ pub fn read_key_file(path: &Path) -> Result<Keypair, NodeError> {
         path: path.to_path_buf(),
         reason,
     };
+    check_key_file_mode(path)?;
     let text = read_text(path, "reading the key file")?;
     let json: KeyFileJson = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
     if json.version != KEY_FILE_VERSION {
@@ -126,6 +139,26 @@ pub fn read_key_file(path: &Path) -> Result<Keypair, NodeError> {
         )));
     }
     Ok(keypair)
+}
+
+/// Refuses a key file that other users may read or write, as ssh does with a private key: the
+/// seed is the robot's identity and stake.
+fn check_key_file_mode(path: &Path) -> Result<(), NodeError> {
+    use std::os::unix::fs::PermissionsExt;
+    let Ok(metadata) = std::fs::metadata(path) else {
+        return Ok(()); // read_text names the real problem
+    };
+    let mode = metadata.permissions().mode() & 0o777;
+    if mode & 0o077 != 0 {
+        return Err(NodeError::KeyFile {
+            path: path.to_path_buf(),
+            reason: format!(
+                "mode {mode:04o} lets other users read or write the secret seed; run `chmod 600 {}`",
+                path.display()
+            ),
+        });
+    }
+    Ok(())
 }
 
 // -------------------------------------------------------------- genesis file
@@ -602,7 +635,7 @@ tick_ms = 5
         let text =
             key_file_json(&keypair).replace(&keypair.public().to_hex(), &other.public().to_hex());
         let bad = dir.path().join("bad.json");
-        std::fs::write(&bad, text).unwrap();
+        write_new(&bad, text.as_bytes(), 0o600).unwrap();
         let message = read_key_file(&bad).unwrap_err().to_string();
         assert!(
             message.contains("public_key") && message.contains("bad.json"),

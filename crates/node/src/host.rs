@@ -78,6 +78,7 @@ const ASK_RESULTS_CAPACITY: usize = 256;
 /// `rewrite` makes the robot Byzantine (a testnet facility; see `EffectRewrite`).
 pub fn run(config_path: &Path, rewrite: Option<Box<dyn EffectRewrite>>) -> Result<(), NodeError> {
     let config = NodeConfig::read(config_path)?;
+    check_store_path(config_path, &config.store_path)?;
     let keypair = read_key_file(&config.key_file)?;
     let team = TeamGenesis::read(&config.genesis_file)?;
     let me = team
@@ -100,6 +101,30 @@ pub fn run(config_path: &Path, rewrite: Option<Box<dyn EffectRewrite>>) -> Resul
     runtime.block_on(serve(
         config, team, keypair, me, store, state, snapshot, rewrite,
     ))
+}
+
+/// A store path whose directory is missing, or that is a directory, is a config error (exit 2),
+/// named before anything is opened.
+fn check_store_path(config_path: &Path, store: &Path) -> Result<(), NodeError> {
+    let bad = |reason: String| NodeError::Config {
+        path: config_path.to_path_buf(),
+        line: None,
+        key: "store_path".to_string(),
+        reason,
+    };
+    if store.is_dir() {
+        return Err(bad(format!(
+            "{} is a directory; name the store file inside it",
+            store.display()
+        )));
+    }
+    match store.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => Err(bad(format!(
+            "the directory {} does not exist",
+            dir.display()
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// Decodes a consensus message and checks every signature it carries (the node's boundary):

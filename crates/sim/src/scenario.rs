@@ -27,7 +27,11 @@ pub const BUILTINS: &[(&str, &str)] = &[
 pub const DEFAULT_SCENARIO: &str = "paper";
 
 /// Upper bounds that keep a typo from asking for an absurd run.
-pub const ROBOTS_MAX: u32 = 100_000;
+/// A genesis holds at most this many robots.
+pub const ROBOTS_MAX: u32 = navchain_ledger::genesis::ROBOTS_MAX;
+/// Most stake of one robot, in whole units: a full team of such robots still sums within u64
+/// micro-units.
+pub const STAKE_UNITS_MAX: u64 = 100_000_000;
 pub const LANDMARKS_MAX: u32 = 1_000_000;
 pub const LOOPS_MAX: u32 = 100_000;
 pub const TICKS_PER_LOOP_MAX: u32 = 10_000;
@@ -579,7 +583,10 @@ fn check_positive(value: f64, key: &str) -> Result<(), Invalid> {
 impl Scenario {
     /// Total robots over all types.
     pub fn robot_count(&self) -> u32 {
-        self.robot_types.iter().map(|kind| kind.count).sum()
+        // Saturating: a count past ROBOTS_MAX is refused by validate, not overflowed here.
+        self.robot_types
+            .iter()
+            .fold(0u32, |total, kind| total.saturating_add(kind.count))
     }
 
     /// Total ticks of the run.
@@ -690,9 +697,9 @@ impl Scenario {
                 "must not be empty",
             )?;
             check(
-                kind.count >= 1,
+                (1..=ROBOTS_MAX).contains(&kind.count),
                 key("count"),
-                format!("must be >= 1, got {}", kind.count),
+                format!("must be in 1..={ROBOTS_MAX}, got {}", kind.count),
             )?;
             check_positive(kind.range, &key("range"))?;
             check_unit(
@@ -720,9 +727,9 @@ impl Scenario {
                 format!("must be a finite number >= 0, got {}", kind.speed),
             )?;
             check(
-                kind.stake >= 1,
+                (1..=STAKE_UNITS_MAX).contains(&kind.stake),
                 key("stake"),
-                format!("must be >= 1, got {}", kind.stake),
+                format!("must be in 1..={STAKE_UNITS_MAX}, got {}", kind.stake),
             )?;
         }
         let robots = self.robot_count();
@@ -762,12 +769,18 @@ impl Scenario {
                 ledger.mempool_capacity
             ),
         )?;
-        check(ledger.committee >= 1, "ledger.committee", "must be >= 1")?;
-        check_unit(ledger.beta, "ledger.beta")?;
+        let committee_max = navchain_ledger::committee::COMMITTEE_SIZE_MAX;
         check(
-            ledger.alpha_window >= 1,
+            (1..=committee_max).contains(&ledger.committee),
+            "ledger.committee",
+            format!("must be in 1..={committee_max}, got {}", ledger.committee),
+        )?;
+        check_unit(ledger.beta, "ledger.beta")?;
+        let window_max = navchain_ledger::config::ALPHA_WINDOW_BLOCKS_MAX;
+        check(
+            (1..=window_max).contains(&u64::from(ledger.alpha_window)),
             "ledger.alpha_window",
-            "must be >= 1",
+            format!("must be in 1..={window_max}, got {}", ledger.alpha_window),
         )?;
         check(
             ledger.timeout_propose_ticks >= 1,
@@ -873,6 +886,17 @@ impl Scenario {
                 seen.insert(byzantine.robot),
                 key,
                 format!("robot {} is listed twice", byzantine.robot),
+            )?;
+            // An Observe holds at most RECOGNITIONS_MAX recognitions: more fakes could never be
+            // claimed, only drawn (issue 15: 4294967295 took hours).
+            check(
+                byzantine.fake_landmarks <= navchain_ledger::tx::RECOGNITIONS_MAX,
+                format!("byzantine[{index}].fake_landmarks"),
+                format!(
+                    "must be <= {} (the most recognitions an Observe holds), got {}",
+                    navchain_ledger::tx::RECOGNITIONS_MAX,
+                    byzantine.fake_landmarks
+                ),
             )?;
         }
         Ok(())

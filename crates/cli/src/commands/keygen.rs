@@ -16,7 +16,8 @@ pub struct KeygenArgs {
 
 pub fn run(args: KeygenArgs) -> Result<(), CliError> {
     let keypair = files::generate_keypair();
-    files::write_key_file(&args.out, &keypair).map_err(CliError::input)?;
+    // An existing file is the user's mistake (exit 2); a full disk is a failure (exit 1).
+    files::write_key_file(&args.out, &keypair).map_err(CliError::node)?;
     println!("{}", keypair.public());
     Ok(())
 }

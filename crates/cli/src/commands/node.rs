@@ -29,11 +29,5 @@ pub fn run(args: NodeArgs) -> Result<(), CliError> {
             ))
         })?),
     };
-    host::run(&args.config, rewrite).map_err(|e| {
-        if e.is_input() {
-            CliError::input(e)
-        } else {
-            CliError::run(e)
-        }
-    })
+    host::run(&args.config, rewrite).map_err(CliError::node)
 }

@@ -102,6 +102,7 @@ pub fn run(args: PlanArgs) -> Result<(), CliError> {
 
     let name = path.display().to_string();
     let world = read_world(&path).map_err(CliError::input)?;
+    super::check_world_robots(&world, &name, super::WORLD_ROBOTS_MAX, "`plan`")?;
     check_ids(&world, &name, start, goal)?;
     let (graph, inputs) = build(&world, &name, rsc)?;
     let mut planner = Planner::new(graph.robots());

@@ -40,6 +40,20 @@ pub struct ScoreArgs {
 pub fn run(args: ScoreArgs) -> Result<(), CliError> {
     let name = args.world.display().to_string();
     let mut world = read_world(&args.world).map_err(CliError::input)?;
+    match args.format {
+        Format::Json => super::check_world_robots(
+            &world,
+            &name,
+            super::MATRIX_ROBOTS_MAX,
+            "`score --format json` (n x n matrices; `--format table` takes more)",
+        )?,
+        Format::Table => super::check_world_robots(
+            &world,
+            &name,
+            super::WORLD_ROBOTS_MAX,
+            "`score --format table`",
+        )?,
+    }
     if let Some(range) = args.range {
         if !(range.is_finite() && range >= 0.0) {
             return Err(CliError::input(format!(

@@ -75,6 +75,13 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
     }
     let started = Instant::now();
     let (scenario, source) = scenario::load(&args.scenario).map_err(cli_error)?;
+    // Checked before the run, not after it (issue 15): a run can take minutes.
+    if args.out.exists() && !args.out.is_dir() {
+        return Err(CliError::input(format!(
+            "--out {}: exists and is not a directory",
+            args.out.display()
+        )));
+    }
     let seed = args.seed.unwrap_or(scenario.seed);
     let bar = run_bar(
         args.quiet,
