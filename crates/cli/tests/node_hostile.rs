@@ -77,8 +77,8 @@ fn a_sync_request_flood_is_not_amplified() {
     let before = last_stats(&team);
     let config = NodeConfig::read(&team.config(0)).unwrap();
     let genesis = TeamGenesis::read(&config.genesis_file).unwrap();
-    let robot1 = navchain_node::files::read_key_file(&team.config(1).with_file_name("r1.key"))
-        .unwrap();
+    let robot1 =
+        navchain_node::files::read_key_file(&team.config(1).with_file_name("r1.key")).unwrap();
     let height_before = team.height(0);
     const NAMES: u64 = 20_000;
     let sent = faults::send_sync_flood(
@@ -102,7 +102,10 @@ fn a_sync_request_flood_is_not_amplified() {
     );
     let dropped = count(&after, "dropped_bad_signature") - count(&before, "dropped_bad_signature");
     println!("flood of {NAMES}: node 0 published {published}, dropped {dropped} as badly signed");
-    assert!(dropped >= NAMES / 2 / 2, "only {dropped} forged requests dropped");
+    assert!(
+        dropped >= NAMES / 2 / 2,
+        "only {dropped} forged requests dropped"
+    );
     let clean = team.stop_all();
     assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
 }

@@ -103,13 +103,18 @@ fn all_nodes_killed_together_again_and_again_keep_finalizing() {
     let clean = team.stop_all();
     assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
     // The stores agree on every height they share.
-    let stores: Vec<_> = (0..4).map(|n| Store::open(&team.store(n)).unwrap()).collect();
+    let stores: Vec<_> = (0..4)
+        .map(|n| Store::open(&team.store(n)).unwrap())
+        .collect();
     let tip = stores.iter().map(|s| s.tip().height).min().unwrap();
     for height in 1..=tip {
         let hashes: Vec<_> = stores
             .iter()
             .map(|s| s.block(height).unwrap().unwrap().hash)
             .collect();
-        assert!(hashes.windows(2).all(|w| w[0] == w[1]), "height {height} differs");
+        assert!(
+            hashes.windows(2).all(|w| w[0] == w[1]),
+            "height {height} differs"
+        );
     }
 }

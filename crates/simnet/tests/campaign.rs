@@ -106,7 +106,10 @@ fn large_teams_keep_safety_liveness_and_accountability() {
         summary.failed
     );
     assert!(reports.iter().all(|r| (11..=40).contains(&r.nodes)));
-    assert!(reports.iter().any(|r| r.nodes > 30), "no team above 30 nodes");
+    assert!(
+        reports.iter().any(|r| r.nodes > 30),
+        "no team above 30 nodes"
+    );
     assert!(reports.iter().any(|r| !r.offenders_slashed.is_empty()));
 }
 
