@@ -126,3 +126,35 @@ fn inspect_leaves_a_killed_store_and_a_redb2_store_is_migrated_by_its_node() {
     let clean = team.stop_all();
     assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
 }
+
+// Issue 15, item 4: four bytes of the store header set to FF (24..28 overflowed a layout check
+// and inspect exited 101 with a trace). Every 4-byte window of the first 1 KiB set to FF, in
+// turn, makes inspect exit 1 or 2 with one line, or verify the store (bytes redb does not use).
+#[test]
+fn a_damaged_header_is_one_line_never_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let clean = dir.path().join("clean.redb");
+    let anchor = navchain_store::Link {
+        height: 0,
+        hash: navchain_core::Hash::of(b"genesis"),
+    };
+    drop(navchain_store::Store::create(&clean, anchor).unwrap());
+    let bytes = std::fs::read(&clean).unwrap();
+    let path = dir.path().join("damaged.redb");
+    for at in (0..1024.min(bytes.len() - 4)).step_by(4) {
+        let mut damaged = bytes.clone();
+        damaged[at..at + 4].copy_from_slice(&[0xFF; 4]);
+        std::fs::write(&path, &damaged).unwrap();
+        let output = inspect(&["--store", path.to_str().unwrap(), "--quiet"]);
+        let stderr = String::from_utf8_lossy(&output.stderr).to_string();
+        match output.status.code() {
+            Some(0) => assert!(stderr.is_empty(), "bytes {at}..: {stderr}"),
+            Some(1 | 2) => {
+                assert_eq!(stderr.lines().count(), 1, "bytes {at}..: {stderr}");
+                assert!(stderr.starts_with("navchain: store "), "bytes {at}..: {stderr}");
+                assert!(!stderr.contains("internal error"), "bytes {at}..: {stderr}");
+            }
+            other => panic!("bytes {at}..{}: exit {other:?}: {stderr}", at + 4),
+        }
+    }
+}
