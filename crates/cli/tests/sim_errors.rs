@@ -224,3 +224,58 @@ fn missing_and_conflicting_flags_are_named() {
     assert_one_line(&stderr);
     assert!(stderr.contains("--store"), "{stderr}");
 }
+
+// Issue 15, items 4 and 5: `check --threads 100000` panicked on thread spawn; a 1.2 MB world of
+// 100,000 robots made `score` ask for 160 GB and `plan` and `score --format table` run for
+// minutes. Each is refused at once with one line naming the bound.
+#[test]
+fn work_bounds_are_refused_with_one_line() {
+    let navchain = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_navchain"))
+            .args(args)
+            .output()
+            .expect("run navchain");
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        (out.status.code().unwrap_or(-1), stderr)
+    };
+    let (code, stderr) = navchain(&["check", "--seeds", "1", "--threads", "100000"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert_one_line(&stderr);
+    assert!(stderr.contains("--threads"), "{stderr}");
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let world = dir.path().join("crowd.json");
+    let robots: Vec<String> = (0..100_000).map(|i| format!("[{}, 0]", i % 100)).collect();
+    std::fs::write(
+        &world,
+        format!(
+            r#"{{"robots": [{}], "landmarks": [[0, 0]]}}"#,
+            robots.join(",")
+        ),
+    )
+    .expect("write world");
+    let world = world.to_str().expect("utf8");
+    for args in [
+        vec!["score", "--world", world],
+        vec!["score", "--world", world, "--format", "table"],
+        vec![
+            "plan",
+            "--world",
+            world,
+            "--from",
+            "0",
+            "--to",
+            "0",
+            "--planner",
+            "bfs",
+        ],
+    ] {
+        let (code, stderr) = navchain(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert_one_line(&stderr);
+        assert!(
+            stderr.contains("crowd.json") && stderr.contains("100000 robots"),
+            "{args:?}: {stderr}"
+        );
+    }
+}
