@@ -151,7 +151,10 @@ fn a_damaged_header_is_one_line_never_a_panic() {
             Some(0) => assert!(stderr.is_empty(), "bytes {at}..: {stderr}"),
             Some(1 | 2) => {
                 assert_eq!(stderr.lines().count(), 1, "bytes {at}..: {stderr}");
-                assert!(stderr.starts_with("navchain: store "), "bytes {at}..: {stderr}");
+                assert!(
+                    stderr.starts_with("navchain: store "),
+                    "bytes {at}..: {stderr}"
+                );
                 assert!(!stderr.contains("internal error"), "bytes {at}..: {stderr}");
             }
             other => panic!("bytes {at}..{}: exit {other:?}: {stderr}", at + 4),
