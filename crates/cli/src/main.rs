@@ -84,6 +84,11 @@ fn install_panic_hook() {
             return;
         }
         let what = info.to_string().replace('\n', " ");
+        // `navchain inspect ... | head`: the reader went away. As a Unix tool does, stop
+        // quietly (Rust ignores SIGPIPE, so println! panics instead).
+        if what.contains("failed printing to stdout") && what.contains("Broken pipe") {
+            std::process::exit(0);
+        }
         eprintln!("navchain: internal error (a bug, please report it): {what}");
     }));
 }

@@ -279,3 +279,38 @@ fn work_bounds_are_refused_with_one_line() {
         );
     }
 }
+
+// `navchain ... | head`: when the reader of stdout goes away the command stops quietly with
+// exit 0, as Unix tools do, instead of "internal error" (Rust ignores SIGPIPE, so a print
+// panics). The output here is about 1 MB, far past a pipe's buffer.
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let world = dir.path().join("w.json");
+    let robots: Vec<String> = (0..300).map(|i| format!("[{i}, 0]")).collect();
+    std::fs::write(
+        &world,
+        format!(
+            r#"{{"robots": [{}], "landmarks": [[150, 0]], "range": 1000}}"#,
+            robots.join(",")
+        ),
+    )
+    .expect("write world");
+    // score writes its document itself; sim --list prints with println!.
+    for args in [
+        vec!["score", "--world", world.to_str().expect("utf8")],
+        vec!["sim", "--list"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_navchain"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("run navchain");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+}

@@ -76,9 +76,11 @@ pub fn run(args: ScoreArgs) -> Result<(), CliError> {
         Format::Table => table(&name, &world, &input),
     };
     let mut out = std::io::stdout().lock();
-    out.write_all(text.as_bytes())
-        .and_then(|()| out.flush())
-        .map_err(|e| CliError::run(format!("cannot write the scores: {e}")))
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        // `| head`: the reader has what it wanted.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.map_err(|e| CliError::run(format!("cannot write the scores: {e}"))),
+    }
 }
 
 /// The JSON document, one matrix row per line.
