@@ -161,3 +161,41 @@ fn a_damaged_header_is_one_line_never_a_panic() {
         }
     }
 }
+
+// Issue 15, item 6: a store zero-extended past its length was reported corrupt (exit 1) on the
+// first open, which repaired it in passing, so an operator could delete a good store. Now
+// inspect verifies it every time, and leaves it as it is.
+#[test]
+fn a_zero_extended_store_verifies_every_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut team = Team::setup(&dir.path().join("tn"), 4);
+    for node in 0..4 {
+        team.start(node);
+    }
+    team.wait_height(0, 4, Duration::from_secs(60));
+    let clean = team.stop_all();
+    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    let store = team.store(0);
+    let len = std::fs::metadata(&store).unwrap().len();
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(&store)
+        .unwrap();
+    file.set_len(len * 2).unwrap();
+    drop(file);
+    let before = std::fs::read(&store).unwrap();
+    for _ in 0..2 {
+        let output = inspect(&["--store", store.to_str().unwrap(), "--quiet"]);
+        assert!(output.status.success(), "{}", text(&output));
+        assert!(
+            text(&output).contains("checksums and links verified"),
+            "{}",
+            text(&output)
+        );
+    }
+    assert_eq!(
+        std::fs::read(&store).unwrap(),
+        before,
+        "inspect changed the store"
+    );
+}
