@@ -90,7 +90,7 @@ fn seeded_faults_keep_safety_liveness_and_accountability() {
 // Teams of 11 to 40 nodes, as `navchain check` draws by default: larger teams failed on
 // accountability before evidence stopped taking a nonce (issue 15: 0.4% of seeds at 11..40,
 // 2.7% at 41..60). A seed takes ten times a small team's, so CI runs 100 of them (starting
-// where the issue's failures were found).
+// where the issue's failures were found: 600150 is one).
 #[test]
 fn large_teams_keep_safety_liveness_and_accountability() {
     let config = CampaignConfig {
@@ -98,7 +98,7 @@ fn large_teams_keep_safety_liveness_and_accountability() {
         nodes_max: 40,
         ..CampaignConfig::default()
     };
-    let (summary, reports) = campaign_from(600_000, seeds() / 10, &config);
+    let (summary, reports) = campaign_from(600_100, seeds() / 10, &config);
     assert_eq!(summary.safety_violations, 0);
     assert!(
         summary.failed.is_empty(),
@@ -111,6 +111,32 @@ fn large_teams_keep_safety_liveness_and_accountability() {
         "no team above 30 nodes"
     );
     assert!(reports.iter().any(|r| !r.offenders_slashed.is_empty()));
+}
+
+// The seeds issue 15 found an equivocation detected but never slashed in (before evidence took
+// no nonce), each with the team sizes it was drawn with.
+#[test]
+fn the_seeds_that_failed_accountability_pass() {
+    for (seed, nodes_min, nodes_max) in [
+        (135_434, 4, 10),
+        (600_150, 11, 40),
+        (604_072, 11, 40),
+        (900_059, 41, 60),
+    ] {
+        let config = CampaignConfig {
+            nodes_min,
+            nodes_max,
+            ..CampaignConfig::default()
+        };
+        let report = run_seed(seed, &config).unwrap();
+        assert!(report.ok(), "seed {seed}: {report:#?}");
+        assert!(
+            report
+                .offenders_detected
+                .iter()
+                .all(|o| report.offenders_slashed.contains(o))
+        );
+    }
 }
 
 // On a network without loss or partitions every mock equivocator that sent conflicting
