@@ -6,18 +6,30 @@
 //!   report.json, chain.jsonl, metrics.csv and plots as `navchain sim`, and compares the run
 //!   with the in-process run of the same scenario and seed (comparison.md);
 //! - **a load test** (`--nodes N`): N nodes fed signed transactions from a small world at a set
-//!   rate, optionally killed and restarted; writes testnet.json.
+//!   rate, optionally killed and restarted (one at a time, or all at once), optionally through a
+//!   fault layer that partitions, delays, resets and reorders their links; writes testnet.json
+//!   and fails (exit 1) when a chain differs, a transaction is lost or final twice, or the team
+//!   does not finalize again in time after a heal.
+//!
+//! Every argument is checked, with a one-line error naming the flag and its range, before
+//! anything is written. SIGTERM or Ctrl-C stops every node the testnet started (SIGTERM, then
+//! SIGKILL for those still running after `STOP_WAIT_MS`), and the testnet exits 128 + the
+//! signal's number.
 //!
 //! ```text
 //! navchain testnet --scenario paper --out /tmp/paper-live
 //! navchain testnet --nodes 4 --duration 20 --out /tmp/tn --rate 2000 [--kill-every 5]
+//! navchain testnet --nodes 4 --duration 60 --out /tmp/tf --faults partition,delay,loss
 //! ```
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use navchain_ledger::config::LedgerConfig;
-use navchain_node::testnet::{self, RunOptions, Setup};
+use navchain_node::NodeError;
+use navchain_node::files::TICK_MS_RANGE;
+use navchain_node::testnet::faultnet::FAULT_WINDOW_MS_MIN;
+use navchain_node::testnet::{self, FaultKind, Links, RunOptions, Setup};
 use navchain_sim::live::{LiveOptions, comparison_table, nodes_dir, run_live};
 use navchain_sim::report::Report;
 use navchain_sim::run::Progress;
@@ -31,12 +43,15 @@ use crate::commands::sim::{run_bar, show_progress};
 pub const SCENARIO_TICK_MS: u64 = 100;
 /// Tick length of a load test when `--tick-ms` is not given.
 pub const LOAD_TICK_MS: u64 = 10;
+/// Largest T a load test takes (the ledger only asks for at least 1; past this a block waits
+/// for B transactions in practice).
+pub const BLOCK_INTERVAL_TICKS_MAX: u64 = 1_000_000;
 
 #[derive(clap::Args)]
 pub struct TestnetArgs {
     /// Run a scenario over real nodes: a built-in (paper, walls, byzantine) or a scenario TOML
     /// file. Without it, a load test of --nodes nodes.
-    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "robots", "landmarks", "block_txs_max", "block_interval_ticks"])]
+    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "kill_all_every", "faults", "robots", "landmarks", "block_txs_max", "block_interval_ticks"])]
     pub scenario: Option<String>,
     /// Load test: the number of node processes (robots with stake).
     #[arg(long, required_unless_present = "scenario")]
@@ -57,6 +72,13 @@ pub struct TestnetArgs {
     /// Load test: kill this node (index) every time instead of a random one.
     #[arg(long)]
     pub kill_node: Option<usize>,
+    /// Load test: SIGKILL every node at once, and restart them all, every this many seconds.
+    #[arg(long)]
+    pub kill_all_every: Option<f64>,
+    /// Load test: network faults between the nodes, a comma-separated list of partition, delay,
+    /// loss, reorder (each node reaches the others through a proxy of the testnet).
+    #[arg(long, value_name = "LIST")]
+    pub faults: Option<String>,
     /// Load test: robots in the world; those beyond --nodes only submit (zero stake)
     /// [default: 64].
     #[arg(long)]
@@ -116,22 +138,219 @@ fn check_out(out: &Path) -> Result<(), CliError> {
     }
 }
 
+/// A node error: input (exit 2) when the user handed in something wrong, a failure otherwise
+/// (exit 1; a full disk while writing the team is one).
+fn node_error(error: NodeError) -> CliError {
+    if error.is_input() {
+        CliError::input(error)
+    } else {
+        CliError::run(error)
+    }
+}
+
 pub fn run(args: TestnetArgs) -> Result<(), CliError> {
     let tick_ms = args.tick_ms.unwrap_or(if args.scenario.is_some() {
         SCENARIO_TICK_MS
     } else {
         LOAD_TICK_MS
     });
-    if !(1..=60_000).contains(&tick_ms) {
+    if !TICK_MS_RANGE.contains(&tick_ms) {
         return Err(CliError::input(format!(
-            "--tick-ms {tick_ms}: must be within 1..=60000"
+            "--tick-ms {tick_ms}: must be within {}..={} milliseconds",
+            TICK_MS_RANGE.start(),
+            TICK_MS_RANGE.end()
         )));
     }
+    let plan = match &args.scenario {
+        Some(_) => None,
+        None => Some(load_plan(&args, tick_ms)?),
+    };
     check_out(&args.out)?;
-    match &args.scenario {
-        Some(name) => run_scenario(name, &args, tick_ms),
-        None => run_load(&args, tick_ms),
+    let result = match (&args.scenario, plan) {
+        (Some(name), _) => {
+            testnet::install_stop_handler().map_err(CliError::run)?;
+            run_scenario(name, &args, tick_ms)
+        }
+        (None, Some(plan)) => run_load(&args, plan),
+        (None, None) => Err(CliError::input("--nodes: required without --scenario")),
+    };
+    // A stop signal came: its handler is stopping the nodes and ends the process.
+    testnet::park_if_stopping();
+    result
+}
+
+/// A load test's arguments, checked.
+struct LoadPlan {
+    setup: Setup,
+    options: Option<RunOptions>,
+}
+
+fn within<T: PartialOrd + std::fmt::Display>(
+    flag: &str,
+    value: T,
+    low: T,
+    high: T,
+    unit: &str,
+) -> Result<T, CliError> {
+    if value >= low && value <= high {
+        Ok(value)
+    } else {
+        Err(CliError::input(format!(
+            "{flag} {value}: must be within {low}..={high}{unit}"
+        )))
     }
+}
+
+/// Checks every argument of a load test, before anything is written.
+fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
+    let nodes = args
+        .nodes
+        .ok_or_else(|| CliError::input("--nodes: required without --scenario"))?;
+    let nodes = within("--nodes", nodes, 1, testnet::NODES_MAX, "")?;
+    let robots = args.robots.unwrap_or(64.max(nodes));
+    let robots = within(
+        "--robots",
+        robots,
+        nodes,
+        testnet::ROBOTS_MAX,
+        " (at least --nodes)",
+    )?;
+    let landmarks = within(
+        "--landmarks",
+        args.landmarks.unwrap_or(64),
+        1,
+        testnet::LANDMARKS_MAX,
+        "",
+    )?;
+    let block_txs_max = within(
+        "--block-txs-max",
+        args.block_txs_max.unwrap_or(4_096),
+        1,
+        navchain_ledger::block::BLOCK_TXS_MAX,
+        "",
+    )?;
+    let block_interval_ticks = within(
+        "--block-interval-ticks",
+        args.block_interval_ticks.unwrap_or(5),
+        1,
+        BLOCK_INTERVAL_TICKS_MAX,
+        "",
+    )?;
+    let duration = args.duration.unwrap_or(10.0);
+    if !(duration.is_finite() && duration > 0.0 && duration <= testnet::DURATION_S_MAX) {
+        return Err(CliError::input(format!(
+            "--duration {duration}: must be within (0, {}] seconds",
+            testnet::DURATION_S_MAX
+        )));
+    }
+    let rate = within(
+        "--rate",
+        args.rate.unwrap_or(1_000),
+        0,
+        testnet::RATE_MAX,
+        " tx/s",
+    )?;
+    let total = rate as f64 * duration;
+    if total > testnet::FEED_TXS_MAX as f64 {
+        return Err(CliError::input(format!(
+            "--rate {rate} x --duration {duration}: {total:.0} transactions; a run feeds at most {}",
+            testnet::FEED_TXS_MAX
+        )));
+    }
+    let seconds =
+        |flag: &str, value: Option<f64>, low: f64| -> Result<Option<Duration>, CliError> {
+            match value {
+                None => Ok(None),
+                Some(v) if v.is_finite() && v >= low && v <= testnet::DURATION_S_MAX => {
+                    Ok(Some(Duration::from_secs_f64(v)))
+                }
+                Some(v) => Err(CliError::input(format!(
+                    "{flag} {v}: must be within {low}..={} seconds",
+                    testnet::DURATION_S_MAX
+                ))),
+            }
+        };
+    let kill_every = seconds("--kill-every", args.kill_every, 0.1)?;
+    let kill_all_every = seconds("--kill-all-every", args.kill_all_every, 1.0)?;
+    if let Some(node) = args.kill_node {
+        if node >= nodes {
+            return Err(CliError::input(format!(
+                "--kill-node {node}: must be within 0..={} (below --nodes)",
+                nodes - 1
+            )));
+        }
+        if kill_every.is_none() {
+            return Err(CliError::input(format!(
+                "--kill-node {node}: only with --kill-every (it picks whom that kills)"
+            )));
+        }
+    }
+    let faults = match &args.faults {
+        None => Vec::new(),
+        Some(list) => {
+            FaultKind::parse_list(list).map_err(|e| CliError::input(format!("--faults: {e}")))?
+        }
+    };
+    if !faults.is_empty() {
+        if nodes < 2 {
+            return Err(CliError::input(format!(
+                "--faults {}: needs at least 2 --nodes (faults are between nodes)",
+                args.faults.as_deref().unwrap_or_default()
+            )));
+        }
+        let window_s = FAULT_WINDOW_MS_MIN as f64 / 1000.0;
+        if duration < window_s {
+            return Err(CliError::input(format!(
+                "--duration {duration}: at least {window_s} seconds with --faults (a warm-up, one fault and its heal)"
+            )));
+        }
+        if args.setup_only {
+            return Err(CliError::input(
+                "--setup-only: not with --faults (the fault proxies run inside the testnet)",
+            ));
+        }
+    }
+    let ledger = LedgerConfig {
+        block_txs_max,
+        block_interval_ticks,
+        mempool_capacity: (block_txs_max.saturating_mul(8)).clamp(10_000, 1_000_000),
+        ..LedgerConfig::default()
+    };
+    let setup = Setup {
+        nodes,
+        robots,
+        landmarks,
+        ledger,
+        tick_ms,
+        assist_common_min: 1,
+        links: if faults.is_empty() {
+            Links::Direct
+        } else {
+            Links::Proxied
+        },
+    };
+    if args.setup_only {
+        return Ok(LoadPlan {
+            setup,
+            options: None,
+        });
+    }
+    let exe = std::env::current_exe()
+        .map_err(|e| CliError::run(format!("cannot find the navchain binary: {e}")))?;
+    let options = RunOptions {
+        exe,
+        duration: Duration::from_secs_f64(duration),
+        rate_tx_per_s: rate,
+        kill_every,
+        kill_node: args.kill_node,
+        kill_all_every,
+        faults,
+        seed: args.seed.unwrap_or(1),
+    };
+    Ok(LoadPlan {
+        setup,
+        options: Some(options),
+    })
 }
 
 fn run_scenario(name: &str, args: &TestnetArgs, tick_ms: u64) -> Result<(), CliError> {
@@ -213,61 +432,15 @@ fn run_scenario(name: &str, args: &TestnetArgs, tick_ms: u64) -> Result<(), CliE
     Ok(())
 }
 
-fn run_load(args: &TestnetArgs, tick_ms: u64) -> Result<(), CliError> {
-    let nodes = args.nodes.unwrap_or(0);
-    let duration = args.duration.unwrap_or(10.0);
-    let rate = args.rate.unwrap_or(1_000);
-    let robots = args.robots.unwrap_or(64);
-    let landmarks = args.landmarks.unwrap_or(64);
-    let block_txs_max = args.block_txs_max.unwrap_or(4_096);
-    let block_interval_ticks = args.block_interval_ticks.unwrap_or(5);
-    if nodes == 0 {
-        return Err(CliError::input("--nodes: must be at least 1"));
-    }
-    if !(duration.is_finite() && duration > 0.0 && duration <= 86_400.0) {
-        return Err(CliError::input(format!(
-            "--duration: {duration} must be within (0, 86400] seconds"
-        )));
-    }
-    if let Some(every) = args.kill_every
-        && !(every.is_finite() && every >= 0.1)
-    {
-        return Err(CliError::input(format!(
-            "--kill-every: {every} must be at least 0.1 seconds"
-        )));
-    }
-    if args.kill_node.is_some_and(|n| n >= nodes) {
-        return Err(CliError::input("--kill-node: must be below --nodes"));
-    }
-    let ledger = LedgerConfig {
-        block_txs_max,
-        block_interval_ticks,
-        mempool_capacity: (block_txs_max.saturating_mul(8)).clamp(10_000, 1_000_000),
-        ..LedgerConfig::default()
-    };
-    let setup = Setup {
-        nodes,
-        robots,
-        landmarks,
-        ledger,
-        tick_ms,
-        assist_common_min: 1,
-    };
-    let layout = testnet::setup(&args.out, &setup).map_err(CliError::input)?;
-    if args.setup_only {
+fn run_load(args: &TestnetArgs, plan: LoadPlan) -> Result<(), CliError> {
+    let nodes = plan.setup.nodes;
+    let Some(options) = plan.options else {
+        testnet::setup(&args.out, &plan.setup).map_err(node_error)?;
         println!("testnet set up in {} ({nodes} nodes)", args.out.display());
         return Ok(());
-    }
-    let exe = std::env::current_exe()
-        .map_err(|e| CliError::run(format!("cannot find the navchain binary: {e}")))?;
-    let options = RunOptions {
-        exe,
-        duration: Duration::from_secs_f64(duration),
-        rate_tx_per_s: rate,
-        kill_every: args.kill_every.map(Duration::from_secs_f64),
-        kill_node: args.kill_node,
-        seed: args.seed.unwrap_or(1),
     };
+    testnet::install_stop_handler().map_err(CliError::run)?;
+    let layout = testnet::setup(&args.out, &plan.setup).map_err(node_error)?;
     let report = testnet::run(&layout, &options).map_err(CliError::run)?;
     let json = serde_json::to_string_pretty(&report).map_err(CliError::run)?;
     let path = args.out.join("testnet.json");
@@ -286,9 +459,25 @@ fn run_load(args: &TestnetArgs, tick_ms: u64) -> Result<(), CliError> {
         ms(report.finality_ms_p99),
         report.kills
     );
+    println!(
+        "transactions: {} accepted, {} final, {} final twice, {} lost, {} sent again; {} heals, every node final again within {} ms (bound {} ms), kills of all {}",
+        report.txs_accepted,
+        report.txs_final,
+        report.txs_final_twice,
+        report.txs_lost,
+        report.txs_resubmitted,
+        report.heals.len(),
+        ms(report.heal_finalize_ms_max),
+        report.heal_finalize_ms_bound,
+        report.kills_all
+    );
     println!("wrote {}", path.display());
-    if !report.chains_agree {
-        return Err(CliError::run("the nodes' finalized chains differ"));
+    if !report.failures.is_empty() {
+        return Err(CliError::run(format!(
+            "testnet failed: {} (see {})",
+            report.failures.join("; "),
+            path.display()
+        )));
     }
     Ok(())
 }
