@@ -933,6 +933,7 @@ impl<A: App> Engine<A> {
                 }
                 for id in proposals {
                     if let Some(first) = finished.proposals.get(&id.id.round)
+                        && first.id.proposer == id.id.proposer
                         && first.id != id.id
                         && finished.committee.is_member(id.id.proposer)
                     {
@@ -942,7 +943,10 @@ impl<A: App> Engine<A> {
             }
             VerifiedMessage::Proposal(proposal) => {
                 let id = *proposal.id;
+                // The round's proposal was its leader's: another robot's proposal for that
+                // round is no equivocation of the leader (found by fuzzing: it framed one).
                 if let Some(first) = finished.proposals.get(&id.id.round)
+                    && first.id.proposer == id.id.proposer
                     && first.id != id.id
                 {
                     found.push(Equivocation::proposals(*first, id));
@@ -1318,6 +1322,11 @@ impl<A: App> Engine<A> {
     // ------------------------------------------------------------------ evidence
 
     fn report(&mut self, evidence: Equivocation, out: &mut Vec<Effect>) {
+        // The ledger's own rule of what an equivocation is, checked again where one is made:
+        // a proof that is none would pin an honest author (and its Evidence is refused).
+        if evidence.check_conflict().is_err() {
+            return;
+        }
         let id = evidence.id();
         if !self.evidence_seen.insert(id) {
             return;

@@ -660,3 +660,53 @@ fn a_node_that_missed_the_final_precommits_catches_up() {
         ahead.app().state().last_hash()
     );
 }
+
+// Found by fuzzing: after a height is final, a proposal for its round from a robot that was not
+// the round's leader (here via a proposal and via gossip) is no equivocation of the leader, and
+// nothing is reported; before, the two proposals of two authors were reported and one of them
+// pinned on the honest leader.
+#[test]
+fn another_robots_late_proposal_frames_no_leader() {
+    let me = non_leader(0);
+    let (mut node, _) = engine(me);
+    let state = genesis_state();
+    let lead = leader(0);
+    let b = block(&state, 0, lead, 100);
+    deliver(&mut node, lead, propose(0, &b, None));
+    for voter in robots().filter(|v| *v != me) {
+        deliver(
+            &mut node,
+            voter,
+            Message::Vote(vote(VoteKind::Precommit, 0, Some(b.hash()), voter)),
+        );
+    }
+    assert_eq!(node.height(), 2, "height 1 is final");
+    let other = robots().find(|r| *r != lead && *r != me).unwrap();
+    let c = block(&state, 0, other, 105);
+    let theirs = Proposal {
+        height: 1,
+        round: 0,
+        block: Block::clone(&c),
+        pol_round: None,
+        proposer: other,
+    }
+    .sign(&key(other));
+    let gossip = Gossip {
+        height: 1,
+        proposals: vec![theirs.signed_id()],
+        votes: Vec::new(),
+    };
+    let mut effects = deliver(&mut node, other, Message::Proposal(theirs));
+    effects.extend(deliver(&mut node, other, Message::Gossip(gossip)));
+    let reported: Vec<RobotId> = effects
+        .iter()
+        .filter_map(|e| match e {
+            Effect::EvidenceFound(eq) => Some(eq.offender()),
+            _ => None,
+        })
+        .collect();
+    assert!(
+        reported.is_empty(),
+        "reported equivocations of {reported:?}"
+    );
+}
