@@ -11,7 +11,7 @@
 # Needs nightly features on the stable toolchain, hence RUSTC_BOOTSTRAP=1, and cargo-fuzz
 # (installed here when missing: cargo install cargo-fuzz --locked). Builds without a sanitizer
 # (--sanitizer none): the code is safe Rust (unsafe is forbidden), so AddressSanitizer finds
-# nothing more and halves the rate. One fuzz process at a time: the machine has 2 cores.
+# nothing more and would only slow every input. One fuzz process at a time: the machine has 2 cores.
 # A crash is kept in fuzz/artifacts/<target>/ and the script exits 1.
 set -euo pipefail
 cd "$(dirname "$0")/../fuzz"
