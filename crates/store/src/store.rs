@@ -105,15 +105,22 @@ pub struct Store {
     repaired: bool,
 }
 
+/// Most memory redb may hold for one store (its read cache and write buffer together). redb's
+/// default is 1 GiB, and it keeps what it writes: a node's memory grew with its chain, about
+/// 300 bytes per finalized transaction (1.2 MB/s at 4,000 tx/s), until that bound. A node reads
+/// back only recent blocks (catch-up answers) and the tip; the OS page cache holds the rest.
+pub const CACHE_BYTES_MAX: usize = 64 << 20;
+
 /// The redb settings of every store: one writer process, any number of read-only readers
-/// beside it (so `navchain inspect` reads a running node's store without touching it), and the
+/// beside it (so `navchain inspect` reads a running node's store without touching it), the
 /// checksum of every page of the committed trees verified on open (a damaged file is an error,
-/// never a panic or a silent repair of what redb did not write).
+/// never a panic or a silent repair of what redb did not write), and a bounded cache.
 fn builder() -> Builder {
     let mut builder = Builder::new();
     builder
         .set_concurrency_mode(ConcurrencyMode::SingleWriter)
-        .set_check_integrity_on_open(true);
+        .set_check_integrity_on_open(true)
+        .set_cache_size(CACHE_BYTES_MAX);
     builder
 }
 
