@@ -172,6 +172,20 @@ fn inspect_verifies_and_refuses_corrupt_stores() {
     }
 }
 
+/// `navchain genesis` of team alpha with the one robot of `key` (stake 1), written to `out`.
+fn genesis_of_one(key: &std::path::Path, out: &std::path::Path) -> Output {
+    let robot = format!("{}=1", key.display());
+    run(&[
+        "genesis",
+        "--team",
+        "alpha",
+        "--robot",
+        &robot,
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 // A keygen that fails while writing (here the file size limit, as on a full disk) exits 1 and
 // leaves no file behind, so the retry works; a key file other users may read is refused by
 // every command that reads it, naming the fix (issue 15).
@@ -194,17 +208,8 @@ fn failed_keygen_leaves_nothing_and_shared_keys_are_refused() {
     assert!(retry.status.success(), "{}", stderr(&retry));
 
     std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
-    let robot = format!("{}=1", key.display());
     let genesis = dir.path().join("genesis.json");
-    let output = run(&[
-        "genesis",
-        "--team",
-        "alpha",
-        "--robot",
-        &robot,
-        "--out",
-        genesis.to_str().unwrap(),
-    ]);
+    let output = genesis_of_one(&key, &genesis);
     assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
     let message = stderr(&output);
     assert!(
@@ -225,17 +230,7 @@ fn missing_files_and_bad_ports_are_input_errors() {
             .status
             .success()
     );
-    let genesis = dir.path().join("genesis.json");
-    let robot = format!("{}=1", key.display());
-    let made = run(&[
-        "genesis",
-        "--team",
-        "alpha",
-        "--robot",
-        &robot,
-        "--out",
-        genesis.to_str().unwrap(),
-    ]);
+    let made = genesis_of_one(&key, &dir.path().join("genesis.json"));
     assert!(made.status.success(), "{}", stderr(&made));
     let config = |key: &str, genesis: &str, store: &str, listen: &str| {
         let path = dir.path().join("node.toml");
