@@ -21,6 +21,9 @@ use crate::log::{FinalizedLine, parse_finalized_line};
 pub const STOP_WAIT_MS: u64 = 10_000;
 /// How often a stopping node is looked at.
 const STOP_POLL_MS: u64 = 20;
+/// How long a reaped node's log reader gets to reach the end of its output before it is left
+/// to finish on its own (a process the node started could hold the pipe open).
+const READER_WAIT_MS: u64 = 2_000;
 
 /// Finalized blocks reported by each node (height -> first report), shared with log readers.
 pub type Reports = Arc<Mutex<Vec<BTreeMap<u64, FinalizedLine>>>>;
@@ -69,6 +72,8 @@ pub struct NodeProcess {
     pid: u32,
     reaped: bool,
     reader: Option<std::thread::JoinHandle<()>>,
+    /// Says when the reader reached the end of the node's output.
+    reader_done: std::sync::mpsc::Receiver<()>,
 }
 
 fn io_error(path: &Path, action: &'static str) -> impl Fn(std::io::Error) -> NodeError {
@@ -133,7 +138,10 @@ pub fn spawn_node_with(
     drop(registry);
     let stdout = child.stdout.take();
     let reports = Arc::clone(reports);
+    let (done, reader_done) = std::sync::mpsc::channel();
     let reader = std::thread::spawn(move || {
+        // Dropped when the thread ends, however it ends: the receiver then sees it.
+        let _done = done;
         let Some(stdout) = stdout else { return };
         for line in BufReader::new(stdout).lines() {
             let Ok(line) = line else { break };
@@ -152,6 +160,7 @@ pub fn spawn_node_with(
         pid,
         reaped: false,
         reader: Some(reader),
+        reader_done,
     })
 }
 
@@ -198,9 +207,16 @@ impl NodeProcess {
     }
 
     fn join_reader(&mut self) {
-        if let Some(reader) = self.reader.take() {
+        let Some(reader) = self.reader.take() else {
+            return;
+        };
+        let waited = self
+            .reader_done
+            .recv_timeout(Duration::from_millis(READER_WAIT_MS));
+        if matches!(waited, Err(std::sync::mpsc::RecvTimeoutError::Disconnected)) {
             let _ = reader.join();
         }
+        // Otherwise the pipe is still open: the reader finishes when it closes (detached).
     }
 
     /// SIGTERM (a clean shutdown), then SIGKILL if it has not exited within `STOP_WAIT_MS`.
