@@ -26,7 +26,6 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use navchain_ledger::config::LedgerConfig;
-use navchain_node::NodeError;
 use navchain_node::files::TICK_MS_RANGE;
 use navchain_node::testnet::faultnet::FAULT_WINDOW_MS_MIN;
 use navchain_node::testnet::{self, FaultKind, Links, RunOptions, Setup};
@@ -135,16 +134,6 @@ fn check_out(out: &Path) -> Result<(), CliError> {
             out.display()
         ))),
         Err(e) => Err(CliError::input(format!("--out {}: {e}", out.display()))),
-    }
-}
-
-/// A node error: input (exit 2) when the user handed in something wrong, a failure otherwise
-/// (exit 1; a full disk while writing the team is one).
-fn node_error(error: NodeError) -> CliError {
-    if error.is_input() {
-        CliError::input(error)
-    } else {
-        CliError::run(error)
     }
 }
 
@@ -435,12 +424,12 @@ fn run_scenario(name: &str, args: &TestnetArgs, tick_ms: u64) -> Result<(), CliE
 fn run_load(args: &TestnetArgs, plan: LoadPlan) -> Result<(), CliError> {
     let nodes = plan.setup.nodes;
     let Some(options) = plan.options else {
-        testnet::setup(&args.out, &plan.setup).map_err(node_error)?;
+        testnet::setup(&args.out, &plan.setup).map_err(CliError::node)?;
         println!("testnet set up in {} ({nodes} nodes)", args.out.display());
         return Ok(());
     };
     testnet::install_stop_handler().map_err(CliError::run)?;
-    let layout = testnet::setup(&args.out, &plan.setup).map_err(node_error)?;
+    let layout = testnet::setup(&args.out, &plan.setup).map_err(CliError::node)?;
     let report = testnet::run(&layout, &options).map_err(CliError::run)?;
     let json = serde_json::to_string_pretty(&report).map_err(CliError::run)?;
     let path = args.out.join("testnet.json");
