@@ -348,6 +348,8 @@ enum Once {
     PrecommitTimer,
     Polka,
     Proposed,
+    /// We sent this round's leader the proposal and polka of our valid block.
+    AidedLeader,
 }
 
 /// The messages of the height we just finished: late conflicting messages are still pinned on
@@ -968,6 +970,7 @@ impl<A: App> Engine<A> {
         if proposal.block.hash() != hash || proposal.block.header.height != self.height {
             return;
         }
+        let id = proposal.id.id;
         if !self.blocks.contains_key(&hash) && self.blocks.len() < BLOCKS_PER_HEIGHT_MAX {
             self.blocks.insert(
                 hash,
@@ -976,6 +979,59 @@ impl<A: App> Engine<A> {
                     valid: None,
                 },
             );
+        }
+        self.aid_leader(&id, out);
+    }
+
+    /// The leader of our round proposes a block other than our valid one, and justifies it
+    /// with no polka as recent as ours: it missed the polka we hold (a leader that restarted,
+    /// or was cut off, in that round). Unless it learns of it, every node locked on our valid
+    /// block prevotes nil on whatever it proposes, and when only such leaders are drawn (the
+    /// draw is weighted, and a robot with no navigability never leads) the height never ends
+    /// (found by the 100,000-seed campaign: seed 24837). Tendermint's gossip assumption says
+    /// every correct node gets every proposal and vote; we give it the one that matters: the
+    /// proposal of our valid round, with its polka, once per round.
+    fn aid_leader(&mut self, id: &ProposalId, out: &mut Vec<Effect>) {
+        let Some((valid_round, valid_hash)) = self.valid else {
+            return;
+        };
+        if id.round != self.round
+            || id.proposer == self.me
+            || id.block_hash == valid_hash
+            || id.pol_round.is_some_and(|pol| pol >= valid_round)
+            || self.once.contains(&(self.round, Once::AidedLeader))
+        {
+            return;
+        }
+        let Some(signed_id) = self.proposals.get(&valid_round).copied() else {
+            return;
+        };
+        let Some(entry) = self.blocks.get(&valid_hash) else {
+            return;
+        };
+        if signed_id.id.block_hash != valid_hash {
+            return;
+        }
+        self.once.insert((self.round, Once::AidedLeader));
+        let proposal = SignedProposal {
+            proposal: Proposal {
+                height: self.height,
+                round: valid_round,
+                block: Block::clone(&entry.block),
+                pol_round: signed_id.id.pol_round,
+                proposer: signed_id.id.proposer,
+            },
+            signature: signed_id.signature,
+        };
+        out.push(Effect::Send {
+            to: id.proposer,
+            message: Message::Proposal(proposal),
+        });
+        if let Some(polka) = self.polka_bundle() {
+            out.push(Effect::Send {
+                to: id.proposer,
+                message: Message::Gossip(polka),
+            });
         }
     }
 
@@ -1142,6 +1198,9 @@ impl<A: App> Engine<A> {
         if self.step >= Step::Prevote && self.rule_polka(round, total, out) {
             return true;
         }
+        if self.rule_valid_earlier(round, total) {
+            return true;
+        }
         // l.44: a nil polka: precommit nil.
         if self.step == Step::Prevote
             && is_quorum(self.votes.power_for(round, VoteKind::Prevote, &None), total)
@@ -1220,6 +1279,30 @@ impl<A: App> Engine<A> {
             self.step = Step::Precommit;
         }
         self.valid = Some((round, hash));
+        true
+    }
+
+    /// A polka of an earlier round than ours, newer than our valid block, for a block we hold
+    /// and find valid (its votes came late: after a restart, a partition, or from a peer that
+    /// aids us as leader) becomes our valid block, so that we re-propose it when we lead
+    /// (CometBFT does the same; l.36 looks at the current round only). Safety rests on locks,
+    /// which this leaves alone: a re-proposal is checked by every receiver against its lock and
+    /// the polka it names.
+    fn rule_valid_earlier(&mut self, round: u32, total: u64) -> bool {
+        let newer_than = self.valid.map(|(r, _)| r);
+        let found = self
+            .votes
+            .rounds()
+            .filter(|(r, _)| **r < round && newer_than.is_none_or(|v| **r > v))
+            .filter_map(|(r, tally)| tally.prevotes.quorum_block(total).map(|h| (*r, h)))
+            .last();
+        let Some((polka_round, hash)) = found else {
+            return false;
+        };
+        if self.is_valid(&hash) != Some(true) {
+            return false;
+        }
+        self.valid = Some((polka_round, hash));
         true
     }
 

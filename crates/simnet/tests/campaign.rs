@@ -139,6 +139,21 @@ fn the_seeds_that_failed_accountability_pass() {
     }
 }
 
+// The seeds the 100,000-seed campaign of issue 15 found a liveness fault in (4 to 10 nodes):
+// a node crashed in a round whose polka it missed, came back without the block, and then led
+// every round it was drawn for with a fresh block that the nodes locked on the polka's block
+// prevoted nil (when only such leaders are drawn, for good: 24837, 29684, 91338, 94737; or a
+// round past the bound: 45838, 37917, 47492). A locked node now hands such a leader the
+// proposal and polka of its valid round, and a late polka becomes the leader's valid block.
+#[test]
+fn the_seeds_that_stalled_after_a_restart_finalize() {
+    for seed in [24_837, 29_684, 91_338, 94_737, 45_838, 37_917, 47_492] {
+        let report = run_seed(seed, &small_teams()).unwrap();
+        assert!(report.ok(), "seed {seed}: {report:#?}");
+        assert!(report.restarts > 0, "seed {seed} no longer restarts a node");
+    }
+}
+
 // On a network without loss or partitions every mock equivocator that sent conflicting
 // messages is detected by an honest node and slashed: what the lossy campaign cannot promise
 // (loss can hide one half of an equivocation from every honest node) holds here for all.
