@@ -191,7 +191,7 @@ impl<V: Verdicts> App for LedgerApp<V> {
             _ => self.state = self.verdicts.state_after(&self.state, block)?,
         }
         self.mempool.remove_included(block);
-        self.mempool.remove_stale(&self.state);
+        self.mempool.remove_stale_after(block, &self.state);
         Ok(())
     }
 

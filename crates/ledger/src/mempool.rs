@@ -12,16 +12,28 @@
 //! to many pools (the simulated network's committee of engines) computes the id once and shares
 //! one copy ([`Mempool::insert_shared`]); a finalized block's ids are computed once for all its
 //! clones (`Txs::ids`), so clearing it from a pool hashes nothing.
+//!
+//! The pool is also indexed by author: after a block, only the authors of its transactions can
+//! have stale ones (a nonce moves only when its robot's transaction applies) and only an
+//! `Evidence` can be made stale by another's (a slashing), so [`Mempool::remove_stale_after`]
+//! looks at those and not at the whole pool.
+//!
+//! The id and author indexes are hash maps with a fixed, keyless hasher ([`IdHasher`]): no
+//! random source, and no order is ever read from them (the order is `by_seq`'s). An id is a
+//! blake3 hash, so entries spread evenly unless someone grinds transactions for colliding ids,
+//! at the price of a signature per try; each such entry costs its look-ups a probe, and the
+//! pool's capacity bounds them.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
-use navchain_core::Hash;
+use navchain_core::{Hash, RobotId};
 
 use crate::block::Block;
 use crate::error::{LedgerError, Result};
 use crate::state::State;
-use crate::tx::SignedTx;
+use crate::tx::{SignedTx, TxBody};
 use crate::verify::Verified;
 
 /// A verified transaction with its id, shared: every pool and message that holds it holds one
@@ -42,13 +54,65 @@ impl Pooled {
     }
 }
 
+/// A fast keyless hasher for values that are already uniform (blake3 ids) or small dense
+/// integers (robot ids): each 8-byte word is folded in with a multiply (the Fx scheme).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IdHasher(u64);
+
+impl IdHasher {
+    const K: u64 = 0x517c_c1b7_2722_0a95;
+
+    fn add(&mut self, word: u64) {
+        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(Self::K);
+    }
+}
+
+impl Hasher for IdHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for chunk in &mut chunks {
+            let mut word = [0u8; 8];
+            word.copy_from_slice(chunk);
+            self.add(u64::from_le_bytes(word));
+        }
+        let rest = chunks.remainder();
+        if !rest.is_empty() {
+            let mut word = [0u8; 8];
+            word[..rest.len()].copy_from_slice(rest);
+            self.add(u64::from_le_bytes(word));
+        }
+    }
+
+    fn write_u32(&mut self, value: u32) {
+        self.add(u64::from(value));
+    }
+
+    fn write_u64(&mut self, value: u64) {
+        self.add(value);
+    }
+
+    fn write_usize(&mut self, value: usize) {
+        self.add(value as u64);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
+
 /// A bounded transaction pool.
 #[derive(Clone, Debug, Default)]
 pub struct Mempool {
     capacity: usize,
     next_seq: u64,
     by_seq: BTreeMap<u64, (Hash, Arc<Verified<SignedTx>>)>,
-    by_id: BTreeMap<Hash, u64>,
+    by_id: IdMap<Hash, u64>,
+    /// Sequence numbers of each author's waiting transactions (`Evidence` excepted).
+    by_author: IdMap<RobotId, BTreeSet<u64>>,
+    /// Sequence numbers of the waiting `Evidence` transactions.
+    evidence: BTreeSet<u64>,
 }
 
 impl Mempool {
@@ -90,6 +154,14 @@ impl Mempool {
         }
         let seq = self.next_seq;
         self.next_seq = self.next_seq.saturating_add(1);
+        match &tx.tx.body {
+            TxBody::Evidence(_) => {
+                self.evidence.insert(seq);
+            }
+            _ => {
+                self.by_author.entry(tx.tx.author()).or_default().insert(seq);
+            }
+        }
         self.by_seq.insert(seq, (id, tx));
         self.by_id.insert(id, seq);
         Ok(id)
@@ -112,9 +184,32 @@ impl Mempool {
     /// Removes one transaction by id; true when it was there.
     pub fn remove(&mut self, id: &Hash) -> bool {
         match self.by_id.remove(id) {
-            Some(seq) => self.by_seq.remove(&seq).is_some(),
+            Some(seq) => self.remove_seq(seq),
             None => false,
         }
+    }
+
+    /// Removes the entry of sequence number `seq` from the list and the author index (the
+    /// caller removes it from `by_id`).
+    fn remove_seq(&mut self, seq: u64) -> bool {
+        let Some((_, tx)) = self.by_seq.remove(&seq) else {
+            return false;
+        };
+        match &tx.tx.body {
+            TxBody::Evidence(_) => {
+                self.evidence.remove(&seq);
+            }
+            _ => {
+                let author = tx.tx.author();
+                if let Some(seqs) = self.by_author.get_mut(&author) {
+                    seqs.remove(&seq);
+                    if seqs.is_empty() {
+                        self.by_author.remove(&author);
+                    }
+                }
+            }
+        }
+        true
     }
 
     /// Removes every transaction the (finalized) block includes.
@@ -125,7 +220,7 @@ impl Mempool {
     }
 
     /// Removes transactions that can never apply any more (`State::is_spent`: their nonce is
-    /// used, or their offence slashed).
+    /// used, or their offence slashed), looking at every one.
     pub fn remove_stale(&mut self, state: &State) {
         let stale: Vec<Hash> = self
             .by_seq
@@ -135,6 +230,42 @@ impl Mempool {
             .collect();
         for id in stale {
             self.remove(&id);
+        }
+    }
+
+    /// [`Mempool::remove_stale`] after `block` was applied to give `state`, for a pool that held
+    /// no stale transaction before the block (every insert was admitted against the state of
+    /// its time): only the block's authors and the waiting `Evidence` can have turned stale, so
+    /// only those are looked at. Work: the waiting transactions of the block's authors, not the
+    /// whole pool.
+    pub fn remove_stale_after(&mut self, block: &Block, state: &State) {
+        let mut authors: Vec<RobotId> = block
+            .txs
+            .iter()
+            .filter(|stx| !matches!(stx.tx.body, TxBody::Evidence(_)))
+            .map(|stx| stx.tx.author())
+            .collect();
+        authors.sort_unstable();
+        authors.dedup();
+        let mut stale: Vec<u64> = Vec::new();
+        let candidates = authors
+            .iter()
+            .filter_map(|author| self.by_author.get(author))
+            .flatten()
+            .chain(&self.evidence);
+        for seq in candidates {
+            if let Some((_, tx)) = self.by_seq.get(seq)
+                && state.is_spent(tx)
+            {
+                stale.push(*seq);
+            }
+        }
+        for seq in stale {
+            if let Some((id, _)) = self.by_seq.get(&seq) {
+                let id = *id;
+                self.by_id.remove(&id);
+            }
+            self.remove_seq(seq);
         }
     }
 }
