@@ -18,6 +18,7 @@
 //! replays the chain from genesis so that each line's certificate is priced against the
 //! committee that actually voted on it (the committee before the block).
 
+use serde::Serialize;
 use serde_json::{Value, json};
 
 use navchain_core::{Hash, RobotId};
@@ -66,14 +67,200 @@ pub fn block_json(
     }))
 }
 
-/// One `chain.jsonl` line (no trailing newline).
+/// One `chain.jsonl` line (no trailing newline): the text of [`block_json`].
 pub fn block_line(
     block: &Block,
     certificate: Option<&Certificate>,
     committee: &Committee,
-    key_of: impl Fn(RobotId) -> Option<PublicKey>,
+    key_of: impl Fn(RobotId) -> Option<PublicKey> + Sync,
 ) -> Result<String> {
-    Ok(block_json(block, certificate, committee, key_of)?.to_string())
+    block_line_with(block, certificate, committee, key_of, &|count, text| {
+        (0..count).map(text).collect()
+    })
+}
+
+/// How a host renders a block's transaction texts: `render(count, text)` returns `text(i)` for
+/// every `i` in `0..count`, in order, computed however the host likes (in parallel, say; the
+/// ledger itself runs no thread).
+pub type RenderTxs<'a> =
+    dyn Fn(usize, &(dyn Fn(usize) -> Result<String> + Sync)) -> Vec<Result<String>> + 'a;
+
+/// [`block_line`] with the transaction texts rendered by `render`. The text is exactly
+/// `block_json(..).to_string()` (keys in sorted order, as serde_json's map writes them); the
+/// common kinds are written from borrowed structs, without a JSON value tree.
+pub fn block_line_with(
+    block: &Block,
+    certificate: Option<&Certificate>,
+    committee: &Committee,
+    key_of: impl Fn(RobotId) -> Option<PublicKey> + Sync,
+    render: &RenderTxs<'_>,
+) -> Result<String> {
+    let header = &block.header;
+    let ids = block.txs.ids();
+    let text = |index: usize| -> Result<String> {
+        let (Some(stx), Some(id)) = (block.txs.get(index), ids.get(index)) else {
+            return Err(LedgerError::Export {
+                reason: format!("transaction {index} is not in the block"),
+            });
+        };
+        tx_text(stx, id, &key_of, index)
+    };
+    let texts = render(block.txs.len(), &text);
+    let certificate = match certificate {
+        Some(c) => certificate_json(c, committee)?,
+        None => Value::Null,
+    };
+    let json_err = |e: serde_json::Error| LedgerError::Export {
+        reason: format!("block {}: {e}", header.height),
+    };
+    let mut out = String::new();
+    out.push_str("{\"certificate\":");
+    out.push_str(&certificate.to_string());
+    let fields = HeaderFields {
+        hash: header.hash().to_hex(),
+        header_bytes: hex::encode(header.to_bytes()),
+        height: header.height,
+        parent: header.parent.to_hex(),
+        proposer: header.proposer,
+        round: header.round,
+        state_root: header.state_root.to_hex(),
+        timestamp: header.timestamp,
+    };
+    let fields = serde_json::to_string(&fields).map_err(json_err)?;
+    // `{"hash":...,"timestamp":N}` without its braces, between "certificate" and "transactions".
+    out.push(',');
+    out.push_str(fields.get(1..fields.len().saturating_sub(1)).unwrap_or(""));
+    out.push_str(",\"transactions\":[");
+    for (index, text) in texts.into_iter().enumerate() {
+        if index > 0 {
+            out.push(',');
+        }
+        out.push_str(&text?);
+    }
+    out.push_str("],\"tx_root\":");
+    out.push_str(&serde_json::to_string(&header.tx_root.to_hex()).map_err(json_err)?);
+    out.push('}');
+    Ok(out)
+}
+
+/// The header fields of a line between `certificate` and `transactions`, in key order.
+#[derive(Serialize)]
+struct HeaderFields {
+    hash: String,
+    header_bytes: String,
+    height: u64,
+    parent: String,
+    proposer: RobotId,
+    round: u32,
+    state_root: String,
+    timestamp: u64,
+}
+
+/// The JSON text of one transaction, exactly `tx_json(..).to_string()`; `id` is its id.
+fn tx_text(
+    stx: &SignedTx,
+    id: &Hash,
+    key_of: &impl Fn(RobotId) -> Option<PublicKey>,
+    index: usize,
+) -> Result<String> {
+    let tx = &stx.tx;
+    let fail = |e: serde_json::Error| LedgerError::Export {
+        reason: format!("transaction {index}: {e}"),
+    };
+    let signatures = || {
+        stx.signed_messages()
+            .into_iter()
+            .map(|(robot, namespace, message, signature)| {
+                let key = key_of(robot).ok_or_else(|| LedgerError::Export {
+                    reason: format!("transaction {index}: no public key for signer robot {robot}"),
+                })?;
+                Ok(SignatureText {
+                    message: hex::encode(message),
+                    namespace: namespace.name(),
+                    public_key: key.to_hex(),
+                    robot,
+                    signature: signature.to_hex(),
+                })
+            })
+            .collect::<Result<Vec<SignatureText>>>()
+    };
+    match &tx.body {
+        TxBody::Observe(o) => serde_json::to_string(&ObserveText {
+            author: tx.author(),
+            bytes: hex::encode(stx.to_bytes()),
+            id: id.to_hex(),
+            kind: tx.kind().name(),
+            nonce: tx.nonce,
+            recognitions: o
+                .recognitions
+                .iter()
+                .map(|r| RecognitionText {
+                    landmark: r.landmark,
+                    quality_bps: r.quality.0,
+                })
+                .collect(),
+            robot: o.robot,
+            signatures: signatures()?,
+            tick: o.tick,
+        })
+        .map_err(fail),
+        TxBody::Assist(a) => serde_json::to_string(&AssistText {
+            author: tx.author(),
+            bytes: hex::encode(stx.to_bytes()),
+            helped: a.helped,
+            helper: a.helper,
+            id: id.to_hex(),
+            kind: tx.kind().name(),
+            landmarks: &a.landmarks,
+            nonce: tx.nonce,
+            signatures: signatures()?,
+            tick: a.tick,
+        })
+        .map_err(fail),
+        TxBody::NavOutcome(_) | TxBody::Evidence(_) => Ok(tx_json(stx, key_of, index)?.to_string()),
+    }
+}
+
+#[derive(Serialize)]
+struct SignatureText {
+    message: String,
+    namespace: &'static str,
+    public_key: String,
+    robot: RobotId,
+    signature: String,
+}
+
+#[derive(Serialize)]
+struct RecognitionText {
+    landmark: navchain_core::LandmarkId,
+    quality_bps: u16,
+}
+
+#[derive(Serialize)]
+struct ObserveText {
+    author: RobotId,
+    bytes: String,
+    id: String,
+    kind: &'static str,
+    nonce: u64,
+    recognitions: Vec<RecognitionText>,
+    robot: RobotId,
+    signatures: Vec<SignatureText>,
+    tick: u64,
+}
+
+#[derive(Serialize)]
+struct AssistText<'a> {
+    author: RobotId,
+    bytes: String,
+    helped: RobotId,
+    helper: RobotId,
+    id: String,
+    kind: &'static str,
+    landmarks: &'a [navchain_core::LandmarkId],
+    nonce: u64,
+    signatures: Vec<SignatureText>,
+    tick: u64,
 }
 
 fn tx_json(
@@ -250,6 +437,19 @@ impl Exporter {
         block: &Verified<Block>,
         certificate: Option<&Verified<Certificate>>,
     ) -> Result<String> {
+        self.line_with(block, certificate, &|count, text| {
+            (0..count).map(text).collect()
+        })
+    }
+
+    /// [`Exporter::line`] with the transaction texts rendered by `render` (see
+    /// [`block_line_with`]).
+    pub fn line_with(
+        &mut self,
+        block: &Verified<Block>,
+        certificate: Option<&Verified<Certificate>>,
+        render: &RenderTxs<'_>,
+    ) -> Result<String> {
         if let Some(c) = certificate {
             if c.block_hash != block.hash() || c.height != block.height() {
                 return Err(LedgerError::Export {
@@ -266,11 +466,12 @@ impl Exporter {
         }
         let line = {
             let state = &self.state;
-            block_line(
+            block_line_with(
                 block,
                 certificate.map(|c| c.get()),
                 state.committee(),
                 |r| state.public_key(r),
+                render,
             )?
         };
         self.state.apply_block(block)?;
@@ -282,6 +483,16 @@ impl Exporter {
     pub fn certified_line(&mut self, certified: &Verified<CertifiedBlock>) -> Result<String> {
         let (block, certificate) = certified.clone().into_parts();
         self.line(&block, Some(&certificate))
+    }
+
+    /// [`Exporter::certified_line`] with the transaction texts rendered by `render`.
+    pub fn certified_line_with(
+        &mut self,
+        certified: &Verified<CertifiedBlock>,
+        render: &RenderTxs<'_>,
+    ) -> Result<String> {
+        let (block, certificate) = certified.clone().into_parts();
+        self.line_with(&block, Some(&certificate), render)
     }
 }
 

@@ -14,7 +14,10 @@ use std::path::Path;
 
 use mcap::records::MessageHeader;
 use mcap::{WriteOptions, Writer};
-use serde_json::json;
+use navchain_core::recognition::Recognition;
+use navchain_core::{Point, Wall};
+use serde::Serialize;
+use serde::ser::SerializeSeq;
 
 use crate::error::SimError;
 use crate::run::RunResult;
@@ -67,11 +70,19 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
 
     // Written in log-time order as it is made (no copy of the whole run in memory): at each
     // tick the world (tick 0), the poses, the loop's observations, then the blocks final then.
+    // Each message is serialized from borrowed structs into one reused buffer (no JSON value
+    // tree per message); their fields are in sorted key order, the order serde_json's map
+    // wrote before, so the bytes are those of earlier runs.
     let mut sequences: BTreeMap<u16, u32> = BTreeMap::new();
-    let mut write = |writer: &mut Writer<_>, tick: u64, channel: u16, value: serde_json::Value| {
+    let mut buffer: Vec<u8> = Vec::new();
+    let mut write = |writer: &mut Writer<_>, tick: u64, channel: u16, value: &dyn Message| {
         let sequence = sequences.entry(channel).or_insert(0);
         *sequence += 1;
         let time = tick.saturating_mul(TICK_NS);
+        buffer.clear();
+        value
+            .write_json(&mut buffer)
+            .map_err(|e| SimError::output(path, e))?;
         writer
             .write_to_known_channel(
                 &MessageHeader {
@@ -80,7 +91,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     log_time: time,
                     publish_time: time,
                 },
-                value.to_string().as_bytes(),
+                &buffer,
             )
             .map_err(fail)
     };
@@ -89,14 +100,21 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         &mut writer,
         0,
         world_ch,
-        json!({
-            "width": world.width,
-            "height": world.height,
-            "landmarks": world.landmarks.iter().enumerate()
-                .map(|(id, p)| json!({"id": id, "x": p.x, "y": p.y})).collect::<Vec<_>>(),
-            "walls": world.walls.iter()
-                .map(|w| json!({"x1": w.a.x, "y1": w.a.y, "x2": w.b.x, "y2": w.b.y})).collect::<Vec<_>>(),
-        }),
+        &WorldMsg {
+            height: world.height,
+            landmarks: Seq(&world.landmarks, |(id, p): (usize, &Point)| LandmarkMsg {
+                id,
+                x: p.x,
+                y: p.y,
+            }),
+            walls: Seq(&world.walls, |(_, w): (usize, &Wall)| WallMsg {
+                x1: w.a.x,
+                x2: w.b.x,
+                y1: w.a.y,
+                y2: w.b.y,
+            }),
+            width: world.width,
+        },
     )?;
     let steps = run
         .team
@@ -120,37 +138,51 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     let mut by_final: Vec<&crate::run::BlockRecord> = run.blocks.iter().collect();
     by_final.sort_by_key(|b| b.final_tick);
     let mut blocks = by_final.into_iter().peekable();
+    let mut robots: Vec<PoseMsg> = Vec::with_capacity(run.team.robots.len());
     for tick in 0..end {
         if tick < steps {
-            let robots: Vec<serde_json::Value> = run
-                .team
-                .robots
-                .iter()
-                .zip(&names)
-                .filter_map(|(r, name)| {
-                    r.trajectory
-                        .get(tick as usize)
-                        .map(|p| json!({"id": r.id, "type": name, "x": p.x, "y": p.y}))
-                })
-                .collect();
+            robots.clear();
+            robots.extend(
+                run.team
+                    .robots
+                    .iter()
+                    .zip(&names)
+                    .filter_map(|(r, name)| {
+                        r.trajectory.get(tick as usize).map(|p| PoseMsg {
+                            id: r.id,
+                            kind: name,
+                            x: p.x,
+                            y: p.y,
+                        })
+                    }),
+            );
             write(
                 &mut writer,
                 tick,
                 poses_ch,
-                json!({"tick": tick, "robots": robots}),
+                &PosesMsg {
+                    robots: &robots,
+                    tick,
+                },
             )?;
         }
         while let Some(record) = loops.next_if(|l| l.tick == tick) {
             for (robot, row) in record.claimed.iter().enumerate() {
-                let recognitions: Vec<serde_json::Value> = row
-                    .iter()
-                    .map(|r| json!({"landmark": r.landmark.0, "quality": r.q()}))
-                    .collect();
                 write(
                     &mut writer,
                     record.tick,
                     obs_ch,
-                    json!({"tick": record.tick, "loop": record.loop_index, "robot": robot, "recognitions": recognitions}),
+                    &ObservationMsg {
+                        loop_index: record.loop_index,
+                        recognitions: Seq(row, |(_, r): (usize, &Recognition)| {
+                            RecognitionMsg {
+                                landmark: r.landmark.0,
+                                quality: r.q(),
+                            }
+                        }),
+                        robot,
+                        tick: record.tick,
+                    },
                 )?;
             }
         }
@@ -159,15 +191,118 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                 &mut writer,
                 b.final_tick,
                 block_ch,
-                json!({
-                    "height": b.height, "hash": b.hash, "proposer": b.proposer, "round": b.round,
-                    "tick": b.tick, "final_tick": b.final_tick, "txs": b.txs, "observe": b.observe,
-                    "assist": b.assist, "nav_outcome": b.nav_outcome, "evidence": b.evidence,
-                    "navigability_mean": b.navigability_mean,
-                }),
+                &BlockMsg {
+                    assist: b.assist,
+                    evidence: b.evidence,
+                    final_tick: b.final_tick,
+                    hash: &b.hash,
+                    height: b.height,
+                    nav_outcome: b.nav_outcome,
+                    navigability_mean: b.navigability_mean,
+                    observe: b.observe,
+                    proposer: b.proposer,
+                    round: b.round,
+                    tick: b.tick,
+                    txs: b.txs,
+                },
             )?;
         }
     }
     writer.finish().map_err(fail)?;
     Ok(())
+}
+
+/// A message body that writes itself as JSON.
+trait Message {
+    fn write_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()>;
+}
+
+impl<T: Serialize> Message for T {
+    fn write_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()> {
+        serde_json::to_writer(out, self)
+    }
+}
+
+/// A slice serialized as a JSON array of `f(index, item)`, without collecting.
+struct Seq<'a, T, F>(&'a [T], F);
+
+impl<'a, T, U: Serialize, F: Fn((usize, &'a T)) -> U> Serialize for Seq<'a, T, F> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let mut seq = serializer.serialize_seq(Some(self.0.len()))?;
+        for item in self.0.iter().enumerate() {
+            seq.serialize_element(&(self.1)(item))?;
+        }
+        seq.end()
+    }
+}
+
+// The messages, fields in sorted key order (see `write_mcap`).
+
+#[derive(Serialize)]
+struct WorldMsg<L: Serialize, W: Serialize> {
+    height: f64,
+    landmarks: L,
+    walls: W,
+    width: f64,
+}
+
+#[derive(Serialize)]
+struct LandmarkMsg {
+    id: usize,
+    x: f64,
+    y: f64,
+}
+
+#[derive(Serialize)]
+struct WallMsg {
+    x1: f64,
+    x2: f64,
+    y1: f64,
+    y2: f64,
+}
+
+#[derive(Serialize)]
+struct PosesMsg<'a> {
+    robots: &'a [PoseMsg<'a>],
+    tick: u64,
+}
+
+#[derive(Serialize)]
+struct PoseMsg<'a> {
+    id: u32,
+    #[serde(rename = "type")]
+    kind: &'a str,
+    x: f64,
+    y: f64,
+}
+
+#[derive(Serialize)]
+struct ObservationMsg<R: Serialize> {
+    #[serde(rename = "loop")]
+    loop_index: u32,
+    recognitions: R,
+    robot: usize,
+    tick: u64,
+}
+
+#[derive(Serialize)]
+struct RecognitionMsg {
+    landmark: u32,
+    quality: f64,
+}
+
+#[derive(Serialize)]
+struct BlockMsg<'a> {
+    assist: u32,
+    evidence: u32,
+    final_tick: u64,
+    hash: &'a str,
+    height: u64,
+    nav_outcome: u32,
+    navigability_mean: f64,
+    observe: u32,
+    proposer: u32,
+    round: u32,
+    tick: u64,
+    txs: u32,
 }

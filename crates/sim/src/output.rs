@@ -14,6 +14,9 @@ pub struct Written {
     pub files: Vec<PathBuf>,
     pub io: Duration,
     pub plots: Duration,
+    /// Wall time of each file of the I/O phase (making its bytes and writing them), in the
+    /// order written.
+    pub io_parts: Vec<(&'static str, Duration)>,
 }
 
 /// The run's team genesis file (docs/NODE.md, "Files"): the one `navchain node` reads, so that
@@ -48,18 +51,30 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     let started = Instant::now();
     std::fs::create_dir_all(dir).map_err(|error| SimError::output(dir, error))?;
     let mut files = Vec::new();
+    let mut io_parts = Vec::new();
+    let mut clock = Instant::now();
+    let mut part = |name: &'static str, files: &mut Vec<PathBuf>| {
+        io_parts.push((name, clock.elapsed()));
+        files.push(dir.join(name));
+        clock = Instant::now();
+    };
     report::write(dir, "genesis.json", &team_genesis_file(run)?.to_json())?;
-    files.push(dir.join("genesis.json"));
+    part("genesis.json", &mut files);
     report::write(dir, "report.json", &report.to_json())?;
-    files.push(dir.join("report.json"));
+    part("report.json", &mut files);
     report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
-    files.push(dir.join("metrics.csv"));
-    report::write(dir, "chain.jsonl", &run.ledger.chain_jsonl()?)?;
-    files.push(dir.join("chain.jsonl"));
+    part("metrics.csv", &mut files);
+    {
+        let path = dir.join("chain.jsonl");
+        let file = std::fs::File::create(&path).map_err(|error| SimError::output(&path, error))?;
+        let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+        run.ledger.write_chain_jsonl(&mut out, &path)?;
+        std::io::Write::flush(&mut out).map_err(|error| SimError::output(&path, error))?;
+    }
+    part("chain.jsonl", &mut files);
     if run.scenario.output.mcap {
-        let path = dir.join("run.mcap");
-        crate::mcap_out::write_mcap(run, &path)?;
-        files.push(path);
+        crate::mcap_out::write_mcap(run, &dir.join("run.mcap"))?;
+        part("run.mcap", &mut files);
     }
     let mut plots = Duration::ZERO;
     if run.scenario.output.plots {
@@ -79,8 +94,17 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
         "hooks": t.hooks.as_secs_f64(),
         "plots": plots.as_secs_f64(),
         "io": io.as_secs_f64(),
+        "io_parts": io_parts
+            .iter()
+            .map(|(name, d)| (name.to_string(), serde_json::json!(d.as_secs_f64())))
+            .collect::<serde_json::Map<_, _>>(),
     });
     report::write(dir, "timings.json", &format!("{timings:#}\n"))?;
     files.push(dir.join("timings.json"));
-    Ok(Written { files, io, plots })
+    Ok(Written {
+        files,
+        io,
+        plots,
+        io_parts,
+    })
 }

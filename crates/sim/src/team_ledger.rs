@@ -114,18 +114,38 @@ impl LedgerRecord {
     /// per block (docs/FORMAT.md), replayed from genesis so each certificate is checked against
     /// the committee that voted. Signatures were checked where the blocks entered the run.
     pub fn chain_jsonl(&self) -> Result<String, SimError> {
+        let mut out = Vec::new();
+        self.write_chain_jsonl(&mut out, std::path::Path::new("chain.jsonl"))?;
+        String::from_utf8(out).map_err(|error| SimError::Ledger {
+            context: "chain.jsonl".to_string(),
+            reason: error.to_string(),
+        })
+    }
+
+    /// [`LedgerRecord::chain_jsonl`] written line by line to `out` (the file at `path`, named
+    /// in errors), so the whole text is never held at once.
+    pub fn write_chain_jsonl(
+        &self,
+        out: &mut impl std::io::Write,
+        path: &std::path::Path,
+    ) -> Result<(), SimError> {
         let mut exporter = navchain_ledger::export::Exporter::new(self.genesis.clone());
-        let mut out = String::new();
         for certified in &self.chain {
+            // The transaction texts of a block in parallel on every core (the exporter's replay
+            // of the chain stays in order).
             let line = exporter
-                .certified_line(certified)
+                .certified_line_with(certified, &|count, text| {
+                    use rayon::prelude::*;
+                    (0..count).into_par_iter().map(text).collect()
+                })
                 .map_err(|error| SimError::Ledger {
                     context: format!("export block {}", certified.block.height()),
                     reason: error.to_string(),
                 })?;
-            out.push_str(&line);
-            out.push('\n');
+            out.write_all(line.as_bytes())
+                .and_then(|()| out.write_all(b"\n"))
+                .map_err(|error| SimError::output(path, error))?;
         }
-        Ok(out)
+        Ok(())
     }
 }

@@ -139,6 +139,12 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             written.io.as_secs_f64(),
             started.elapsed().as_secs_f64()
         );
+        let parts: Vec<String> = written
+            .io_parts
+            .iter()
+            .map(|(name, d)| format!("{name} {:.2}s", d.as_secs_f64()))
+            .collect();
+        println!("I/O by file: {}", parts.join(", "));
         println!(
             "wrote {} files to {}",
             written.files.len(),
