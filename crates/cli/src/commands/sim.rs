@@ -145,6 +145,15 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             .map(|(name, d)| format!("{name} {:.2}s", d.as_secs_f64()))
             .collect();
         println!("I/O by file: {}", parts.join(", "));
+        // The crypto floor: every transaction signed (an Assist twice) and each signature
+        // checked once, measured in this run (the `signing` phase, on every core).
+        let floor = t.signing.as_secs_f64();
+        if floor > 0.0 {
+            println!(
+                "crypto floor (signing + one check per signature) {floor:.2}s; run / floor {:.2}",
+                started.elapsed().as_secs_f64() / floor
+            );
+        }
         println!(
             "wrote {} files to {}",
             written.files.len(),
