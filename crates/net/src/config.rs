@@ -30,6 +30,11 @@ pub const ASSIST_QUEUE_CAPACITY: usize = 256;
 /// Capacity of each inbound queue (consensus, tx, telemetry, liveliness), in messages. A full
 /// queue drops the newest message and counts it: Zenoh's receive thread must never block on us.
 pub const INBOUND_QUEUE_CAPACITY: usize = 16 * 1024;
+/// Most payload bytes waiting in one inbound queue. A count of messages alone bounds nothing:
+/// 16,384 consensus messages of 32 MiB are 512 GiB, which one team member could send validly
+/// signed. A message that would pass this is dropped as a full queue's would be. At least one
+/// message of the channel's largest size always fits (`validate` checks it).
+pub const INBOUND_QUEUE_BYTES_MAX: usize = 256 << 20;
 /// Zenoh's own per-message limit (`transport/link/rx/max_message_size`, default 1 GiB). It is
 /// above every navchain bound, so an oversize navchain message still reaches our counters,
 /// while a giant message is dropped by Zenoh's defragmentation before it is buffered whole.
@@ -70,6 +75,7 @@ pub struct Limits {
     pub tx_bytes_max: usize,
     pub telemetry_bytes_max: usize,
     pub inbound_queue_capacity: usize,
+    pub inbound_queue_bytes_max: usize,
 }
 
 impl Default for Limits {
@@ -79,6 +85,7 @@ impl Default for Limits {
             tx_bytes_max: TX_BYTES_MAX,
             telemetry_bytes_max: TELEMETRY_BYTES_MAX,
             inbound_queue_capacity: INBOUND_QUEUE_CAPACITY,
+            inbound_queue_bytes_max: INBOUND_QUEUE_BYTES_MAX,
         }
     }
 }
@@ -168,6 +175,19 @@ impl NetConfig {
             return Err(NetError::Config {
                 key: "limits.inbound_queue_capacity",
                 reason: "must be at least 1".to_string(),
+            });
+        }
+        let largest = l
+            .consensus_bytes_max
+            .max(l.tx_bytes_max)
+            .max(l.telemetry_bytes_max);
+        if l.inbound_queue_bytes_max < largest {
+            return Err(NetError::Config {
+                key: "limits.inbound_queue_bytes_max",
+                reason: format!(
+                    "{} must be at least the largest message bound ({largest}), or that message could never be queued",
+                    l.inbound_queue_bytes_max
+                ),
             });
         }
         Ok(())
@@ -329,6 +349,11 @@ mod tests {
         let mut config = NetConfig::new("t", "r0");
         config.limits.consensus_bytes_max = TRANSPORT_MESSAGE_BYTES_MAX + 1;
         assert!(config.validate().is_err());
+        // A byte budget under the largest message would drop every such message.
+        let mut config = NetConfig::new("t", "r0");
+        config.limits.inbound_queue_bytes_max = config.limits.consensus_bytes_max - 1;
+        let err = config.validate().unwrap_err().to_string();
+        assert!(err.contains("limits.inbound_queue_bytes_max"), "{err}");
     }
 
     #[test]

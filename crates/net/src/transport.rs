@@ -8,11 +8,13 @@
 //! 2. key: the sender chunk must be a valid robot id (`dropped_bad_key`);
 //! 3. decode: the caller's decoder, guarded against panics (`dropped_malformed`,
 //!    `dropped_wrong_team`, `dropped_bad_signature`);
-//! 4. queue: a bounded queue; when full, the message is dropped (`dropped_queue_full`)
-//!    because Zenoh's receive task must never wait on a slow consumer.
+//! 4. queue: a queue bounded in messages and in payload bytes; when full, the message is
+//!    dropped (`dropped_queue_full`) because Zenoh's receive task must never wait on a slow
+//!    consumer.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use tokio::sync::{Mutex, mpsc};
@@ -59,26 +61,44 @@ pub struct Received<M> {
 /// A bounded queue of decoded inbound messages. Dropping it undeclares its subscribers.
 pub struct Inbound<M> {
     receiver: mpsc::Receiver<Received<M>>,
+    /// Payload bytes of the messages in the queue (shared with the channel's [`Filter`]).
+    queued_bytes: Arc<AtomicUsize>,
     _subscribers: Vec<Subscriber<()>>,
 }
 
 impl<M> Inbound<M> {
     /// The next message; `None` once the transport is closed.
     pub async fn recv(&mut self) -> Option<Received<M>> {
-        self.receiver.recv().await
+        let received = self.receiver.recv().await;
+        self.taken(received)
     }
 
     /// The next message if one is queued now.
     pub fn try_recv(&mut self) -> Option<Received<M>> {
-        self.receiver.try_recv().ok()
+        let received = self.receiver.try_recv().ok();
+        self.taken(received)
     }
 
     /// The next message, or `None` after `timeout`.
     pub async fn recv_timeout(&mut self, timeout: Duration) -> Option<Received<M>> {
-        tokio::time::timeout(timeout, self.receiver.recv())
+        let received = tokio::time::timeout(timeout, self.receiver.recv())
             .await
             .ok()
-            .flatten()
+            .flatten();
+        self.taken(received)
+    }
+
+    /// Payload bytes waiting in the queue now.
+    pub fn queued_bytes(&self) -> usize {
+        self.queued_bytes.load(Ordering::Relaxed)
+    }
+
+    fn taken(&self, received: Option<Received<M>>) -> Option<Received<M>> {
+        if let Some(message) = &received {
+            self.queued_bytes
+                .fetch_sub(message.size_bytes, Ordering::Relaxed);
+        }
+        received
     }
 }
 
@@ -158,6 +178,9 @@ type KeyedDecoder<M> = dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync;
 struct Filter<M> {
     channel: Channel,
     bytes_max: usize,
+    /// Most payload bytes the queue may hold, and what it holds now.
+    queue_bytes_max: usize,
+    queued_bytes: Arc<AtomicUsize>,
     counters: Arc<Counters>,
     decode: Box<KeyedDecoder<M>>,
     sender: mpsc::Sender<Received<M>>,
@@ -174,11 +197,20 @@ impl<M> Filter<M> {
             bump(&self.counters.dropped_bad_key);
             return;
         };
+        // The byte budget first, before the copy and the decode: a full queue costs nothing.
+        // The bytes are reserved at once (callbacks run on several threads) and given back on
+        // every path that queues nothing; the receiver gives them back when it takes one.
+        let before = self.queued_bytes.fetch_add(size_bytes, Ordering::Relaxed);
+        if before.saturating_add(size_bytes) > self.queue_bytes_max {
+            self.queued_bytes.fetch_sub(size_bytes, Ordering::Relaxed);
+            bump(&self.counters.dropped_queue_full);
+            return;
+        }
         let bytes = sample.payload().to_bytes();
         // A decoder bug must not take down Zenoh's receive task: treat a panic as malformed.
         let decoded = catch_unwind(AssertUnwindSafe(|| (self.decode)(from, &bytes)))
             .unwrap_or(Err(Reject::Malformed));
-        match decoded {
+        let queued = match decoded {
             Ok(message) => {
                 let received = Received {
                     channel: self.channel,
@@ -187,11 +219,23 @@ impl<M> Filter<M> {
                     message,
                 };
                 match self.sender.try_send(received) {
-                    Ok(()) => bump(&self.counters.received),
-                    Err(_) => bump(&self.counters.dropped_queue_full),
+                    Ok(()) => {
+                        bump(&self.counters.received);
+                        true
+                    }
+                    Err(_) => {
+                        bump(&self.counters.dropped_queue_full);
+                        false
+                    }
                 }
             }
-            Err(reason) => self.counters.reject(reason),
+            Err(reason) => {
+                self.counters.reject(reason);
+                false
+            }
+        };
+        if !queued {
+            self.queued_bytes.fetch_sub(size_bytes, Ordering::Relaxed);
         }
     }
 }
@@ -467,9 +511,12 @@ impl Transport {
         D: Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync + 'static,
     {
         let (sender, receiver) = mpsc::channel(self.limits.inbound_queue_capacity);
+        let queued_bytes = Arc::new(AtomicUsize::new(0));
         let filter = Arc::new(Filter {
             channel,
             bytes_max,
+            queue_bytes_max: self.limits.inbound_queue_bytes_max,
+            queued_bytes: Arc::clone(&queued_bytes),
             counters: Arc::clone(&self.counters),
             decode: Box::new(decode),
             sender,
@@ -493,6 +540,7 @@ impl Transport {
         }
         Ok(Inbound {
             receiver,
+            queued_bytes,
             _subscribers: subscribers,
         })
     }

@@ -261,3 +261,54 @@ async fn gossip_scouting_meshes_peers_that_share_only_a_seed() {
     .await;
     assert_eq!(direct.message, b"direct");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_inbound_queue_is_bounded_in_bytes_and_gives_them_back() {
+    // Proves that a queue nobody reads holds at most `inbound_queue_bytes_max` payload bytes
+    // (a count of messages alone let one member queue 16,384 messages of 32 MiB), that what
+    // does not fit is dropped as a full queue's, and that taking messages frees the budget.
+    let port_a = free_port();
+    let port_b = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let mut config = loopback_config("rb", port_b, &[port_a]);
+    config.limits.consensus_bytes_max = 1_100;
+    config.limits.tx_bytes_max = 1_100;
+    config.limits.telemetry_bytes_max = 1_100;
+    config.limits.inbound_queue_bytes_max = 4_400;
+    let b = Transport::open(config).await.unwrap();
+    let mut inbound = b.subscribe_consensus(toy_decode).await.unwrap();
+    send_until_received(&mut inbound, || async {
+        a.publish_consensus(toy_encode(b"settle")).await.unwrap();
+    })
+    .await;
+    drain(&mut inbound, GRACE).await;
+    assert_eq!(inbound.queued_bytes(), 0);
+
+    let body = vec![7u8; 1_000];
+    let size = toy_encode(&body).len();
+    for _ in 0..20 {
+        a.publish_consensus(toy_encode(&body)).await.unwrap();
+    }
+    tokio::time::sleep(GRACE).await;
+    let held = inbound.queued_bytes();
+    assert!(held <= 4_400 && held >= 4 * size, "{held} bytes queued");
+    assert!(b.stats().dropped_queue_full >= 16, "{:?}", b.stats());
+    assert_eq!(drain(&mut inbound, GRACE).await.len(), 4);
+    assert_eq!(inbound.queued_bytes(), 0);
+
+    // The budget is back: the next messages are queued again.
+    let before = b.stats().dropped_queue_full;
+    for _ in 0..3 {
+        a.publish_consensus(toy_encode(&body)).await.unwrap();
+    }
+    assert_eq!(drain(&mut inbound, GRACE).await.len(), 3);
+    assert_eq!(b.stats().dropped_queue_full, before);
+
+    // A bound below the largest message is refused at open, naming the field.
+    let mut config = loopback_config("rc", free_port(), &[]);
+    config.limits.inbound_queue_bytes_max = 1_000;
+    let err = Transport::open(config).await.err().unwrap().to_string();
+    assert!(err.contains("inbound_queue_bytes_max"), "{err}");
+}
