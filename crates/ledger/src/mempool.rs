@@ -159,7 +159,10 @@ impl Mempool {
                 self.evidence.insert(seq);
             }
             _ => {
-                self.by_author.entry(tx.tx.author()).or_default().insert(seq);
+                self.by_author
+                    .entry(tx.tx.author())
+                    .or_default()
+                    .insert(seq);
             }
         }
         self.by_seq.insert(seq, (id, tx));

@@ -26,8 +26,13 @@ fn indexed_cleanup_matches_the_full_walk() {
         for robot in 0..robots {
             let tick = 1 + nonce;
             queued.push(observe(robot, nonce, tick, &[(robot % 12, 5000)]));
-            if (robot + nonce as u32) % 3 == 0 {
-                queued.push(observe(robot, nonce, tick + 100, &[((robot + 1) % 12, 7000)]));
+            if (robot + nonce as u32).is_multiple_of(3) {
+                queued.push(observe(
+                    robot,
+                    nonce,
+                    tick + 100,
+                    &[((robot + 1) % 12, 7000)],
+                ));
             }
         }
     }

@@ -142,20 +142,14 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     for tick in 0..end {
         if tick < steps {
             robots.clear();
-            robots.extend(
-                run.team
-                    .robots
-                    .iter()
-                    .zip(&names)
-                    .filter_map(|(r, name)| {
-                        r.trajectory.get(tick as usize).map(|p| PoseMsg {
-                            id: r.id,
-                            kind: name,
-                            x: p.x,
-                            y: p.y,
-                        })
-                    }),
-            );
+            robots.extend(run.team.robots.iter().zip(&names).filter_map(|(r, name)| {
+                r.trajectory.get(tick as usize).map(|p| PoseMsg {
+                    id: r.id,
+                    kind: name,
+                    x: p.x,
+                    y: p.y,
+                })
+            }));
             write(
                 &mut writer,
                 tick,
@@ -174,11 +168,9 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     obs_ch,
                     &ObservationMsg {
                         loop_index: record.loop_index,
-                        recognitions: Seq(row, |(_, r): (usize, &Recognition)| {
-                            RecognitionMsg {
-                                landmark: r.landmark.0,
-                                quality: r.q(),
-                            }
+                        recognitions: Seq(row, |(_, r): (usize, &Recognition)| RecognitionMsg {
+                            landmark: r.landmark.0,
+                            quality: r.q(),
                         }),
                         robot,
                         tick: record.tick,
