@@ -1,6 +1,7 @@
 //! Interop: run.mcap of a short `navchain sim` run opens in the Python `mcap` reader
 //! (tests/python/test_mcap.py, PyPI `mcap` only), whose channels, schemas and message counts
-//! match the run's report.json.
+//! match the run's report.json, and whose `foxglove.*` messages validate against Foxglove's
+//! published JSON schemas (tests/foxglove_schemas, PyPI `jsonschema`).
 //!
 //! The Python interpreter is `$NAVCHAIN_PYTHON`, else `<repo>/.venv/bin/python` (created by
 //! scripts/python_env.sh). Without it the test prints why and passes, unless
@@ -90,6 +91,8 @@ fn python_mcap_reader_matches_report() {
         .arg(out.join("run.mcap"))
         .arg("--report")
         .arg(out.join("report.json"))
+        .arg("--schemas")
+        .arg(repo_root().join("tests/foxglove_schemas"))
         .output()
         .expect("run python");
     let stdout = String::from_utf8_lossy(&checked.stdout);
@@ -107,6 +110,14 @@ fn python_mcap_reader_matches_report() {
     assert_eq!(messages["/robots/poses"], 3 * 6 + 1, "{summary}");
     assert_eq!(messages["/robots/observations"], 4 * 3, "{summary}");
     assert_eq!(messages["/ledger/blocks"], report["blocks"], "{summary}");
+    assert_eq!(messages["/scene/robots"], 3 * 6 + 1, "{summary}");
+    assert_eq!(messages["/tf"], 3 * 6 + 1, "{summary}");
+    assert_eq!(
+        messages["/log"].as_u64(),
+        report["blocks"].as_u64(),
+        "{summary}"
+    );
+    assert!(summary["validated"].as_u64().unwrap() > 40, "{summary}");
 
     // The checker is not a rubber stamp: a report that disagrees with the file fails it.
     let mut wrong = report.clone();
@@ -127,4 +138,61 @@ fn python_mcap_reader_matches_report() {
         "{}",
         String::from_utf8_lossy(&refused.stderr)
     );
+}
+
+#[test]
+fn foxglove_scene_marks_liars_and_routes() {
+    // Proves, on the built-in byzantine scenario (a liar, an equivocator, navigation tasks),
+    // that the foxglove.* messages validate against Foxglove's schemas, routes are drawn,
+    // and the robots the ledger found out (contradicted claim or evidence) are marked from
+    // that moment on and not before.
+    let python = match python() {
+        Ok(python) => python,
+        Err(looked_at) => {
+            skip_or_fail("foxglove_scene_marks_liars_and_routes", &looked_at);
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("out");
+    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .args(["sim", "--quiet", "--scenario", "byzantine", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run navchain sim");
+    assert!(
+        sim.status.success(),
+        "navchain sim failed: {}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    let checked = Command::new(&python)
+        .arg(repo_root().join("tests/python/test_mcap.py"))
+        .arg("--mcap")
+        .arg(out.join("run.mcap"))
+        .arg("--report")
+        .arg(out.join("report.json"))
+        .arg("--schemas")
+        .arg(repo_root().join("tests/foxglove_schemas"))
+        .arg("--expect-found-out")
+        .output()
+        .expect("run python");
+    let stdout = String::from_utf8_lossy(&checked.stdout);
+    assert!(
+        checked.status.success(),
+        "test_mcap.py failed ({}):\nstdout: {stdout}\nstderr: {}",
+        checked.status,
+        String::from_utf8_lossy(&checked.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap_or_default()).unwrap();
+    let found_out = summary["foxglove"]["found_out"].as_array().unwrap();
+    assert!(!found_out.is_empty(), "{summary}");
+    // Only the scenario's liar (5) and equivocator (6) can be found out.
+    for robot in found_out {
+        let robot = robot.as_u64().unwrap();
+        assert!(
+            robot == 5 || robot == 6,
+            "robot {robot} found out: {summary}"
+        );
+    }
 }

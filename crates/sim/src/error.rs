@@ -38,6 +38,9 @@ pub enum SimError {
     /// A team of real nodes failed: a process, a robot API call, the block feed.
     #[error("live team: {context}: {reason}")]
     Live { context: String, reason: String },
+    /// The live Foxglove view cannot listen where it was told (`navchain sim --live ADDR`).
+    #[error("--live {addr}: cannot listen: {reason}")]
+    Listen { addr: String, reason: String },
 }
 
 fn line_suffix(line: Option<usize>) -> String {
@@ -56,6 +59,7 @@ impl SimError {
                 | SimError::MissingFile { .. }
                 | SimError::WorldFile { .. }
                 | SimError::UnknownScenario { .. }
+                | SimError::Listen { .. }
         )
     }
 

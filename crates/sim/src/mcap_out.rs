@@ -7,6 +7,12 @@
 //! - `/robots/observations` (every loop, one per robot): the claimed recognitions;
 //! - `/ledger/blocks` (when a block is final): height, hash, proposer, transaction counts and
 //!   the mean navigability.
+//!
+//! Beside them, the channels Foxglove's panels draw ([`crate::foxglove::Topic`], the same as
+//! `navchain sim --live` serves): `foxglove.SceneUpdate` (`/scene/world`, `/scene/robots`,
+//! `/scene/links`, `/scene/routes`), `foxglove.FrameTransforms` (`/tf`), `foxglove.Log`
+//! (`/log`) with Foxglove's published JSON schemas, and the plot channels `/plot/stakes`,
+//! `/plot/navigability`, `/plot/success`. Their `{sec, nsec}` timestamps equal their log times.
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -17,6 +23,7 @@ use mcap::{WriteOptions, Writer};
 use serde_json::json;
 
 use crate::error::SimError;
+use crate::foxglove::{FinalBlock, Scene, Topic};
 use crate::run::RunResult;
 
 /// Nanoseconds of log time per simulation tick (a tick is shown as 0.1 s).
@@ -64,32 +71,36 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         "navchain.Block",
         BLOCK_SCHEMA,
     )?;
+    let mut foxglove_ch: BTreeMap<Topic, u16> = BTreeMap::new();
+    for topic in Topic::ALL {
+        let id = channel(
+            &mut writer,
+            topic.topic(),
+            topic.schema_name(),
+            &topic.schema(),
+        )?;
+        foxglove_ch.insert(topic, id);
+    }
+    let mut scene = Scene::new(&run.world, &run.team, 0, TICK_NS);
+    let chain: BTreeMap<u64, &navchain_ledger::block::Block> = run
+        .ledger
+        .chain
+        .iter()
+        .map(|c| (c.block.header.height, &c.block))
+        .collect();
 
     // Written in log-time order as it is made (no copy of the whole run in memory): at each
     // tick the world (tick 0), the poses, the loop's observations, then the blocks final then.
-    let mut sequences: BTreeMap<u16, u32> = BTreeMap::new();
-    let mut write = |writer: &mut Writer<_>, tick: u64, channel: u16, value: serde_json::Value| {
-        let sequence = sequences.entry(channel).or_insert(0);
-        *sequence += 1;
-        let time = tick.saturating_mul(TICK_NS);
-        writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channel,
-                    sequence: *sequence,
-                    log_time: time,
-                    publish_time: time,
-                },
-                value.to_string().as_bytes(),
-            )
-            .map_err(fail)
+    let mut out = Out {
+        writer,
+        sequences: BTreeMap::new(),
+        path,
     };
     let world = &run.world;
-    write(
-        &mut writer,
+    out.put(
         0,
         world_ch,
-        json!({
+        &json!({
             "width": world.width,
             "height": world.height,
             "landmarks": world.landmarks.iter().enumerate()
@@ -98,6 +109,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                 .map(|w| json!({"x1": w.a.x, "y1": w.a.y, "x2": w.b.x, "y2": w.b.y})).collect::<Vec<_>>(),
         }),
     )?;
+    out.scene(&foxglove_ch, &[scene.world(world, 0)])?;
     let steps = run
         .team
         .robots
@@ -121,6 +133,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     by_final.sort_by_key(|b| b.final_tick);
     let mut blocks = by_final.into_iter().peekable();
     for tick in 0..end {
+        let time = tick.saturating_mul(TICK_NS);
         if tick < steps {
             let robots: Vec<serde_json::Value> = run
                 .team
@@ -133,12 +146,21 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         .map(|p| json!({"id": r.id, "type": name, "x": p.x, "y": p.y}))
                 })
                 .collect();
-            write(
-                &mut writer,
-                tick,
-                poses_ch,
-                json!({"tick": tick, "robots": robots}),
-            )?;
+            out.put(time, poses_ch, &json!({"tick": tick, "robots": robots}))?;
+            let positions: Vec<navchain_core::Point> = run
+                .team
+                .robots
+                .iter()
+                .map(|r| {
+                    r.trajectory
+                        .get(tick as usize)
+                        .or(r.trajectory.last())
+                        .copied()
+                        .unwrap_or(r.position)
+                })
+                .collect();
+            let poses = scene.poses(tick, &positions);
+            out.scene(&foxglove_ch, &poses)?;
         }
         while let Some(record) = loops.next_if(|l| l.tick == tick) {
             for (robot, row) in record.claimed.iter().enumerate() {
@@ -146,28 +168,79 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     .iter()
                     .map(|r| json!({"landmark": r.landmark.0, "quality": r.q()}))
                     .collect();
-                write(
-                    &mut writer,
-                    record.tick,
+                out.put(
+                    time,
                     obs_ch,
-                    json!({"tick": record.tick, "loop": record.loop_index, "robot": robot, "recognitions": recognitions}),
+                    &json!({"tick": record.tick, "loop": record.loop_index, "robot": robot, "recognitions": recognitions}),
                 )?;
             }
+            let links = scene.links(tick, &record.positions, &record.pairs);
+            out.scene(&foxglove_ch, &[links])?;
         }
         while let Some(b) = blocks.next_if(|b| b.final_tick == tick) {
-            write(
-                &mut writer,
-                b.final_tick,
+            out.put(
+                time,
                 block_ch,
-                json!({
+                &json!({
                     "height": b.height, "hash": b.hash, "proposer": b.proposer, "round": b.round,
                     "tick": b.tick, "final_tick": b.final_tick, "txs": b.txs, "observe": b.observe,
                     "assist": b.assist, "nav_outcome": b.nav_outcome, "evidence": b.evidence,
                     "navigability_mean": b.navigability_mean,
                 }),
             )?;
+            if let Some(block) = chain.get(&b.height) {
+                let messages = scene.block(
+                    tick,
+                    &FinalBlock {
+                        block,
+                        stakes: &b.stakes,
+                        navigability_mean: b.navigability_mean,
+                    },
+                );
+                out.scene(&foxglove_ch, &messages)?;
+            }
         }
     }
-    writer.finish().map_err(fail)?;
+    out.writer.finish().map_err(fail)?;
     Ok(())
+}
+
+/// The MCAP writer and each channel's message sequence.
+struct Out<'a, W: std::io::Write + std::io::Seek> {
+    writer: Writer<W>,
+    sequences: BTreeMap<u16, u32>,
+    path: &'a Path,
+}
+
+impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
+    /// One message at `time` ns (log time = publish time).
+    fn put(&mut self, time: u64, channel: u16, value: &serde_json::Value) -> Result<(), SimError> {
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence += 1;
+        self.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channel,
+                    sequence: *sequence,
+                    log_time: time,
+                    publish_time: time,
+                },
+                value.to_string().as_bytes(),
+            )
+            .map_err(|e| SimError::output(self.path, e))
+    }
+
+    /// Scene messages, each on its topic's channel.
+    fn scene(
+        &mut self,
+        channels: &BTreeMap<Topic, u16>,
+        messages: &[crate::foxglove::Message],
+    ) -> Result<(), SimError> {
+        for m in messages {
+            if let Some(&channel) = channels.get(&m.topic) {
+                self.put(m.time_ns, channel, &m.value)?;
+            }
+        }
+        Ok(())
+    }
 }

@@ -1,0 +1,676 @@
+//! The team as Foxglove draws it: `foxglove.SceneUpdate`, `foxglove.FrameTransforms` and
+//! `foxglove.Log` messages (JSON encoding, Foxglove's published JSON schemas), plus three
+//! plot-friendly `navchain.*` channels, built tick by tick from what a run sees.
+//!
+//! One [`Scene`] makes the messages of one run. run.mcap (crates/sim/src/mcap_out.rs) feeds it
+//! from a finished run; `navchain sim --live` (crates/sim/src/foxglove_live.rs) feeds it while
+//! the run goes and sends the messages over the Foxglove WebSocket protocol. Both give the
+//! same channels ([`Topic`]), listed in docs/SIMULATION.md ("Foxglove channels").
+//!
+//! Frames: `world` is the map (x east, y north, z up, world units); each robot has the frame
+//! `robot/<id>`, placed in `world` by `/tf` every tick (translation = position, rotation = a
+//! yaw toward where it last moved). Robot shapes are drawn in their own frame, so they follow
+//! the transforms; everything else is drawn in `world`.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use navchain_core::Point;
+use navchain_ledger::block::Block;
+use navchain_ledger::tx::{NavResult, TxBody};
+use serde_json::{Value, json};
+
+use crate::run::SharedPair;
+use crate::team::Team;
+use crate::world::SimWorld;
+
+/// Foxglove's `foxglove.SceneUpdate` JSON schema (tests/foxglove_schemas/SOURCE.md).
+pub const SCENE_UPDATE_SCHEMA: &str =
+    include_str!("../../../tests/foxglove_schemas/SceneUpdate.json");
+/// Foxglove's `foxglove.FrameTransforms` JSON schema.
+pub const FRAME_TRANSFORMS_SCHEMA: &str =
+    include_str!("../../../tests/foxglove_schemas/FrameTransforms.json");
+/// Foxglove's `foxglove.Log` JSON schema.
+pub const LOG_SCHEMA: &str = include_str!("../../../tests/foxglove_schemas/Log.json");
+
+const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;
+
+/// The root frame: the map.
+pub const WORLD_FRAME: &str = "world";
+
+/// Routes stay drawn this many ticks after the block that carried their outcome.
+const ROUTE_TICKS: u64 = 60;
+
+/// Foxglove log levels (foxglove.LogLevel).
+const INFO: u8 = 2;
+const WARNING: u8 = 3;
+const ERROR: u8 = 4;
+
+/// Every channel a [`Scene`] writes, in the order they are advertised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Topic {
+    /// Landmarks and walls (once at the start).
+    SceneWorld,
+    /// One entity per robot (every tick).
+    SceneRobots,
+    /// Robot-to-landmark lines for landmarks a robot shares with a teammate (every loop).
+    SceneLinks,
+    /// Navigation routes whose outcome is final (when their block is final).
+    SceneRoutes,
+    /// `world` -> `robot/<id>` (every tick).
+    Transforms,
+    /// Ledger and navigation events.
+    Log,
+    /// Every robot's stake after each block.
+    Stakes,
+    /// Mean navigability after each block.
+    Navigability,
+    /// Navigation outcomes so far (after each block that carries one).
+    Success,
+}
+
+impl Topic {
+    pub const ALL: [Topic; 9] = [
+        Topic::SceneWorld,
+        Topic::SceneRobots,
+        Topic::SceneLinks,
+        Topic::SceneRoutes,
+        Topic::Transforms,
+        Topic::Log,
+        Topic::Stakes,
+        Topic::Navigability,
+        Topic::Success,
+    ];
+
+    pub fn topic(self) -> &'static str {
+        match self {
+            Topic::SceneWorld => "/scene/world",
+            Topic::SceneRobots => "/scene/robots",
+            Topic::SceneLinks => "/scene/links",
+            Topic::SceneRoutes => "/scene/routes",
+            Topic::Transforms => "/tf",
+            Topic::Log => "/log",
+            Topic::Stakes => "/plot/stakes",
+            Topic::Navigability => "/plot/navigability",
+            Topic::Success => "/plot/success",
+        }
+    }
+
+    pub fn schema_name(self) -> &'static str {
+        match self {
+            Topic::SceneWorld | Topic::SceneRobots | Topic::SceneLinks | Topic::SceneRoutes => {
+                "foxglove.SceneUpdate"
+            }
+            Topic::Transforms => "foxglove.FrameTransforms",
+            Topic::Log => "foxglove.Log",
+            Topic::Stakes => "navchain.Stakes",
+            Topic::Navigability => "navchain.Navigability",
+            Topic::Success => "navchain.Success",
+        }
+    }
+
+    /// The channel's JSON schema (`jsonschema` encoding).
+    pub fn schema(self) -> String {
+        match self {
+            Topic::SceneWorld | Topic::SceneRobots | Topic::SceneLinks | Topic::SceneRoutes => {
+                SCENE_UPDATE_SCHEMA.to_string()
+            }
+            Topic::Transforms => FRAME_TRANSFORMS_SCHEMA.to_string(),
+            Topic::Log => LOG_SCHEMA.to_string(),
+            Topic::Stakes => format!(
+                r#"{{"type":"object","title":"navchain.Stakes","properties":{{"timestamp":{TIME},"height":{{"type":"integer"}},"total":{{"type":"number"}},"stakes":{{"type":"object","additionalProperties":{{"type":"number"}}}}}}}}"#
+            ),
+            Topic::Navigability => format!(
+                r#"{{"type":"object","title":"navchain.Navigability","properties":{{"timestamp":{TIME},"height":{{"type":"integer"}},"mean":{{"type":"number"}}}}}}"#
+            ),
+            Topic::Success => format!(
+                r#"{{"type":"object","title":"navchain.Success","properties":{{"timestamp":{TIME},"height":{{"type":"integer"}},"reached":{{"type":"integer"}},"failed":{{"type":"integer"}},"rate":{{"type":"number"}}}}}}"#
+            ),
+        }
+    }
+}
+
+/// One message: its channel, its time (ns since the Unix epoch; for run.mcap, since the
+/// run's start) and its JSON payload.
+#[derive(Clone, Debug)]
+pub struct Message {
+    pub topic: Topic,
+    pub time_ns: u64,
+    pub value: Value,
+}
+
+/// A finalized block as the scene needs it.
+pub struct FinalBlock<'a> {
+    pub block: &'a Block,
+    /// Every robot's stake after the block, stake units.
+    pub stakes: &'a [f64],
+    pub navigability_mean: f64,
+}
+
+/// `{sec, nsec}` of a time in nanoseconds.
+pub fn stamp(ns: u64) -> Value {
+    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+    json!({"r": r, "g": g, "b": b, "a": a})
+}
+
+fn pose(x: f64, y: f64, z: f64) -> Value {
+    json!({"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}})
+}
+
+fn point(p: Point, z: f64) -> Value {
+    json!({"x": p.x, "y": p.y, "z": z})
+}
+
+/// A `foxglove.SceneEntity` with every list empty; the caller fills the ones it draws.
+fn entity(ns: u64, frame: &str, id: &str, lifetime_ticks: u64, tick_ns: u64) -> Value {
+    let life = lifetime_ticks.saturating_mul(tick_ns);
+    json!({
+        "timestamp": stamp(ns),
+        "frame_id": frame,
+        "id": id,
+        "lifetime": {"sec": life / 1_000_000_000, "nsec": life % 1_000_000_000},
+        "frame_locked": frame != WORLD_FRAME,
+        "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+        "triangles": [], "texts": [], "models": [],
+    })
+}
+
+fn text(at: Value, size: f64, rgba: Value, text: String) -> Value {
+    json!({"pose": at, "billboard": true, "font_size": size, "scale_invariant": true, "color": rgba, "text": text})
+}
+
+fn line(kind: u8, points: Vec<Value>, thickness: f64, rgba: Value) -> Value {
+    json!({
+        "type": kind, "pose": pose(0.0, 0.0, 0.0), "thickness": thickness,
+        "scale_invariant": false, "points": points, "color": rgba, "colors": [], "indices": [],
+    })
+}
+
+fn push(entity: &mut Value, list: &str, item: Value) {
+    if let Some(items) = entity.get_mut(list).and_then(Value::as_array_mut) {
+        items.push(item);
+    }
+}
+
+/// Colors of the robot types, in type order (then around again).
+const TYPE_COLORS: [(f64, f64, f64); 6] = [
+    (0.20, 0.55, 0.95),
+    (0.95, 0.65, 0.15),
+    (0.30, 0.80, 0.45),
+    (0.70, 0.40, 0.90),
+    (0.10, 0.80, 0.85),
+    (0.85, 0.85, 0.25),
+];
+
+/// The messages of one run, tick by tick.
+pub struct Scene {
+    /// Time of tick 0, ns.
+    base_ns: u64,
+    /// Length of one tick, ns.
+    tick_ns: u64,
+    /// Size of a robot's shape, world units.
+    size: f64,
+    landmarks: Vec<Point>,
+    /// Per robot: its type index and name.
+    kinds: Vec<(usize, String)>,
+    /// Where each robot stood at each tick seen (for the start of a route and the heading).
+    history: Vec<Vec<Point>>,
+    /// Robots the ledger found out, and how.
+    found_out: BTreeMap<u32, String>,
+    /// The tick of the last `history` row.
+    latest_tick: Option<u64>,
+    reached: u64,
+    failed: u64,
+}
+
+/// Ticks of positions kept for routes (older route starts use the oldest kept).
+const HISTORY_TICKS: usize = 4096;
+
+impl Scene {
+    pub fn new(world: &SimWorld, team: &Team, base_ns: u64, tick_ns: u64) -> Scene {
+        let kinds = team
+            .robots
+            .iter()
+            .map(|r| {
+                let name = team.types.get(r.kind).map_or("", |k| k.name.as_str());
+                (r.kind, name.to_string())
+            })
+            .collect();
+        Scene {
+            base_ns,
+            tick_ns,
+            size: (world.width.max(world.height) / 60.0).max(0.5),
+            landmarks: world.landmarks.clone(),
+            kinds,
+            history: Vec::new(),
+            found_out: BTreeMap::new(),
+            latest_tick: None,
+            reached: 0,
+            failed: 0,
+        }
+    }
+
+    /// Time of `tick`, ns.
+    pub fn time(&self, tick: u64) -> u64 {
+        self.base_ns
+            .saturating_add(tick.saturating_mul(self.tick_ns))
+    }
+
+    /// Robots found out so far, with how.
+    pub fn found_out(&self) -> &BTreeMap<u32, String> {
+        &self.found_out
+    }
+
+    /// Landmarks (spheres with their ids) and walls (one line list), in `world`.
+    pub fn world(&self, world: &SimWorld, tick: u64) -> Message {
+        let ns = self.time(tick);
+        let s = self.size;
+        let mut landmarks = entity(ns, WORLD_FRAME, "landmarks", 0, self.tick_ns);
+        for (id, p) in world.landmarks.iter().enumerate() {
+            push(
+                &mut landmarks,
+                "spheres",
+                json!({"pose": pose(p.x, p.y, 0.0), "size": {"x": s * 0.6, "y": s * 0.6, "z": s * 0.6}, "color": color(0.55, 0.55, 0.6, 1.0)}),
+            );
+            push(
+                &mut landmarks,
+                "texts",
+                text(
+                    pose(p.x, p.y, s * 0.8),
+                    11.0,
+                    color(0.8, 0.8, 0.85, 1.0),
+                    format!("l{id}"),
+                ),
+            );
+        }
+        let mut walls = entity(ns, WORLD_FRAME, "walls", 0, self.tick_ns);
+        let points: Vec<Value> = world
+            .walls
+            .iter()
+            .flat_map(|w| [point(w.a, 0.0), point(w.b, 0.0)])
+            .collect();
+        if !points.is_empty() {
+            push(
+                &mut walls,
+                "lines",
+                line(2, points, s * 0.4, color(0.9, 0.3, 0.25, 1.0)),
+            );
+        }
+        let mut bounds = entity(ns, WORLD_FRAME, "bounds", 0, self.tick_ns);
+        let corner = |x: f64, y: f64| point(Point { x, y }, 0.0);
+        push(
+            &mut bounds,
+            "lines",
+            line(
+                1,
+                vec![
+                    corner(0.0, 0.0),
+                    corner(world.width, 0.0),
+                    corner(world.width, world.height),
+                    corner(0.0, world.height),
+                ],
+                s * 0.15,
+                color(0.5, 0.5, 0.5, 0.6),
+            ),
+        );
+        Message {
+            topic: Topic::SceneWorld,
+            time_ns: ns,
+            value: json!({"deletions": [], "entities": [landmarks, walls, bounds]}),
+        }
+    }
+
+    /// The robots at `tick`: their transforms and their shapes (by type; red and labelled
+    /// once found out).
+    pub fn poses(&mut self, tick: u64, positions: &[Point]) -> [Message; 2] {
+        let ns = self.time(tick);
+        let previous = self.history.last().cloned();
+        self.history.push(positions.to_vec());
+        self.latest_tick = Some(tick);
+        if self.history.len() > HISTORY_TICKS {
+            self.history.remove(0);
+        }
+        let transforms: Vec<Value> = positions
+            .iter()
+            .enumerate()
+            .map(|(id, p)| {
+                let yaw = previous
+                    .as_ref()
+                    .and_then(|prev| prev.get(id))
+                    .filter(|q| (q.x - p.x).abs() + (q.y - p.y).abs() > 1e-9)
+                    .map_or(0.0, |q| (p.y - q.y).atan2(p.x - q.x));
+                json!({
+                    "timestamp": stamp(ns),
+                    "parent_frame_id": WORLD_FRAME,
+                    "child_frame_id": format!("robot/{id}"),
+                    "translation": {"x": p.x, "y": p.y, "z": 0.0},
+                    "rotation": {"x": 0.0, "y": 0.0, "z": (yaw / 2.0).sin(), "w": (yaw / 2.0).cos()},
+                })
+            })
+            .collect();
+        let s = self.size;
+        let entities: Vec<Value> = (0..positions.len())
+            .map(|id| {
+                let (kind, name) = self.kinds.get(id).cloned().unwrap_or_default();
+                let frame = format!("robot/{id}");
+                let mut e = entity(ns, &frame, &frame, 0, self.tick_ns);
+                let found = self.found_out.get(&(id as u32));
+                let (r, g, b) = if found.is_some() {
+                    (0.95, 0.1, 0.1)
+                } else {
+                    TYPE_COLORS
+                        .get(kind % TYPE_COLORS.len())
+                        .copied()
+                        .unwrap_or((0.5, 0.5, 0.5))
+                };
+                let rgba = color(r, g, b, 1.0);
+                let body = pose(0.0, 0.0, s * 0.5);
+                let size = json!({"x": s, "y": s, "z": s});
+                match kind % 4 {
+                    0 => push(
+                        &mut e,
+                        "cubes",
+                        json!({"pose": body, "size": size, "color": rgba}),
+                    ),
+                    1 => push(
+                        &mut e,
+                        "spheres",
+                        json!({"pose": body, "size": size, "color": rgba}),
+                    ),
+                    2 => push(
+                        &mut e,
+                        "cylinders",
+                        json!({"pose": body, "size": size, "bottom_scale": 1.0, "top_scale": 0.0, "color": rgba}),
+                    ),
+                    _ => push(
+                        &mut e,
+                        "cylinders",
+                        json!({"pose": body, "size": size, "bottom_scale": 1.0, "top_scale": 1.0, "color": rgba}),
+                    ),
+                }
+                // Heading: an arrow along the frame's x axis.
+                push(
+                    &mut e,
+                    "arrows",
+                    json!({"pose": pose(0.0, 0.0, s * 0.5), "shaft_length": s, "shaft_diameter": s * 0.15, "head_length": s * 0.4, "head_diameter": s * 0.35, "color": rgba}),
+                );
+                let label = match found {
+                    Some(why) => format!("r{id} {name}: FOUND OUT ({why})"),
+                    None => format!("r{id} {name}"),
+                };
+                push(
+                    &mut e,
+                    "texts",
+                    text(
+                        pose(0.0, 0.0, s * 1.6),
+                        12.0,
+                        color(r, g, b, 1.0),
+                        label,
+                    ),
+                );
+                if let Some(why) = found {
+                    if let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut) {
+                        items.push(json!({"key": "found_out", "value": why}));
+                    }
+                }
+                e
+            })
+            .collect();
+        [
+            Message {
+                topic: Topic::Transforms,
+                time_ns: ns,
+                value: json!({"transforms": transforms}),
+            },
+            Message {
+                topic: Topic::SceneRobots,
+                time_ns: ns,
+                value: json!({"deletions": [], "entities": entities}),
+            },
+        ]
+    }
+
+    /// Lines from each robot to every landmark it shares with a teammate this loop.
+    pub fn links(&self, tick: u64, positions: &[Point], pairs: &[SharedPair]) -> Message {
+        let ns = self.time(tick);
+        let mut shared: BTreeSet<(u32, u32)> = BTreeSet::new();
+        for pair in pairs {
+            for &l in &pair.landmarks {
+                shared.insert((pair.a, l));
+                shared.insert((pair.b, l));
+            }
+        }
+        let points: Vec<Value> = shared
+            .iter()
+            .filter_map(|&(robot, l)| {
+                let from = positions.get(robot as usize)?;
+                let to = self.landmarks.get(l as usize)?;
+                Some([point(*from, self.size * 0.5), point(*to, 0.0)])
+            })
+            .flatten()
+            .collect();
+        let mut e = entity(ns, WORLD_FRAME, "links", 0, self.tick_ns);
+        if !points.is_empty() {
+            push(
+                &mut e,
+                "lines",
+                line(2, points, self.size * 0.08, color(0.4, 0.9, 1.0, 0.5)),
+            );
+        }
+        if let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut) {
+            items.push(json!({"key": "robot_landmark_links", "value": shared.len().to_string()}));
+        }
+        Message {
+            topic: Topic::SceneLinks,
+            time_ns: ns,
+            value: json!({"deletions": [], "entities": [e]}),
+        }
+    }
+
+    /// A block final at `tick`: its log lines, the routes of its `NavOutcome`s, the liars it
+    /// found out, and the plot channels.
+    pub fn block(&mut self, tick: u64, fin: &FinalBlock<'_>) -> Vec<Message> {
+        let ns = self.time(tick);
+        let block = fin.block;
+        let height = block.header.height;
+        let mut out = Vec::new();
+        let log = |level: u8, name: &str, message: String| Message {
+            topic: Topic::Log,
+            time_ns: ns,
+            value: json!({"timestamp": stamp(ns), "level": level, "message": message, "name": name, "file": "", "line": 0}),
+        };
+        let mut counts: BTreeMap<&str, u32> = BTreeMap::new();
+        for tx in &block.txs {
+            *counts.entry(tx.tx.kind().name()).or_insert(0) += 1;
+        }
+        let summary: Vec<String> = counts.iter().map(|(k, n)| format!("{n} {k}")).collect();
+        out.push(log(
+            INFO,
+            "navchain.ledger",
+            format!(
+                "block {height} final: proposer r{}, {} transactions ({}), hash {}",
+                block.header.proposer.0,
+                block.txs.len(),
+                if summary.is_empty() {
+                    "none".to_string()
+                } else {
+                    summary.join(", ")
+                },
+                block.hash().to_hex().get(..16).unwrap_or_default()
+            ),
+        ));
+        let mut routes = Vec::new();
+        let mut with_outcomes = false;
+        for tx in &block.txs {
+            match &tx.tx.body {
+                TxBody::Evidence(e) => {
+                    let offender = e.equivocation.offender().0;
+                    out.push(log(
+                        ERROR,
+                        "navchain.ledger",
+                        format!(
+                            "evidence in block {height}: r{} reports r{offender} for equivocating; r{offender} is slashed",
+                            e.reporter.0
+                        ),
+                    ));
+                    self.found_out
+                        .entry(offender)
+                        .or_insert_with(|| format!("equivocation, slashed at block {height}"));
+                }
+                TxBody::NavOutcome(o) => {
+                    with_outcomes = true;
+                    let via: Vec<String> = o.chain.iter().map(|r| format!("r{}", r.0)).collect();
+                    let via = if via.is_empty() {
+                        "direct".to_string()
+                    } else {
+                        format!("via {}", via.join(","))
+                    };
+                    match o.result {
+                        NavResult::Reached => self.reached += 1,
+                        NavResult::Failed { hop, contradicted } => {
+                            self.failed += 1;
+                            out.push(log(
+                                WARNING,
+                                "navchain.nav",
+                                format!(
+                                    "route failed: r{} to l{} {via}, at hop {hop} (block {height})",
+                                    o.robot.0, o.goal.0
+                                ),
+                            ));
+                            if let Some(c) = contradicted {
+                                out.push(log(
+                                    ERROR,
+                                    "navchain.nav",
+                                    format!(
+                                        "contradicted claim: r{} claimed l{}, r{} found it absent (block {height})",
+                                        c.claimant.0, c.landmark.0, o.robot.0
+                                    ),
+                                ));
+                                self.found_out.entry(c.claimant.0).or_insert_with(|| {
+                                    format!("claimed l{} falsely, block {height}", c.landmark.0)
+                                });
+                            }
+                        }
+                    }
+                    routes.push(self.route(ns, o));
+                }
+                TxBody::Observe(_) | TxBody::Assist(_) => {}
+            }
+        }
+        if !routes.is_empty() {
+            out.push(Message {
+                topic: Topic::SceneRoutes,
+                time_ns: ns,
+                value: json!({"deletions": [], "entities": routes}),
+            });
+        }
+        let stakes: serde_json::Map<String, Value> = fin
+            .stakes
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (format!("r{i}"), json!(s)))
+            .collect();
+        out.push(Message {
+            topic: Topic::Stakes,
+            time_ns: ns,
+            value: json!({"timestamp": stamp(ns), "height": height, "total": fin.stakes.iter().sum::<f64>(), "stakes": stakes}),
+        });
+        out.push(Message {
+            topic: Topic::Navigability,
+            time_ns: ns,
+            value: json!({"timestamp": stamp(ns), "height": height, "mean": fin.navigability_mean}),
+        });
+        if with_outcomes {
+            let done = self.reached + self.failed;
+            let rate = if done > 0 {
+                self.reached as f64 / done as f64
+            } else {
+                0.0
+            };
+            out.push(Message {
+                topic: Topic::Success,
+                time_ns: ns,
+                value: json!({"timestamp": stamp(ns), "height": height, "reached": self.reached, "failed": self.failed, "rate": rate}),
+            });
+        }
+        out
+    }
+
+    /// A route entity: navigator's start, the landmarks homed to, the goal; green when it
+    /// reached, red when it failed (the failed hop's segment thicker).
+    fn route(&self, ns: u64, o: &navchain_ledger::tx::NavOutcome) -> Value {
+        // The outcome's tick is a run tick (the in-process ledger counts ticks from 0).
+        let start = self.position_at(o.robot.0, o.tick);
+        let mut stops: Vec<Point> = start.into_iter().collect();
+        stops.extend(
+            o.landmarks
+                .iter()
+                .filter_map(|l| self.landmarks.get(l.0 as usize).copied()),
+        );
+        if let Some(goal) = self.landmarks.get(o.goal.0 as usize) {
+            stops.push(*goal);
+        }
+        let reached = o.result == NavResult::Reached;
+        let rgba = if reached {
+            color(0.2, 0.9, 0.3, 0.9)
+        } else {
+            color(1.0, 0.25, 0.2, 0.9)
+        };
+        let id = format!("route/r{}/t{}", o.robot.0, o.tick);
+        let mut e = entity(ns, WORLD_FRAME, &id, ROUTE_TICKS, self.tick_ns);
+        let z = self.size * 0.3;
+        push(
+            &mut e,
+            "lines",
+            line(
+                0,
+                stops.iter().map(|p| point(*p, z)).collect(),
+                self.size * 0.2,
+                rgba.clone(),
+            ),
+        );
+        if let NavResult::Failed { hop, .. } = o.result {
+            let h = hop as usize;
+            if let (Some(a), Some(b)) = (stops.get(h), stops.get(h + 1)) {
+                push(
+                    &mut e,
+                    "lines",
+                    line(
+                        0,
+                        vec![point(*a, z), point(*b, z)],
+                        self.size * 0.5,
+                        color(1.0, 0.0, 0.0, 1.0),
+                    ),
+                );
+            }
+        }
+        let label = if reached {
+            format!("r{} reached l{}", o.robot.0, o.goal.0)
+        } else {
+            format!("r{} failed to reach l{}", o.robot.0, o.goal.0)
+        };
+        if let Some(goal) = stops.last() {
+            push(
+                &mut e,
+                "texts",
+                text(pose(goal.x, goal.y, self.size * 1.5), 12.0, rgba, label),
+            );
+        }
+        e
+    }
+
+    fn position_at(&self, robot: u32, tick: u64) -> Option<Point> {
+        let seen = self.history.len() as u64;
+        // `history` holds the last HISTORY_TICKS ticks up to the latest seen.
+        let latest = self.latest_tick?;
+        let oldest = latest.saturating_sub(seen.saturating_sub(1));
+        let at = tick.clamp(oldest, latest) - oldest;
+        self.history
+            .get(at as usize)
+            .and_then(|row| row.get(robot as usize))
+            .copied()
+    }
+}
