@@ -7,6 +7,7 @@ pub mod node;
 pub mod plan;
 pub mod score;
 pub mod sim;
+pub mod sim_live;
 pub mod testnet;
 
 use crate::CliError;

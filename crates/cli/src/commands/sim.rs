@@ -30,6 +30,13 @@ pub struct SimArgs {
     /// Print the built-in scenario names and exit.
     #[arg(long)]
     pub list: bool,
+    /// Run at a watchable pace and serve the Foxglove WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765) while the run goes (docs/VIEWING.md).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+    /// With --live: wall time of one tick, milliseconds (1..=10000).
+    #[arg(long, default_value_t = 100, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    pub live_tick_ms: u64,
 }
 
 /// The progress bar of a run of `ticks` ticks (hidden when `quiet`), on stderr.
@@ -55,7 +62,7 @@ pub fn show_progress(bar: &ProgressBar, p: Progress) {
     bar.set_message(format!("loop {} blocks {}", p.loop_index, p.blocks));
 }
 
-fn cli_error(error: SimError) -> CliError {
+pub(crate) fn cli_error(error: SimError) -> CliError {
     if error.is_input() {
         CliError::input(error)
     } else {
@@ -89,8 +96,18 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
         format!("{} seed {seed}", scenario.name),
     );
     let mut on_progress = |p: Progress| show_progress(&bar, p);
-    let mut result =
-        run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?;
+    let mut result = match &args.live {
+        Some(addr) => crate::commands::sim_live::run_live(
+            &scenario,
+            &source,
+            seed,
+            addr,
+            args.live_tick_ms,
+            args.quiet,
+            &mut on_progress,
+        )?,
+        None => run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?,
+    };
     if !scenario.events.is_empty() && scenario.output.plots {
         // The same seed without the scripted events, for the navigability plot only: a
         // valley an event makes shows against what the team would have had.
