@@ -12,8 +12,8 @@ What it proves (docs/VIEWING.md, "The live protocol"; Foxglove ws-protocol v1):
 - after `subscribe` to /scene/world, /scene/robots, /tf and /log, binary frames arrive with
   opcode 0x01, one of the subscription ids, and a u64 time equal to the payload's
   `{sec, nsec}` timestamps; every payload validates against its published schema (PyPI
-  `jsonschema`); the world comes first (latched) with landmarks; robot scenes have every robot,
-  their times go forward, and at least three arrive; nothing arrives for a channel not
+  `jsonschema`); the world comes first (latched) with landmarks; the robot scene has every
+  robot; at least three transforms of every robot arrive, their times going forward; nothing arrives for a channel not
   subscribed;
 - a bad client message gets a `status` frame back, and the connection stays up.
 
@@ -124,7 +124,7 @@ def run(url, schemas_dir, robots, timeout):
         robot_times = []
         landmarks = 0
         while time.monotonic() < deadline:
-            if counts["/scene/robots"] >= 3 and counts["/tf"] >= 3 and counts["/scene/world"] >= 1:
+            if counts["/scene/robots"] >= 1 and counts["/tf"] >= 3 and counts["/scene/world"] >= 1:
                 break
             try:
                 frame = ws.recv(timeout=max(0.1, deadline - time.monotonic()))
@@ -149,16 +149,19 @@ def run(url, schemas_dir, robots, timeout):
             if topic == "/scene/world":
                 by_id = {e["id"]: e for e in payload["entities"]}
                 landmarks = len(by_id["landmarks"]["spheres"])
-            elif topic == "/scene/robots":
+            elif topic == "/scene/robots" and counts[topic] == 1:
                 ids = [e["id"] for e in payload["entities"]]
                 check(ids == [f"robot/{i}" for i in range(robots)], f"/scene/robots ids {ids[:3]}")
+            elif topic == "/tf":
+                frames = [t["child_frame_id"] for t in payload["transforms"]]
+                check(frames == [f"robot/{i}" for i in range(robots)], f"/tf frames {frames[:3]}")
                 robot_times.append(at)
         check(counts["/scene/world"] >= 1, f"no world scene (received {counts})")
         check(first_topic == "/scene/world", f"first frame was {first_topic}, not the world")
         check(landmarks > 0, "the world scene has no landmark")
-        check(counts["/scene/robots"] >= 3, f"fewer than 3 robot scenes (received {counts})")
+        check(counts["/scene/robots"] >= 1, f"no robot scene (received {counts})")
         check(counts["/tf"] >= 3, f"fewer than 3 transforms (received {counts})")
-        check(robot_times == sorted(robot_times) and len(set(robot_times)) == len(robot_times), "robot scene times do not go forward")
+        check(robot_times == sorted(robot_times) and len(set(robot_times)) == len(robot_times), "transform times do not go forward")
     return {"ok": True, "received": counts, "landmarks": landmarks, "server": info["name"]}
 
 

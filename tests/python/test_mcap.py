@@ -20,8 +20,9 @@ What it proves, against report.json of the same run (docs/SIMULATION.md, "Output
   carry Foxglove's published JSON schemas (the files in --schemas, vendored from
   foxglove/foxglove-sdk) and every one of their messages validates against them with PyPI
   `jsonschema`; every `{sec, nsec}` timestamp equals the message's log time; `/scene/world`
-  draws every landmark and wall; `/scene/robots` and `/tf` have every robot each tick, in
-  frame `robot/<id>` under `world`, at the position `/robots/poses` gives; `/log` says
+  draws every landmark and wall; `/tf` has every robot each tick, frame `robot/<id>` under `world`, at
+  the position `/robots/poses` gives; `/scene/robots` draws every robot once, in its frame, and
+  then only robots just found out; `/log` says
   "block N final" once per block, in order; `/plot/stakes` and `/plot/navigability` have one
   message per block; a robot is drawn as found out exactly from the first `/log` line that
   names it in a contradicted claim or in evidence; route entities add up to `/plot/success`.
@@ -119,7 +120,7 @@ class Foxglove:
         self.transforms = {}  # log time -> [(x, y)] from /tf
         self.block_logs = []
         self.found_out = {}  # robot -> log time it was found out
-        self.marked_early = []
+        self.marked = set()
         self.routes = Counter()
         self.success = None
         self.robot_scenes = 0
@@ -149,16 +150,29 @@ class Foxglove:
             check(all(t["parent_frame_id"] == "world" for t in payload["transforms"]), "/tf: parent frame")
             self.transforms[log_time] = [(t["translation"]["x"], t["translation"]["y"]) for t in payload["transforms"]]
         elif topic == "/scene/robots":
+            # The first message draws every robot; later ones redraw only robots just found out.
             self.robot_scenes += 1
             ids = [e["id"] for e in payload["entities"]]
-            check(ids == [f"robot/{i}" for i in range(self.robots)], f"/scene/robots at {log_time}: ids")
-            for robot, entity in enumerate(payload["entities"]):
+            if self.robot_scenes == 1:
+                check(ids == [f"robot/{i}" for i in range(self.robots)], f"/scene/robots at {log_time}: ids")
+            else:
+                check(ids, f"/scene/robots at {log_time}: an update with no robot")
+            for entity in payload["entities"]:
+                robot = int(entity["id"].split("/")[1])
                 check(entity["frame_id"] == f"robot/{robot}", f"/scene/robots: frame of robot {robot}")
+                check(entity["frame_locked"] is True, f"/scene/robots: robot {robot} not frame_locked")
                 shapes = len(entity["cubes"]) + len(entity["spheres"]) + len(entity["cylinders"])
                 check(shapes == 1, f"/scene/robots: robot {robot} has {shapes} shapes")
                 marked = any(m["key"] == "found_out" for m in entity["metadata"])
                 should = robot in self.found_out
                 check(marked == should, f"/scene/robots at {log_time}: robot {robot} found-out mark {marked}, expected {should}")
+                if self.robot_scenes > 1:
+                    check(
+                        self.found_out.get(robot) == log_time and robot not in self.marked,
+                        f"/scene/robots at {log_time}: robot {robot} redrawn but not just found out",
+                    )
+                if marked:
+                    self.marked.add(robot)
         elif topic == "/log":
             text = payload["message"]
             final = BLOCK_FINAL.match(text)
@@ -176,6 +190,10 @@ class Foxglove:
             self.success = payload
 
     def finish(self, expect_found_out):
+        check(
+            self.marked == set(self.found_out),
+            f"/scene/robots marked {sorted(self.marked)}, /log found out {sorted(self.found_out)}",
+        )
         check(self.block_logs == list(range(1, self.report["blocks"] + 1)), f"/log block lines {self.block_logs[:10]}")
         for time, at in self.poses.items():
             got = self.transforms.get(time)
@@ -217,7 +235,6 @@ def run(mcap_path, report_path, schemas_dir=None, expect_found_out=False):
         "/robots/observations": robots * loops,
         "/ledger/blocks": report["blocks"],
         "/scene/world": 1,
-        "/scene/robots": ticks + 1,
         "/tf": ticks + 1,
         "/scene/links": loops,
         "/plot/stakes": report["blocks"],

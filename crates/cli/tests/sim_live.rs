@@ -129,7 +129,11 @@ fn foxglove_websocket_client_sees_the_run() {
         serde_json::from_str(stdout.lines().last().unwrap_or_default()).unwrap();
     assert_eq!(summary["ok"], true, "{summary}");
     assert!(
-        summary["received"]["/scene/robots"].as_u64().unwrap() >= 3,
+        summary["received"]["/scene/robots"].as_u64().unwrap() >= 1,
+        "{summary}"
+    );
+    assert!(
+        summary["received"]["/tf"].as_u64().unwrap() >= 3,
         "{summary}"
     );
     let status = sim.wait().expect("wait for sim");

@@ -110,14 +110,27 @@ fn python_mcap_reader_matches_report() {
     assert_eq!(messages["/robots/poses"], 3 * 6 + 1, "{summary}");
     assert_eq!(messages["/robots/observations"], 4 * 3, "{summary}");
     assert_eq!(messages["/ledger/blocks"], report["blocks"], "{summary}");
-    assert_eq!(messages["/scene/robots"], 3 * 6 + 1, "{summary}");
+    // Shapes once (they follow /tf); no robot is found out in this honest run.
+    assert_eq!(messages["/scene/robots"], 1, "{summary}");
     assert_eq!(messages["/tf"], 3 * 6 + 1, "{summary}");
     assert_eq!(
         messages["/log"].as_u64(),
         report["blocks"].as_u64(),
         "{summary}"
     );
-    assert!(summary["validated"].as_u64().unwrap() > 40, "{summary}");
+    // Every foxglove.* message was checked against its published schema, none skipped.
+    let foxglove: u64 = [
+        "/scene/world",
+        "/scene/robots",
+        "/scene/links",
+        "/scene/routes",
+        "/tf",
+        "/log",
+    ]
+    .iter()
+    .map(|topic| messages[*topic].as_u64().unwrap_or(0))
+    .sum();
+    assert_eq!(summary["validated"].as_u64(), Some(foxglove), "{summary}");
 
     // The checker is not a rubber stamp: a report that disagrees with the file fails it.
     let mut wrong = report.clone();

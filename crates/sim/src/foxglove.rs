@@ -146,6 +146,13 @@ pub struct FinalBlock<'a> {
     pub navigability_mean: f64,
 }
 
+/// Now, ns since the Unix epoch (0 if the clock is before it): the live view's time base.
+pub fn unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
 /// `{sec, nsec}` of a time in nanoseconds.
 pub fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
@@ -222,8 +229,25 @@ pub struct Scene {
     found_out: BTreeMap<u32, String>,
     /// The tick of the last `history` row.
     latest_tick: Option<u64>,
+    /// Whether the robots' shapes went out (at the first `poses`).
+    robots_sent: bool,
     reached: u64,
     failed: u64,
+}
+
+/// Above this many landmarks, the world scene draws them without their `l<id>` labels.
+pub const LANDMARK_LABELS_MAX: usize = 2_000;
+/// Most robot-to-landmark segments one `/scene/links` message draws (the first, by robot
+/// then landmark; its metadata gives the total).
+pub const LINKS_MAX: usize = 20_000;
+/// Robot transforms run.mcap's `/tf` holds at most (about 230 bytes each): a larger run
+/// writes `/tf` every [`tf_stride`] ticks.
+pub const TRANSFORMS_MAX: u64 = 250_000;
+
+/// Every how many ticks run.mcap writes `/tf` for `robots` robots over `ticks` ticks: 1 up to
+/// [`TRANSFORMS_MAX`] transforms in all, more for larger runs.
+pub fn tf_stride(robots: u64, ticks: u64) -> u64 {
+    robots.saturating_mul(ticks).div_ceil(TRANSFORMS_MAX).max(1)
 }
 
 /// Ticks of positions kept for routes (older route starts use the oldest kept).
@@ -248,6 +272,7 @@ impl Scene {
             history: Vec::new(),
             found_out: BTreeMap::new(),
             latest_tick: None,
+            robots_sent: false,
             reached: 0,
             failed: 0,
         }
@@ -275,6 +300,9 @@ impl Scene {
                 "spheres",
                 json!({"pose": pose(p.x, p.y, 0.0), "size": {"x": s * 0.6, "y": s * 0.6, "z": s * 0.6}, "color": color(0.55, 0.55, 0.6, 1.0)}),
             );
+            if world.landmarks.len() > LANDMARK_LABELS_MAX {
+                continue;
+            }
             push(
                 &mut landmarks,
                 "texts",
@@ -323,9 +351,9 @@ impl Scene {
         }
     }
 
-    /// The robots at `tick`: their transforms and their shapes (by type; red and labelled
-    /// once found out).
-    pub fn poses(&mut self, tick: u64, positions: &[Point]) -> [Message; 2] {
+    /// The robots at `tick`: their transforms, and at the first call their shapes (which
+    /// follow the transforms, so they are sent again only when a robot is found out).
+    pub fn poses(&mut self, tick: u64, positions: &[Point]) -> Vec<Message> {
         let ns = self.time(tick);
         let previous = self.history.last().cloned();
         self.history.push(positions.to_vec());
@@ -351,8 +379,29 @@ impl Scene {
                 })
             })
             .collect();
+        let mut out = vec![Message {
+            topic: Topic::Transforms,
+            time_ns: ns,
+            value: json!({"transforms": transforms}),
+        }];
+        if !self.robots_sent {
+            self.robots_sent = true;
+            out.push(self.robots(ns, None));
+        }
+        out
+    }
+
+    /// One entity per robot (or only those of `only`), in its own frame: a shape by type, a
+    /// heading arrow, a label. An entity replaces the earlier one of the same id, so a robot
+    /// found out is sent again alone.
+    fn robots(&self, ns: u64, only: Option<&[u32]>) -> Message {
         let s = self.size;
-        let entities: Vec<Value> = (0..positions.len())
+        let ids: Vec<usize> = match only {
+            Some(robots) => robots.iter().map(|&r| r as usize).collect(),
+            None => (0..self.kinds.len()).collect(),
+        };
+        let entities: Vec<Value> = ids
+            .into_iter()
             .map(|id| {
                 let (kind, name) = self.kinds.get(id).cloned().unwrap_or_default();
                 let frame = format!("robot/{id}");
@@ -404,33 +453,21 @@ impl Scene {
                 push(
                     &mut e,
                     "texts",
-                    text(
-                        pose(0.0, 0.0, s * 1.6),
-                        12.0,
-                        color(r, g, b, 1.0),
-                        label,
-                    ),
+                    text(pose(0.0, 0.0, s * 1.6), 12.0, color(r, g, b, 1.0), label),
                 );
-                if let Some(why) = found {
-                    if let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut) {
-                        items.push(json!({"key": "found_out", "value": why}));
-                    }
+                if let Some(why) = found
+                    && let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut)
+                {
+                    items.push(json!({"key": "found_out", "value": why}));
                 }
                 e
             })
             .collect();
-        [
-            Message {
-                topic: Topic::Transforms,
-                time_ns: ns,
-                value: json!({"transforms": transforms}),
-            },
-            Message {
-                topic: Topic::SceneRobots,
-                time_ns: ns,
-                value: json!({"deletions": [], "entities": entities}),
-            },
-        ]
+        Message {
+            topic: Topic::SceneRobots,
+            time_ns: ns,
+            value: json!({"deletions": [], "entities": entities}),
+        }
     }
 
     /// Lines from each robot to every landmark it shares with a teammate this loop.
@@ -445,6 +482,7 @@ impl Scene {
         }
         let points: Vec<Value> = shared
             .iter()
+            .take(LINKS_MAX)
             .filter_map(|&(robot, l)| {
                 let from = positions.get(robot as usize)?;
                 let to = self.landmarks.get(l as usize)?;
@@ -504,6 +542,7 @@ impl Scene {
         ));
         let mut routes = Vec::new();
         let mut with_outcomes = false;
+        let found_before: BTreeSet<u32> = self.found_out.keys().copied().collect();
         for tx in &block.txs {
             match &tx.tx.body {
                 TxBody::Evidence(e) => {
@@ -559,6 +598,15 @@ impl Scene {
                 }
                 TxBody::Observe(_) | TxBody::Assist(_) => {}
             }
+        }
+        let newly: Vec<u32> = self
+            .found_out
+            .keys()
+            .copied()
+            .filter(|r| !found_before.contains(r))
+            .collect();
+        if !newly.is_empty() {
+            out.push(self.robots(ns, Some(&newly)));
         }
         if !routes.is_empty() {
             out.push(Message {
@@ -672,5 +720,30 @@ impl Scene {
             .get(at as usize)
             .and_then(|row| row.get(robot as usize))
             .copied()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stamps_split_ns_and_strides_bound_transforms() {
+        assert_eq!(stamp(1_500_000_000), json!({"sec": 1, "nsec": 500_000_000}));
+        assert_eq!(stamp(999_999_999), json!({"sec": 0, "nsec": 999_999_999}));
+        assert_eq!(tf_stride(10, 200), 1);
+        assert_eq!(tf_stride(1_000, 250), 1);
+        assert_eq!(tf_stride(1_000, 251), 2);
+        assert_eq!(tf_stride(10_000, 101), 5);
+        assert_eq!(tf_stride(0, 0), 1);
+    }
+
+    #[test]
+    fn topics_name_their_published_schemas() {
+        for topic in Topic::ALL {
+            let schema: Value = serde_json::from_str(&topic.schema()).unwrap();
+            assert_eq!(schema["title"], topic.schema_name(), "{topic:?}");
+            assert_eq!(schema["type"], "object", "{topic:?}");
+        }
     }
 }

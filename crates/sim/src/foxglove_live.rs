@@ -18,18 +18,11 @@ use navchain_ledger::verify::Verified;
 use navchain_plan::{Chain, PlannerKind, RscParams};
 
 use crate::error::SimError;
-use crate::foxglove::{FinalBlock, Scene};
+use crate::foxglove::{FinalBlock, Scene, unix_ns};
 use crate::foxglove_ws::Server;
 use crate::hooks::{LoopContext, LoopHook};
 use crate::run::shared_pairs;
 use crate::team_ledger::{FinalStat, LedgerRecord, TeamLedger};
-
-/// Now, ns since the Unix epoch (0 if the clock is before it).
-pub fn unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
-}
 
 /// Blocks the tap copied and the view has not drawn yet.
 pub type Tapped = Rc<RefCell<Vec<Verified<CertifiedBlock>>>>;

@@ -105,7 +105,7 @@ impl Server {
         let server_info = json!({
             "op": "serverInfo", "name": name, "capabilities": [], "supportedEncodings": [],
             "metadata": {"navchain": env!("CARGO_PKG_VERSION")},
-            "sessionId": crate::foxglove_live::unix_ns().to_string(),
+            "sessionId": crate::foxglove::unix_ns().to_string(),
         })
         .to_string();
         let (accept_shared, accept_stop) = (shared.clone(), stop.clone());

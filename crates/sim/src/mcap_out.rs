@@ -126,6 +126,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     let last_block_tick = run.blocks.iter().map(|b| b.final_tick).max().unwrap_or(0);
     let last_loop_tick = run.loops.iter().map(|l| l.tick).max().unwrap_or(0);
     let end = steps.max(last_block_tick + 1).max(last_loop_tick + 1);
+    let stride = crate::foxglove::tf_stride(run.team.robots.len() as u64, steps);
     let mut loops = run.loops.iter().peekable();
     // By final tick (stable, so heights stay in order within a tick): `next_if` below must
     // never wait on a block that is out of order.
@@ -159,7 +160,11 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         .unwrap_or(r.position)
                 })
                 .collect();
-            let poses = scene.poses(tick, &positions);
+            let mut poses = scene.poses(tick, &positions);
+            // A large run keeps one /tf in `stride` ticks (and the last).
+            if tick % stride != 0 && tick + 1 != steps {
+                poses.retain(|m| m.topic != Topic::Transforms);
+            }
             out.scene(&foxglove_ch, &poses)?;
         }
         while let Some(record) = loops.next_if(|l| l.tick == tick) {
