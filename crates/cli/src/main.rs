@@ -41,6 +41,8 @@ enum Command {
     Testnet(commands::testnet::TestnetArgs),
     /// Inspect a node store or an exported chain.
     Inspect(commands::inspect::InspectArgs),
+    /// Serve a web page that shows a running team live (read as a plain Zenoh session).
+    Explorer(commands::explorer::ExplorerArgs),
 }
 
 /// Help and version go to stdout as clap renders them. A usage error becomes one line on stderr,
@@ -110,6 +112,7 @@ fn main() {
         Command::Node(args) => commands::node::run(args),
         Command::Testnet(args) => commands::testnet::run(args),
         Command::Inspect(args) => commands::inspect::run(args),
+        Command::Explorer(args) => commands::explorer::run(args),
     };
     if let Err(error) = result {
         eprintln!("navchain: {error}");

@@ -112,7 +112,9 @@ fn tx_json(
     Ok(object)
 }
 
-fn body_json(body: &TxBody) -> Value {
+/// The decoded fields of a transaction body, as `chain.jsonl` writes them (docs/FORMAT.md
+/// section 8); the explorer shows the same.
+pub fn body_json(body: &TxBody) -> Value {
     match body {
         TxBody::Observe(o) => json!({
             "robot": o.robot,

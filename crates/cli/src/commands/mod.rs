@@ -1,5 +1,6 @@
 pub mod check;
 pub mod experiment;
+pub mod explorer;
 pub mod genesis;
 pub mod inspect;
 pub mod keygen;
