@@ -39,7 +39,14 @@ pub fn zenoh_config(connect: &[String]) -> Result<zenoh::Config, ExplorerError> 
     for endpoint in connect {
         zenoh::config::EndPoint::from_str(endpoint).map_err(|e| ExplorerError::Endpoint {
             endpoint: endpoint.clone(),
-            reason: e.to_string(),
+            // Zenoh appends the source file and line it failed at: not the user's business.
+            reason: e
+                .to_string()
+                .split(" at /")
+                .next()
+                .unwrap_or_default()
+                .trim_end_matches('.')
+                .to_string(),
         })?;
     }
     let connect_json = serde_json::to_string(connect).map_err(|e| ExplorerError::Config {
