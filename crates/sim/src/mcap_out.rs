@@ -7,6 +7,12 @@
 //! - `/robots/observations` (every loop, one per robot): the claimed recognitions;
 //! - `/ledger/blocks` (when a block is final): height, hash, proposer, transaction counts and
 //!   the mean navigability.
+//!
+//! Beside them, the channels Foxglove's panels draw ([`crate::foxglove::Topic`], the same as
+//! `navchain sim --live` serves): `foxglove.SceneUpdate` (`/scene/world`, `/scene/robots`,
+//! `/scene/links`, `/scene/routes`), `foxglove.FrameTransforms` (`/tf`), `foxglove.Log`
+//! (`/log`) with Foxglove's published JSON schemas, and the plot channels `/plot/stakes`,
+//! `/plot/navigability`, `/plot/success`. Their `{sec, nsec}` timestamps equal their log times.
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -20,6 +26,7 @@ use serde::Serialize;
 use serde::ser::SerializeSeq;
 
 use crate::error::SimError;
+use crate::foxglove::{FinalBlock, Scene, Topic};
 use crate::run::RunResult;
 
 /// Nanoseconds of log time per simulation tick (a tick is shown as 0.1 s).
@@ -67,37 +74,37 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         "navchain.Block",
         BLOCK_SCHEMA,
     )?;
+    let mut foxglove_ch: BTreeMap<Topic, u16> = BTreeMap::new();
+    for topic in Topic::ALL {
+        let id = channel(
+            &mut writer,
+            topic.topic(),
+            topic.schema_name(),
+            &topic.schema(),
+        )?;
+        foxglove_ch.insert(topic, id);
+    }
+    let mut scene = Scene::new(&run.world, &run.team, 0, TICK_NS);
+    let chain: BTreeMap<u64, &navchain_ledger::block::Block> = run
+        .ledger
+        .chain
+        .iter()
+        .map(|c| (c.block.header.height, &c.block))
+        .collect();
 
     // Written in log-time order as it is made (no copy of the whole run in memory): at each
     // tick the world (tick 0), the poses, the loop's observations, then the blocks final then.
     // Each message is serialized from borrowed structs into one reused buffer (no JSON value
-    // tree per message); their fields are in sorted key order, the order serde_json's map
-    // wrote before, so the bytes are those of earlier runs.
-    let mut sequences: BTreeMap<u16, u32> = BTreeMap::new();
-    let mut buffer: Vec<u8> = Vec::new();
-    let mut write = |writer: &mut Writer<_>, tick: u64, channel: u16, value: &dyn Message| {
-        let sequence = sequences.entry(channel).or_insert(0);
-        *sequence += 1;
-        let time = tick.saturating_mul(TICK_NS);
-        buffer.clear();
-        value
-            .write_json(&mut buffer)
-            .map_err(|e| SimError::output(path, e))?;
-        writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channel,
-                    sequence: *sequence,
-                    log_time: time,
-                    publish_time: time,
-                },
-                &buffer,
-            )
-            .map_err(fail)
+    // tree per navchain message); their fields are in sorted key order, the order serde_json's
+    // map wrote before, so the bytes are those of earlier runs.
+    let mut out = Out {
+        writer,
+        sequences: BTreeMap::new(),
+        buffer: Vec::new(),
+        path,
     };
     let world = &run.world;
-    write(
-        &mut writer,
+    out.put(
         0,
         world_ch,
         &WorldMsg {
@@ -116,6 +123,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
             width: world.width,
         },
     )?;
+    out.scene(&foxglove_ch, &[scene.world(world, 0)])?;
     let steps = run
         .team
         .robots
@@ -132,6 +140,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     let last_block_tick = run.blocks.iter().map(|b| b.final_tick).max().unwrap_or(0);
     let last_loop_tick = run.loops.iter().map(|l| l.tick).max().unwrap_or(0);
     let end = steps.max(last_block_tick + 1).max(last_loop_tick + 1);
+    let stride = crate::foxglove::tf_stride(run.team.robots.len() as u64, steps);
     let mut loops = run.loops.iter().peekable();
     // By final tick (stable, so heights stay in order within a tick): `next_if` below must
     // never wait on a block that is out of order.
@@ -140,6 +149,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
     let mut blocks = by_final.into_iter().peekable();
     let mut robots: Vec<PoseMsg> = Vec::with_capacity(run.team.robots.len());
     for tick in 0..end {
+        let time = tick.saturating_mul(TICK_NS);
         if tick < steps {
             robots.clear();
             robots.extend(run.team.robots.iter().zip(&names).filter_map(|(r, name)| {
@@ -150,21 +160,37 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     y: p.y,
                 })
             }));
-            write(
-                &mut writer,
-                tick,
+            out.put(
+                time,
                 poses_ch,
                 &PosesMsg {
                     robots: &robots,
                     tick,
                 },
             )?;
+            let positions: Vec<navchain_core::Point> = run
+                .team
+                .robots
+                .iter()
+                .map(|r| {
+                    r.trajectory
+                        .get(tick as usize)
+                        .or(r.trajectory.last())
+                        .copied()
+                        .unwrap_or(r.position)
+                })
+                .collect();
+            let mut poses = scene.poses(tick, &positions);
+            // A large run keeps one /tf in `stride` ticks (and the last).
+            if tick % stride != 0 && tick + 1 != steps {
+                poses.retain(|m| m.topic != Topic::Transforms);
+            }
+            out.scene(&foxglove_ch, &poses)?;
         }
         while let Some(record) = loops.next_if(|l| l.tick == tick) {
             for (robot, row) in record.claimed.iter().enumerate() {
-                write(
-                    &mut writer,
-                    record.tick,
+                out.put(
+                    time,
                     obs_ch,
                     &ObservationMsg {
                         loop_index: record.loop_index,
@@ -177,11 +203,12 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     },
                 )?;
             }
+            let links = scene.links(tick, &record.positions, &record.pairs);
+            out.scene(&foxglove_ch, &[links])?;
         }
         while let Some(b) = blocks.next_if(|b| b.final_tick == tick) {
-            write(
-                &mut writer,
-                b.final_tick,
+            out.put(
+                time,
                 block_ch,
                 &BlockMsg {
                     assist: b.assist,
@@ -198,20 +225,70 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                     txs: b.txs,
                 },
             )?;
+            if let Some(block) = chain.get(&b.height) {
+                let messages = scene.block(
+                    tick,
+                    &FinalBlock {
+                        block,
+                        stakes: &b.stakes,
+                        navigability_mean: b.navigability_mean,
+                    },
+                );
+                out.scene(&foxglove_ch, &messages)?;
+            }
         }
     }
-    writer.finish().map_err(fail)?;
+    out.writer.finish().map_err(fail)?;
     Ok(())
 }
 
-/// A message body that writes itself as JSON.
-trait Message {
-    fn write_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()>;
+/// The MCAP writer and each channel's message sequence.
+struct Out<'a, W: std::io::Write + std::io::Seek> {
+    writer: Writer<W>,
+    sequences: BTreeMap<u16, u32>,
+    /// One buffer reused for every message's JSON text.
+    buffer: Vec<u8>,
+    path: &'a Path,
 }
 
-impl<T: Serialize> Message for T {
-    fn write_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()> {
-        serde_json::to_writer(out, self)
+impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
+    /// One message at `time` ns (log time = publish time).
+    fn put<T: Serialize + ?Sized>(
+        &mut self,
+        time: u64,
+        channel: u16,
+        value: &T,
+    ) -> Result<(), SimError> {
+        let sequence = self.sequences.entry(channel).or_insert(0);
+        *sequence += 1;
+        self.buffer.clear();
+        serde_json::to_writer(&mut self.buffer, value)
+            .map_err(|e| SimError::output(self.path, e))?;
+        self.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channel,
+                    sequence: *sequence,
+                    log_time: time,
+                    publish_time: time,
+                },
+                &self.buffer,
+            )
+            .map_err(|e| SimError::output(self.path, e))
+    }
+
+    /// Scene messages, each on its topic's channel.
+    fn scene(
+        &mut self,
+        channels: &BTreeMap<Topic, u16>,
+        messages: &[crate::foxglove::Message],
+    ) -> Result<(), SimError> {
+        for m in messages {
+            if let Some(&channel) = channels.get(&m.topic) {
+                self.put(m.time_ns, channel, &m.value)?;
+            }
+        }
+        Ok(())
     }
 }
 

@@ -1,5 +1,6 @@
 pub mod check;
 pub mod experiment;
+pub mod explorer;
 pub mod genesis;
 pub mod inspect;
 pub mod keygen;
@@ -7,6 +8,7 @@ pub mod node;
 pub mod plan;
 pub mod score;
 pub mod sim;
+pub mod sim_live;
 pub mod testnet;
 
 use crate::CliError;
