@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Creates the Python venv used by the interop tests: .venv at the repository root (git-ignored)
-# with eclipse-zenoh (same protocol version as the Rust zenoh crate) and mcap (the simulator's
-# MCAP check). Idempotent: a venv that already has the pinned versions is left alone.
+# with eclipse-zenoh (same protocol version as the Rust zenoh crate), mcap (the simulator's
+# MCAP check) and rosbags (the ROS 2 interop test). Idempotent: a venv that already has the pinned versions is left alone.
 # Usage: scripts/python_env.sh            (VENV=/other/path scripts/python_env.sh to relocate)
 set -euo pipefail
 
@@ -10,6 +10,8 @@ VENV="${VENV:-$ROOT/.venv}"
 PYTHON="${PYTHON:-python3}"
 ZENOH_VERSION="1.10.2"
 MCAP_VERSION="1.6.0"
+# rosbags: the ROS 2 type store and CDR of the ROS 2 interop test (tests/python/test_ros2.py).
+ROSBAGS_VERSION="0.11.9"
 
 if ! command -v "$PYTHON" >/dev/null 2>&1; then
     echo "python_env.sh: $PYTHON not found; install Python 3.9+ (with the venv module)" >&2
@@ -20,15 +22,15 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 
-if "$VENV/bin/python" - "$ZENOH_VERSION" "$MCAP_VERSION" <<'PY' 2>/dev/null; then
+if "$VENV/bin/python" - "$ZENOH_VERSION" "$MCAP_VERSION" "$ROSBAGS_VERSION" <<'PY' 2>/dev/null; then
 import sys
 from importlib.metadata import version
-sys.exit(0 if (version("eclipse-zenoh"), version("mcap")) == (sys.argv[1], sys.argv[2]) else 1)
+sys.exit(0 if (version("eclipse-zenoh"), version("mcap"), version("rosbags")) == tuple(sys.argv[1:4]) else 1)
 PY
-    echo "python_env.sh: $VENV already has eclipse-zenoh==$ZENOH_VERSION mcap==$MCAP_VERSION"
+    echo "python_env.sh: $VENV already has eclipse-zenoh==$ZENOH_VERSION mcap==$MCAP_VERSION rosbags==$ROSBAGS_VERSION"
     exit 0
 fi
 
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
-    "eclipse-zenoh==$ZENOH_VERSION" "mcap==$MCAP_VERSION"
-"$VENV/bin/python" -c "import zenoh, mcap; print('python_env.sh: ready:', '$VENV', 'zenoh', '$ZENOH_VERSION')"
+    "eclipse-zenoh==$ZENOH_VERSION" "mcap==$MCAP_VERSION" "rosbags==$ROSBAGS_VERSION"
+"$VENV/bin/python" -c "import zenoh, mcap, rosbags; print('python_env.sh: ready:', '$VENV', 'zenoh', '$ZENOH_VERSION')"

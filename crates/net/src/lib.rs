@@ -5,7 +5,8 @@
 //! crate a decoder; this crate owns the key expressions ([`keys`]), the bound on every inbound
 //! message and queue ([`Limits`]), the drop counters ([`NetStats`]) and the JSON telemetry
 //! ([`Telemetry`]). docs/NETWORK.md documents the keys and the telemetry schema for clients in
-//! any language. [`api`] is the robot API's separate, local-only session (docs/ROBOT_API.md).
+//! any language. [`api`] is the robot API's separate, local-only session (docs/ROBOT_API.md);
+//! [`ros2`] the node's optional ROS 2 face, in rmw_zenoh's conventions (docs/ROS2.md).
 //!
 //! ```no_run
 //! # async fn demo() -> Result<(), navchain_net::NetError> {
@@ -31,6 +32,7 @@ pub mod api;
 pub mod config;
 pub mod error;
 pub mod keys;
+pub mod ros2;
 pub mod stats;
 pub mod telemetry;
 pub mod transport;

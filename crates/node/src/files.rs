@@ -360,6 +360,9 @@ pub struct NodeConfig {
     pub robot_api: Option<RobotApiSection>,
     #[serde(default)]
     pub assist: AssistSection,
+    /// The ROS 2 face (docs/ROS2.md); off unless `enabled`.
+    #[serde(default)]
+    pub ros2: crate::ros2::Ros2Section,
 }
 
 /// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`"
@@ -462,6 +465,11 @@ impl NodeConfig {
                     ),
                 ));
             }
+        }
+        if self.ros2.enabled {
+            self.ros2
+                .check()
+                .map_err(|(key, reason)| bad(key, reason))?;
         }
         let a = &self.assist;
         for (key, value) in [

@@ -59,6 +59,7 @@ use crate::error::NodeError;
 use crate::files::{NodeConfig, TeamGenesis, read_key_file};
 use crate::log::{finalized_line, log_line, stats_line, unix_ms};
 use crate::robot::{Reply, RobotSide};
+use crate::ros2::Ros2Side;
 
 /// Most transactions taken from the inbound queue before the loop looks at its other inputs.
 pub const TX_DRAIN_MAX: usize = 1_024;
@@ -245,12 +246,23 @@ struct Host {
     finalized_count: u64,
     robot: RobotSide,
     api: Option<ApiServer>,
+    ros2: Option<Ros2Side>,
     rewrite: Option<Box<dyn EffectRewrite>>,
     ask_results: mpsc::Sender<(RobotId, Result<ApiAnswer, NetError>)>,
 }
 
 /// The next request of the robot API, or never when the node has none.
 async fn next_request(inbound: &mut Option<mpsc::Receiver<ApiRequest>>) -> Option<ApiRequest> {
+    match inbound {
+        Some(inbound) => inbound.recv().await,
+        None => std::future::pending().await,
+    }
+}
+
+/// The next input of the ROS 2 face, or never when the node has none.
+async fn next_ros2(
+    inbound: &mut Option<mpsc::Receiver<navchain_net::ros2::Ros2Input>>,
+) -> Option<navchain_net::ros2::Ros2Input> {
     match inbound {
         Some(inbound) => inbound.recv().await,
         None => std::future::pending().await,
@@ -295,6 +307,13 @@ async fn serve(
         }
         None => (None, None),
     };
+    let (ros2, mut ros2_in) = if config.ros2.enabled {
+        let face_config = config.ros2.face_config(&robot);
+        let (face, inbound) = navchain_net::ros2::Ros2Face::open(&face_config).await?;
+        (Some(Ros2Side::new(face, robot.clone())), Some(inbound))
+    } else {
+        (None, None)
+    };
     let tip = store.tip().height;
     let restored = restart_record(store.consensus()?, &verifier).map_err(|reason| {
         NodeError::Store(navchain_store::StoreError::Corrupt {
@@ -334,6 +353,7 @@ async fn serve(
         finalized_count: 0,
         robot: robot_side,
         api,
+        ros2,
         rewrite,
         ask_results,
     };
@@ -349,6 +369,13 @@ async fn serve(
             .as_ref()
             .map_or(String::new(), |r| format!(" byzantine={}", r.name()))
     ));
+    if let Some(ros2) = &host.ros2 {
+        log_line(&format!(
+            "ros2 node={} domain_id={}",
+            ros2.node_name(),
+            config.ros2.domain_id
+        ));
+    }
     let effects = host.engine.start(unix_ms() / tick_ms, restored);
     let effects = host.rewritten(effects);
     host.apply(effects).await?;
@@ -385,6 +412,7 @@ async fn serve(
                 host.input_txs(batch).await
             }
             Some(request) = next_request(&mut api_in) => host.api_request(request).await,
+            Some(input) = next_ros2(&mut ros2_in) => host.ros2_input(input).await,
             Some(ask) = asks_in.recv() => host.assist_ask(ask).await,
             Some((helper, answer)) = ask_results_in.recv() => host.assist_answer(helper, answer).await,
             () = timer_sleep => host.fire_timers().await,
@@ -407,6 +435,9 @@ async fn serve(
     let height = host.engine.height().saturating_sub(1);
     if let Some(api) = host.api.take() {
         api.close().await;
+    }
+    if let Some(ros2) = host.ros2.take() {
+        ros2.close().await;
     }
     drop(host);
     drop(asks_in);
@@ -497,6 +528,24 @@ impl Host {
         }
         let submitted = !handled.submit.is_empty();
         self.submit_own(handled.submit).await?;
+        if observed && submitted {
+            self.send_asks().await;
+        }
+        Ok(())
+    }
+
+    /// One input of the ROS 2 face: handled as the robot API's requests are.
+    async fn ros2_input(&mut self, input: navchain_net::ros2::Ros2Input) -> Result<(), NodeError> {
+        let Some(ros2) = self.ros2.as_mut() else {
+            return Ok(());
+        };
+        let now = unix_ms() / self.tick_ms.max(1);
+        let observed = matches!(input, navchain_net::ros2::Ros2Input::Observe(_));
+        let submit = ros2
+            .input(input, &mut self.robot, self.engine.app().state(), now)
+            .await;
+        let submitted = !submit.is_empty();
+        self.submit_own(submit).await?;
         if observed && submitted {
             self.send_asks().await;
         }
@@ -741,9 +790,14 @@ impl Host {
         self.robot
             .agent_mut()
             .on_block(self.engine.app().state(), &certified.block);
-        if let Some(api) = &self.api {
+        if self.api.is_some() || self.ros2.is_some() {
             let event = crate::robot::finalized_event(&certified.block, at_ms);
-            api.publish_finalized(event, certified.to_bytes()).await;
+            if let Some(ros2) = &self.ros2 {
+                ros2.finalized(&event).await;
+            }
+            if let Some(api) = &self.api {
+                api.publish_finalized(event, certified.to_bytes()).await;
+            }
         }
     }
 
@@ -789,6 +843,12 @@ impl Host {
         };
         // Telemetry is best effort: a lost sample is replaced by the next one.
         let _ = self.transport.publish_telemetry(&sample).await;
+        if let Some(ros2) = self.ros2.as_mut() {
+            let now = unix_ms() / self.tick_ms.max(1);
+            ros2.telemetry(&mut self.robot, self.engine.app().state(), now)
+                .await;
+            log_line(&crate::log::ros2_line(&ros2.stats()));
+        }
         Ok(())
     }
 }

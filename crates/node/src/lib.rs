@@ -6,7 +6,8 @@
 //! - [`host`]: the node's event loop around the pure engine;
 //! - [`log`]: its log lines (`started`, `finalized`, `net`, `stopped`), printed and parsed;
 //! - [`testnet`]: a local multi-process testnet on loopback;
-//! - [`faults`]: malformed and hostile messages, to check that a node drops them.
+//! - [`faults`]: malformed and hostile messages, to check that a node drops them;
+//! - [`ros2`]: the optional ROS 2 face (`[ros2]`, docs/ROS2.md).
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
@@ -17,6 +18,7 @@ pub mod files;
 pub mod host;
 pub mod log;
 pub mod robot;
+pub mod ros2;
 pub mod testnet;
 
 pub use error::NodeError;

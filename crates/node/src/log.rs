@@ -41,6 +41,25 @@ pub struct FinalizedLine {
     pub unix_ms: u64,
 }
 
+/// `ros2 observations=.. outcomes=.. plan_requests=.. refused_type=.. ...`: the ROS 2 face's
+/// counters (docs/ROS2.md), with each telemetry sample.
+pub fn ros2_line(stats: &navchain_net::ros2::Ros2Stats) -> String {
+    let s = stats;
+    format!(
+        "ros2 observations={} outcomes={} plan_requests={} refused_type={} refused_attachment={} refused_cdr={} refused_oversize={} refused_busy={} refused_request={} published={}",
+        s.observations,
+        s.outcomes,
+        s.plan_requests,
+        s.refused_type,
+        s.refused_attachment,
+        s.refused_cdr,
+        s.refused_oversize,
+        s.refused_busy,
+        s.refused_request,
+        s.published
+    )
+}
+
 /// Parses a line written by [`finalized_line`]; `None` for any other line.
 pub fn parse_finalized_line(line: &str) -> Option<FinalizedLine> {
     let rest = line.strip_prefix("finalized ")?;
