@@ -1,6 +1,6 @@
-//! The node's ROS 2 face (docs/ROS2.md): the `[ros2]` config table, and the glue between the
-//! face's messages (`navchain_net::ros2`) and the robot API's request handling
-//! ([`crate::robot::RobotSide::handle`]).
+//! The node's ROS 2 face (docs/ROS2.md): the glue between the face's messages (`navchain_net::ros2`) and the robot API's request handling
+//! ([`crate::robot::RobotSide::handle`]). Its `[ros2]` config table is
+//! [`crate::files::Ros2Section`].
 //!
 //! Inputs are turned into the robot API's own JSON requests and handled by the same code as
 //! the API's, so a ROS 2 observation is checked, signed and refused exactly as an API one is.
@@ -14,85 +14,9 @@ use navchain_net::api::json::{
     RouteRef, StatusReply,
 };
 use navchain_net::ros2::msgs::{self, DiagnosticStatus, Header, Marker, Pose, Time};
-use navchain_net::ros2::{Output, Ros2Config, Ros2Face, Ros2Input, Ros2Stats};
-use serde::{Deserialize, Serialize};
+use navchain_net::ros2::{Output, Ros2Face, Ros2Input, Ros2Stats};
 
 use crate::robot::{Reply, RobotSide};
-
-/// The `[ros2]` table of the node config.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Ros2Section {
-    /// Off by default.
-    pub enabled: bool,
-    /// `ROS_DOMAIN_ID` (0 ..= 232).
-    pub domain_id: u32,
-    /// The ROS namespace of the node `navchain_<robot>`: `/` or `/a/b`.
-    pub namespace: String,
-    /// Local endpoints the face connects to: the host's rmw_zenoh router by default.
-    pub connect: Vec<String>,
-    /// Local endpoints the face listens on (ROS nodes of this host connect to it directly).
-    pub listen: Vec<String>,
-}
-
-/// rmw_zenoh's router listens here by default (`ros2 run rmw_zenoh_cpp rmw_zenohd`).
-pub const RMW_ZENOH_ROUTER: &str = "tcp/127.0.0.1:7447";
-
-impl Default for Ros2Section {
-    fn default() -> Self {
-        Ros2Section {
-            enabled: false,
-            domain_id: 0,
-            namespace: "/".to_string(),
-            connect: vec![RMW_ZENOH_ROUTER.to_string()],
-            listen: Vec::new(),
-        }
-    }
-}
-
-impl Ros2Section {
-    /// The key and reason of the first bad value.
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
-        if self.domain_id > navchain_net::ros2::DOMAIN_ID_MAX {
-            return Err((
-                "ros2.domain_id",
-                format!(
-                    "{} is above {}",
-                    self.domain_id,
-                    navchain_net::ros2::DOMAIN_ID_MAX
-                ),
-            ));
-        }
-        navchain_net::ros2::check_namespace(&self.namespace).map_err(|e| ("ros2.namespace", e))?;
-        for e in &self.connect {
-            navchain_net::api::check_local_endpoint("ros2.connect", e)
-                .map_err(|err| ("ros2.connect", err.to_string()))?;
-        }
-        for e in &self.listen {
-            navchain_net::api::check_local_endpoint("ros2.listen", e)
-                .map_err(|err| ("ros2.listen", err.to_string()))?;
-        }
-        if self.connect.is_empty() && self.listen.is_empty() {
-            return Err((
-                "ros2.connect",
-                "with no connect and no listen endpoint no ROS 2 node could reach the face"
-                    .to_string(),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The face's config for robot `robot` (its node is `navchain_<robot>`).
-    pub fn face_config(&self, robot: &str) -> Ros2Config {
-        Ros2Config {
-            domain_id: self.domain_id,
-            namespace: self.namespace.clone(),
-            node_name: format!("navchain_{robot}"),
-            connect: self.connect.clone(),
-            listen: self.listen.clone(),
-        }
-    }
-}
 
 fn now_time() -> Time {
     let ns = std::time::SystemTime::now()
@@ -444,30 +368,6 @@ fn status_diagnostics(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_section_refuses_what_is_not_local_or_not_ros() {
-        Ros2Section::default().check().unwrap();
-        let bad = |s: Ros2Section| s.check().unwrap_err().0;
-        let s = Ros2Section {
-            domain_id: 233,
-            ..Ros2Section::default()
-        };
-        assert_eq!(bad(s), "ros2.domain_id");
-        let s = Ros2Section {
-            namespace: "r0".into(),
-            ..Ros2Section::default()
-        };
-        assert_eq!(bad(s), "ros2.namespace");
-        let s = Ros2Section {
-            connect: vec!["tcp/192.168.1.2:7447".into()],
-            ..Ros2Section::default()
-        };
-        assert_eq!(bad(s), "ros2.connect");
-        let mut s = Ros2Section::default();
-        s.connect.clear();
-        assert_eq!(bad(s), "ros2.connect");
-    }
 
     #[test]
     fn outcomes_map_onto_the_apis_request() {

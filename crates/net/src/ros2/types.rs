@@ -495,11 +495,15 @@ mod tests {
 
     #[test]
     fn standard_hashes_match_the_ones_ros2_publishes() {
-        // Proves the hashing against values ROS 2 Jazzy publishes: std_msgs/msg/String in
-        // rmw_zenoh's docs/design.md, PoseStamped from its generated type description, and
-        // the rest as rosbags' Jazzy type store computes them (tests/python/test_ros2.py
-        // checks every type again against rosbags at run time); ServiceEventInfo as the
-        // service hashes rmw_zenoh documents imply (see the next test).
+        // Proves the hashing against the hashes ROS 2 itself publishes: std_msgs/msg/String in
+        // rmw_zenoh's docs/design.md (its `chatter` examples); the others as ROS 2's own
+        // generator (rosidl_generator_c) writes them into the headers and `__description.c`
+        // files it generates, e.g. `visualization_msgs__msg__MarkerArray__TYPE_HASH` in
+        // micro-ROS/micro_ros_arduino src/visualization_msgs/msg/detail/marker_array__struct.h,
+        // and `*__EXPECTED_HASH` of geometry_msgs/msg/PoseStamped, std_msgs/msg/Header,
+        // diagnostic_msgs/msg/DiagnosticArray and service_msgs/msg/ServiceEventInfo in the
+        // generated description files of packages that use them. rosbags' Jazzy type store
+        // agrees on all but ServiceEventInfo (see the next test).
         let expect = [
             (
                 STRING,

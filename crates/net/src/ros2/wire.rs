@@ -116,11 +116,12 @@ impl NodeName {
 
 /// An entity's GID: the first 16 bytes of the SHA-256 of its liveliness token.
 ///
-/// rmw_zenoh derives it from the same token with XXH3-128 instead. The only XXH3-128 in the
-/// dependency tree (twox-hash 1.6) gives wrong 128-bit values (checked against the reference
-/// xxHash, docs/ROS2.md section 3), so the face keeps the derivation (one GID per token, the
-/// same on every start) but not the hash. Subscribers treat a GID as opaque: it identifies the
-/// publisher in a message's info and a client in a service's reply.
+/// rmw_zenoh derives it from the same token with XXH3-128 (low 64 bits, then high 64 bits).
+/// The face keeps the derivation (one GID per token, the same on every start) but not the
+/// hash, because no XXH3-128 it could be checked against was at hand (docs/ROS2.md section
+/// 3). The cost: the GID rmw_zenoh computes from the face's token (what `ros2 topic info -v`
+/// shows) differs from the one in the face's attachments (a message's publisher GID). Service
+/// replies are not affected: they echo the client's own GID.
 pub fn gid_of(token: &str) -> Gid {
     use sha2::Digest;
     let digest = sha2::Sha256::digest(token.as_bytes());
