@@ -82,6 +82,10 @@ fn python_mcap_reader_matches_report() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert!(report["blocks"].as_u64().unwrap() > 0, "no block: {report}");
+    assert!(
+        !out.join("run.ros2.mcap").exists(),
+        "run.ros2.mcap written without output.ros2_mcap"
+    );
 
     let script = repo_root().join("tests/python/test_mcap.py");
     let checked = Command::new(&python)
@@ -127,4 +131,90 @@ fn python_mcap_reader_matches_report() {
         "{}",
         String::from_utf8_lossy(&refused.stderr)
     );
+}
+
+#[test]
+fn ros2_decoders_read_run_ros2_mcap() {
+    // Proves that run.ros2.mcap is a ROS 2 recording: Foxglove's ROS 2 decoder
+    // (mcap-ros2-support) and rosbags decode every message, each schema hashes to the ROS 2 type
+    // it names, and the counts match report.json (tests/python/test_mcap_ros2.py).
+    let python = match python() {
+        Ok(python) => python,
+        Err(looked_at) => {
+            skip_or_fail("ros2_decoders_read_run_ros2_mcap", &looked_at);
+            return;
+        }
+    };
+    let dir = tempfile::tempdir().expect("tempdir");
+    let scenario = dir.path().join("mcap-ros2-check.toml");
+    let text = SCENARIO.replace("mcap = true", "mcap = false\nros2_mcap = true");
+    std::fs::write(&scenario, text).expect("write scenario");
+    let out = dir.path().join("out");
+    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
+        .args(["sim", "--quiet", "--seed", "3", "--scenario"])
+        .arg(&scenario)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("run navchain sim");
+    assert!(
+        sim.status.success(),
+        "navchain sim failed: {}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    assert!(
+        !out.join("run.mcap").exists(),
+        "run.mcap written with mcap = false"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let script = repo_root().join("tests/python/test_mcap_ros2.py");
+    let check = |report_path: &std::path::Path| {
+        Command::new(&python)
+            .arg(&script)
+            .arg("--mcap")
+            .arg(out.join("run.ros2.mcap"))
+            .arg("--report")
+            .arg(report_path)
+            .arg("--msgs")
+            .arg(repo_root().join("ros2/navchain_msgs"))
+            .output()
+            .expect("run python")
+    };
+    let checked = check(&out.join("report.json"));
+    let stdout = String::from_utf8_lossy(&checked.stdout);
+    let stderr = String::from_utf8_lossy(&checked.stderr);
+    assert!(
+        checked.status.success(),
+        "test_mcap_ros2.py failed ({}):\nstdout: {stdout}\nstderr: {stderr}",
+        checked.status
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().unwrap_or_default()).unwrap();
+    assert_eq!(summary["ok"], true, "{summary}");
+    let messages = &summary["messages"];
+    assert_eq!(messages["/world"], 1, "{summary}");
+    assert_eq!(messages["/robots/poses"], 3 * 6 + 1, "{summary}");
+    assert_eq!(messages["/robots/observations"], 4 * 3, "{summary}");
+    assert_eq!(messages["/ledger/blocks"], report["blocks"], "{summary}");
+    // The schemas hash to Jazzy's published hashes of the standard types.
+    let hashes = &summary["type_hashes"];
+    assert_eq!(
+        hashes["visualization_msgs/msg/MarkerArray"],
+        "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf",
+        "{summary}"
+    );
+    assert_eq!(
+        hashes["std_msgs/msg/String"],
+        "RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18",
+        "{summary}"
+    );
+
+    // Not a rubber stamp: a report that disagrees with the file fails the check.
+    let mut wrong = report.clone();
+    wrong["loops"] = serde_json::json!(report["loops"].as_u64().unwrap() + 1);
+    let wrong_path = dir.path().join("wrong.json");
+    std::fs::write(&wrong_path, wrong.to_string()).unwrap();
+    let refused = check(&wrong_path);
+    assert!(!refused.status.success(), "a wrong loop count passed");
 }

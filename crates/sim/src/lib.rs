@@ -13,6 +13,7 @@ pub mod hooks;
 pub mod ledger_host;
 pub mod live;
 pub mod mcap_out;
+pub mod mcap_ros2;
 pub mod nav;
 pub mod output;
 pub mod plot;

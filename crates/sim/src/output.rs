@@ -42,7 +42,7 @@ pub fn team_genesis_file(run: &RunResult) -> Result<TeamGenesis, SimError> {
     Ok(team)
 }
 
-/// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, the plots and
+/// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, run.ros2.mcap, the plots and
 /// timings.json.
 pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
     let started = Instant::now();
@@ -59,6 +59,11 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     if run.scenario.output.mcap {
         let path = dir.join("run.mcap");
         crate::mcap_out::write_mcap(run, &path)?;
+        files.push(path);
+    }
+    if run.scenario.output.ros2_mcap {
+        let path = dir.join("run.ros2.mcap");
+        crate::mcap_ros2::write_mcap_ros2(run, &path)?;
         files.push(path);
     }
     let mut plots = Duration::ZERO;

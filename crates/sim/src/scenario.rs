@@ -402,6 +402,9 @@ pub struct OutputConfig {
     /// Write run.mcap.
     #[serde(default = "default_true")]
     pub mcap: bool,
+    /// Write run.ros2.mcap too: the same messages as a ROS 2 recording (CDR, ros2msg schemas).
+    #[serde(default)]
+    pub ros2_mcap: bool,
     /// Plots of the team draw at most this many robots (the first ones), to stay legible.
     #[serde(default = "default_plot_robots_max")]
     pub plot_robots_max: u32,
@@ -412,6 +415,7 @@ impl Default for OutputConfig {
         OutputConfig {
             plots: true,
             mcap: true,
+            ros2_mcap: false,
             plot_robots_max: default_plot_robots_max(),
         }
     }
