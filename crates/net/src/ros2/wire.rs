@@ -114,20 +114,12 @@ impl NodeName {
     }
 }
 
-/// An entity's GID: the first 16 bytes of the SHA-256 of its liveliness token.
-///
-/// rmw_zenoh derives it from the same token with XXH3-128 (low 64 bits, then high 64 bits).
-/// The face keeps the derivation (one GID per token, the same on every start) but not the
-/// hash, because no XXH3-128 it could be checked against was at hand (docs/ROS2.md section
-/// 3). The cost: the GID rmw_zenoh computes from the face's token (what `ros2 topic info -v`
-/// shows) differs from the one in the face's attachments (a message's publisher GID). Service
-/// replies are not affected: they echo the client's own GID.
+/// An entity's GID, as rmw_zenoh derives it (`liveliness_utils.cpp`): the XXH3-128 of its
+/// liveliness token, the low 64 bits then the high 64 bits, each little-endian (the 128-bit
+/// value's little-endian bytes). So the GID a ROS tool computes from the face's token is the
+/// one in the face's attachments.
 pub fn gid_of(token: &str) -> Gid {
-    use sha2::Digest;
-    let digest = sha2::Sha256::digest(token.as_bytes());
-    let mut gid = [0u8; 16];
-    gid.copy_from_slice(&digest[..16]);
-    gid
+    xxhash_rust::xxh3::xxh3_128(token.as_bytes()).to_le_bytes()
 }
 
 /// The attachment of a put, a query or a reply: sequence number, source timestamp (ns since the
@@ -246,6 +238,16 @@ mod tests {
         let mut bad = bytes.clone();
         bad[16] = 24;
         assert!(Attachment::decode(&bad).is_err());
+    }
+
+    #[test]
+    fn gids_are_xxh3_128_low_half_first() {
+        // Proves the hash and the byte order on XXH3-128's reference value for the empty input
+        // (xxHash's sanity tests: low 0x6001C324468D497F, high 0x99AA06D3014798D8).
+        let mut expect = [0u8; 16];
+        expect[..8].copy_from_slice(&0x6001_C324_468D_497Fu64.to_le_bytes());
+        expect[8..].copy_from_slice(&0x99AA_06D3_0147_98D8u64.to_le_bytes());
+        assert_eq!(gid_of(""), expect);
     }
 
     #[test]
