@@ -27,7 +27,7 @@ use serde::ser::SerializeSeq;
 
 use crate::error::SimError;
 use crate::foxglove::{FinalBlock, Scene, Topic};
-use crate::run::RunResult;
+use crate::run::{BlockRecord, LoopRecord, RunResult};
 
 /// Nanoseconds of log time per simulation tick (a tick is shown as 0.1 s).
 pub const TICK_NS: u64 = 100_000_000;
@@ -92,11 +92,10 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         .map(|c| (c.block.header.height, &c.block))
         .collect();
 
-    // Written in log-time order as it is made (no copy of the whole run in memory): at each
-    // tick the world (tick 0), the poses, the loop's observations, then the blocks final then.
-    // Each message is serialized from borrowed structs into one reused buffer (no JSON value
-    // tree per navchain message); their fields are in sorted key order, the order serde_json's
-    // map wrote before, so the bytes are those of earlier runs.
+    // Written in log-time order as it is made (no copy of the whole run in memory), from the
+    // walk run.ros2.mcap is written from too. Each navchain message is serialized from borrowed
+    // structs into one reused buffer (no JSON value tree); their fields are in sorted key order,
+    // the order serde_json's map wrote before, so the bytes are those of earlier runs.
     let mut out = Out {
         writer,
         sequences: BTreeMap::new(),
@@ -104,91 +103,79 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         path,
     };
     let world = &run.world;
-    out.put(
-        0,
-        world_ch,
-        &WorldMsg {
-            height: world.height,
-            landmarks: Seq(&world.landmarks, |(id, p): (usize, &Point)| LandmarkMsg {
-                id,
-                x: p.x,
-                y: p.y,
-            }),
-            walls: Seq(&world.walls, |(_, w): (usize, &Wall)| WallMsg {
-                x1: w.a.x,
-                x2: w.b.x,
-                y1: w.a.y,
-                y2: w.b.y,
-            }),
-            width: world.width,
-        },
-    )?;
-    out.scene(&foxglove_ch, &[scene.world(world, 0)])?;
-    let steps = run
-        .team
-        .robots
-        .iter()
-        .map(|r| r.trajectory.len())
-        .max()
-        .unwrap_or(0) as u64;
+    let steps = run_steps(run);
     let names: Vec<&str> = run
         .team
         .robots
         .iter()
         .map(|r| run.team.types.get(r.kind).map_or("", |k| k.name.as_str()))
         .collect();
-    let last_block_tick = run.blocks.iter().map(|b| b.final_tick).max().unwrap_or(0);
-    let last_loop_tick = run.loops.iter().map(|l| l.tick).max().unwrap_or(0);
-    let end = steps.max(last_block_tick + 1).max(last_loop_tick + 1);
     let stride = crate::foxglove::tf_stride(run.team.robots.len() as u64, steps);
-    let mut loops = run.loops.iter().peekable();
-    // By final tick (stable, so heights stay in order within a tick): `next_if` below must
-    // never wait on a block that is out of order.
-    let mut by_final: Vec<&crate::run::BlockRecord> = run.blocks.iter().collect();
-    by_final.sort_by_key(|b| b.final_tick);
-    let mut blocks = by_final.into_iter().peekable();
     let mut robots: Vec<PoseMsg> = Vec::with_capacity(run.team.robots.len());
-    for tick in 0..end {
+    in_log_order(run, |tick, item| {
         let time = tick.saturating_mul(TICK_NS);
-        if tick < steps {
-            robots.clear();
-            robots.extend(run.team.robots.iter().zip(&names).filter_map(|(r, name)| {
-                r.trajectory.get(tick as usize).map(|p| PoseMsg {
-                    id: r.id,
-                    kind: name,
-                    x: p.x,
-                    y: p.y,
-                })
-            }));
-            out.put(
-                time,
-                poses_ch,
-                &PosesMsg {
-                    robots: &robots,
-                    tick,
-                },
-            )?;
-            let positions: Vec<navchain_core::Point> = run
-                .team
-                .robots
-                .iter()
-                .map(|r| {
-                    r.trajectory
-                        .get(tick as usize)
-                        .or(r.trajectory.last())
-                        .copied()
-                        .unwrap_or(r.position)
-                })
-                .collect();
-            let mut poses = scene.poses(tick, &positions);
-            // A large run keeps one /tf in `stride` ticks (and the last).
-            if tick % stride != 0 && tick + 1 != steps {
-                poses.retain(|m| m.topic != Topic::Transforms);
+        match item {
+            Item::World => {
+                out.put(
+                    time,
+                    world_ch,
+                    &WorldMsg {
+                        height: world.height,
+                        landmarks: Seq(&world.landmarks, |(id, p): (usize, &Point)| LandmarkMsg {
+                            id,
+                            x: p.x,
+                            y: p.y,
+                        }),
+                        walls: Seq(&world.walls, |(_, w): (usize, &Wall)| WallMsg {
+                            x1: w.a.x,
+                            x2: w.b.x,
+                            y1: w.a.y,
+                            y2: w.b.y,
+                        }),
+                        width: world.width,
+                    },
+                )?;
+                out.scene(&foxglove_ch, &[scene.world(world, tick)])
             }
-            out.scene(&foxglove_ch, &poses)?;
-        }
-        while let Some(record) = loops.next_if(|l| l.tick == tick) {
-            for (robot, row) in record.claimed.iter().enumerate() {
+            Item::Poses => {
+                robots.clear();
+                robots.extend(run.team.robots.iter().zip(&names).filter_map(|(r, name)| {
+                    r.trajectory.get(tick as usize).map(|p| PoseMsg {
+                        id: r.id,
+                        kind: name,
+                        x: p.x,
+                        y: p.y,
+                    })
+                }));
+                out.put(
+                    time,
+                    poses_ch,
+                    &PosesMsg {
+                        robots: &robots,
+                        tick,
+                    },
+                )?;
+                let positions: Vec<Point> = run
+                    .team
+                    .robots
+                    .iter()
+                    .map(|r| {
+                        r.trajectory
+                            .get(tick as usize)
+                            .or(r.trajectory.last())
+                            .copied()
+                            .unwrap_or(r.position)
+                    })
+                    .collect();
+                let mut poses = scene.poses(tick, &positions);
+                // A large run keeps one /tf in `stride` ticks (and the last).
+                if tick % stride != 0 && tick + 1 != steps {
+                    poses.retain(|m| m.topic != Topic::Transforms);
+                }
+                out.scene(&foxglove_ch, &poses)
+            }
+            Item::Observation { record, robot } => {
+                let row = record.claimed.get(robot).map_or(&[][..], |row| &row[..]);
                 out.put(
                     time,
                     obs_ch,
@@ -201,31 +188,17 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         robot,
                         tick: record.tick,
                     },
-                )?;
+                )
             }
-            let links = scene.links(tick, &record.positions, &record.pairs);
-            out.scene(&foxglove_ch, &[links])?;
-        }
-        while let Some(b) = blocks.next_if(|b| b.final_tick == tick) {
-            out.put(
-                time,
-                block_ch,
-                &BlockMsg {
-                    assist: b.assist,
-                    evidence: b.evidence,
-                    final_tick: b.final_tick,
-                    hash: &b.hash,
-                    height: b.height,
-                    nav_outcome: b.nav_outcome,
-                    navigability_mean: b.navigability_mean,
-                    observe: b.observe,
-                    proposer: b.proposer,
-                    round: b.round,
-                    tick: b.tick,
-                    txs: b.txs,
-                },
-            )?;
-            if let Some(block) = chain.get(&b.height) {
+            Item::LoopEnd(record) => {
+                let links = scene.links(tick, &record.positions, &record.pairs);
+                out.scene(&foxglove_ch, &[links])
+            }
+            Item::Block(b) => {
+                out.put(time, block_ch, &BlockMsg::of(b))?;
+                let Some(block) = chain.get(&b.height) else {
+                    return Ok(());
+                };
                 let messages = scene.block(
                     tick,
                     &FinalBlock {
@@ -234,11 +207,76 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         navigability_mean: b.navigability_mean,
                     },
                 );
-                out.scene(&foxglove_ch, &messages)?;
+                out.scene(&foxglove_ch, &messages)
             }
         }
-    }
+    })?;
     out.writer.finish().map_err(fail)?;
+    Ok(())
+}
+
+/// One message of a recording, in the order [`in_log_order`] gives them.
+#[derive(Clone, Copy)]
+pub(crate) enum Item<'a> {
+    /// The world, once, at tick 0.
+    World,
+    /// Every robot's position at the end of the tick.
+    Poses,
+    /// What robot `robot` claims in a loop (its `Observe`'s recognitions).
+    Observation {
+        record: &'a LoopRecord,
+        robot: usize,
+    },
+    /// After a loop's observations: the loop as a whole (run.mcap draws its shared-landmark
+    /// links then).
+    LoopEnd(&'a LoopRecord),
+    /// A block, at the tick the simulator saw it final.
+    Block(&'a BlockRecord),
+}
+
+/// Ticks of the longest trajectory: the ticks that have poses.
+fn run_steps(run: &RunResult) -> u64 {
+    run.team
+        .robots
+        .iter()
+        .map(|r| r.trajectory.len())
+        .max()
+        .unwrap_or(0) as u64
+}
+
+/// Calls `emit(tick, item)` for every message of the run, in log-time order: at each tick the
+/// world (tick 0), the poses, each loop's observations (one per robot) and its end, then the
+/// blocks final then. run.mcap and run.ros2.mcap are both written from it, so they hold the
+/// same messages.
+pub(crate) fn in_log_order<E>(
+    run: &RunResult,
+    mut emit: impl FnMut(u64, Item<'_>) -> Result<(), E>,
+) -> Result<(), E> {
+    emit(0, Item::World)?;
+    let steps = run_steps(run);
+    let last_block_tick = run.blocks.iter().map(|b| b.final_tick).max().unwrap_or(0);
+    let last_loop_tick = run.loops.iter().map(|l| l.tick).max().unwrap_or(0);
+    let end = steps.max(last_block_tick + 1).max(last_loop_tick + 1);
+    let mut loops = run.loops.iter().peekable();
+    // By final tick (stable, so heights stay in order within a tick): `next_if` below must
+    // never wait on a block that is out of order.
+    let mut by_final: Vec<&BlockRecord> = run.blocks.iter().collect();
+    by_final.sort_by_key(|b| b.final_tick);
+    let mut blocks = by_final.into_iter().peekable();
+    for tick in 0..end {
+        if tick < steps {
+            emit(tick, Item::Poses)?;
+        }
+        while let Some(record) = loops.next_if(|l| l.tick == tick) {
+            for robot in 0..record.claimed.len() {
+                emit(record.tick, Item::Observation { record, robot })?;
+            }
+            emit(record.tick, Item::LoopEnd(record))?;
+        }
+        while let Some(b) = blocks.next_if(|b| b.final_tick == tick) {
+            emit(b.final_tick, Item::Block(b))?;
+        }
+    }
     Ok(())
 }
 
@@ -360,8 +398,9 @@ struct RecognitionMsg {
     quality: f64,
 }
 
+/// The `navchain.Block` message (run.ros2.mcap carries its text in a `std_msgs/String`).
 #[derive(Serialize)]
-struct BlockMsg<'a> {
+pub(crate) struct BlockMsg<'a> {
     assist: u32,
     evidence: u32,
     final_tick: u64,
@@ -374,4 +413,23 @@ struct BlockMsg<'a> {
     round: u32,
     tick: u64,
     txs: u32,
+}
+
+impl<'a> BlockMsg<'a> {
+    pub(crate) fn of(b: &'a BlockRecord) -> Self {
+        BlockMsg {
+            assist: b.assist,
+            evidence: b.evidence,
+            final_tick: b.final_tick,
+            hash: &b.hash,
+            height: b.height,
+            nav_outcome: b.nav_outcome,
+            navigability_mean: b.navigability_mean,
+            observe: b.observe,
+            proposer: b.proposer,
+            round: b.round,
+            tick: b.tick,
+            txs: b.txs,
+        }
+    }
 }

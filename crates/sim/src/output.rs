@@ -45,7 +45,7 @@ pub fn team_genesis_file(run: &RunResult) -> Result<TeamGenesis, SimError> {
     Ok(team)
 }
 
-/// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, the plots and
+/// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, run.ros2.mcap, the plots and
 /// timings.json.
 pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
     let started = Instant::now();
@@ -75,6 +75,11 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     if run.scenario.output.mcap {
         crate::mcap_out::write_mcap(run, &dir.join("run.mcap"))?;
         part("run.mcap", &mut files);
+    }
+    if run.scenario.output.ros2_mcap {
+        let path = dir.join("run.ros2.mcap");
+        crate::mcap_ros2::write_mcap_ros2(run, &path)?;
+        files.push(path);
     }
     let mut plots = Duration::ZERO;
     if run.scenario.output.plots {
