@@ -93,6 +93,7 @@ fn transactions() -> Vec<SignedTx> {
                 landmarks: vec![LandmarkId(1), LandmarkId(2)],
                 result: NavResult::Reached,
                 tick: 3,
+                recovered: Vec::new(),
             }),
         }
         .sign(key(0), None),
@@ -111,6 +112,7 @@ fn transactions() -> Vec<SignedTx> {
                     }),
                 },
                 tick: 3,
+                recovered: Vec::new(),
             }),
         }
         .sign(key(2), None),

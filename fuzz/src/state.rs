@@ -221,6 +221,7 @@ fn body(spec: &BodySpec, state: &State) -> TxBody {
                 },
             },
             tick: u64::from(*tick),
+            recovered: Vec::new(),
         }),
         BodySpec::Evidence {
             reporter,

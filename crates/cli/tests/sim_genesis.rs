@@ -105,7 +105,11 @@ fn genesis_hash_from_docs(file: &Value) -> Hash {
         bytes.extend(u64_of(ledger, key).to_le_bytes());
     }
     bytes.extend(u16_of("slash_bps"));
-    assert_eq!(bytes.len() - config_start, 49, "the config is 49 bytes");
+    for key in ["outcome_window_blocks", "report_bond_micro"] {
+        bytes.extend(u64_of(ledger, key).to_le_bytes());
+    }
+    bytes.extend(u16_of("blame_bps"));
+    assert_eq!(bytes.len() - config_start, 67, "the config is 67 bytes");
     Hash::of(&bytes)
 }
 

@@ -456,6 +456,7 @@ impl RobotAgent {
             landmarks: report.landmarks[..hops].to_vec(),
             result,
             tick: now,
+            recovered: Vec::new(),
         };
         let tx = self.sign_next(state, TxBody::NavOutcome(outcome.clone()), "route")?;
         Ok((tx, outcome))

@@ -17,6 +17,8 @@ use navchain_core::fixed::{QUALITY_ONE, Quality, Stake};
 pub const MEMPOOL_CAPACITY_MAX: u32 = 1_000_000;
 /// Longest alpha window the config may ask for, in blocks.
 pub const ALPHA_WINDOW_BLOCKS_MAX: u64 = 100_000;
+/// Longest outcome window the config may ask for, in blocks.
+pub const OUTCOME_WINDOW_BLOCKS_MAX: u64 = 100_000;
 /// The cap on the Assist count in alpha: `alpha_ij = min(count, ALPHA_LEVELS) / ALPHA_LEVELS`.
 pub const ALPHA_LEVELS: u32 = 10;
 
@@ -43,6 +45,17 @@ pub struct LedgerConfig {
     pub penalty_contradicted_micro: u64,
     /// Fraction of the offender's stake slashed by one piece of evidence, 1/10000 units.
     pub slash_bps: u16,
+    /// W: the window of the outcome rules, in blocks. A reporter's false-claim report counts
+    /// against a claimant at most once in any W consecutive blocks.
+    pub outcome_window_blocks: u64,
+    /// Least stake a navigator must hold for its reports of false claims to count (its bond);
+    /// a robot with less moves no one's stake by reporting.
+    pub report_bond_micro: u64,
+    /// b: a counted report takes `b * s_c * s_r / S` from the claimant (s_c its stake, s_r the
+    /// reporter's, S the team's total), at most `penalty_contradicted_micro`; 1/10000 units.
+    /// Reporters holding a stake fraction f so take at most `b * f` of a robot's stake in any
+    /// W blocks (docs/PROTOCOL.md, "Outcome rules").
+    pub blame_bps: u16,
 }
 
 impl Default for LedgerConfig {
@@ -57,6 +70,9 @@ impl Default for LedgerConfig {
             reward_helper_micro: 10_000,
             penalty_contradicted_micro: 50_000,
             slash_bps: 5_000,
+            outcome_window_blocks: 50,
+            report_bond_micro: 1_000_000,
+            blame_bps: 1_500,
         }
     }
 }
@@ -76,6 +92,10 @@ impl LedgerConfig {
 
     pub fn penalty_contradicted(&self) -> Stake {
         Stake(self.penalty_contradicted_micro)
+    }
+
+    pub fn report_bond(&self) -> Stake {
+        Stake(self.report_bond_micro)
     }
 
     /// Checks every bound; names the first field that is wrong.
@@ -102,6 +122,13 @@ impl LedgerConfig {
         if self.alpha_window_blocks == 0 || self.alpha_window_blocks > ALPHA_WINDOW_BLOCKS_MAX {
             return bad("alpha_window_blocks", "must be within 1..=100000");
         }
+        if self.outcome_window_blocks == 0 || self.outcome_window_blocks > OUTCOME_WINDOW_BLOCKS_MAX
+        {
+            return bad("outcome_window_blocks", "must be within 1..=100000");
+        }
+        if self.blame_bps > QUALITY_ONE {
+            return bad("blame_bps", "must be within 0..=10000");
+        }
         Ok(())
     }
 }
@@ -118,6 +145,9 @@ impl Encode for LedgerConfig {
         put_u64(out, self.reward_helper_micro);
         put_u64(out, self.penalty_contradicted_micro);
         put_u16(out, self.slash_bps);
+        put_u64(out, self.outcome_window_blocks);
+        put_u64(out, self.report_bond_micro);
+        put_u16(out, self.blame_bps);
     }
 }
 
@@ -134,6 +164,9 @@ impl Decode for LedgerConfig {
             reward_helper_micro: r.u64("reward_helper_micro")?,
             penalty_contradicted_micro: r.u64("penalty_contradicted_micro")?,
             slash_bps: r.u16("slash_bps")?,
+            outcome_window_blocks: r.u64("outcome_window_blocks")?,
+            report_bond_micro: r.u64("report_bond_micro")?,
+            blame_bps: r.u16("blame_bps")?,
         })
     }
 }

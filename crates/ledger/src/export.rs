@@ -148,6 +148,9 @@ fn body_json(body: &TxBody) -> Value {
                 "failed_hop": failed_hop,
                 "contradicted": contradicted,
                 "tick": n.tick,
+                "recovered": n.recovered.iter()
+                    .map(|c| json!({"claimant": c.claimant, "landmark": c.landmark}))
+                    .collect::<Vec<_>>(),
             })
         }
         TxBody::Evidence(e) => json!({

@@ -15,11 +15,15 @@
 //!   that replaces the state only on success.
 //!
 //! The stake rules (constants in [`LedgerConfig`], explained in docs/PROTOCOL.md (section "State and stake rules")):
-//! - `NavOutcome` `Reached`: every helper `chain[h]` whose latest on-chain observation lists
-//!   its hop landmark `landmarks[h]` gains `reward_helper_micro`;
-//! - `NavOutcome` `Failed` with a contradicted claim: the claimant loses
-//!   `penalty_contradicted_micro` (at most its stake) when its latest on-chain observation does
-//!   list the landmark, i.e. the ledger really holds the claim that the navigator found false;
+//! - `NavOutcome` `Reached`: the navigator pays every helper `chain[h]` whose latest on-chain
+//!   observation lists its hop landmark `landmarks[h]` `reward_helper_micro` (a transfer:
+//!   nothing is minted, so a colluding pair farms nothing);
+//! - every false claim a `NavOutcome` reports (a failed route's `contradicted`, the
+//!   `recovered` ones): when the ledger really holds the claim, the navigator holds the bond,
+//!   and it has not been counted against this claimant within the outcome window, the
+//!   claimant loses `blame_bps * s_c * s_r / S` (at most `penalty_contradicted_micro`), and an
+//!   [`Accusation`] is kept. A group holding a stake fraction f so takes at most
+//!   `blame_bps * f` of a robot's stake per window, however many identities and reports;
 //! - `Evidence`: the offender loses `slash_bps` of its stake, once per (offender, height, round),
 //!   and a [`SlashRecord`] is kept.
 //!
@@ -40,8 +44,8 @@ use crate::error::{LedgerError, Result};
 use crate::genesis::{Genesis, genesis_hash};
 use crate::merkle::merkle_root;
 use crate::tx::{
-    ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, EVIDENCE_NONCE, Evidence, NavOutcome, NavResult,
-    Observe, RECOGNITIONS_MAX, SignedTx, Transaction, TxBody,
+    ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, EVIDENCE_NONCE, Evidence, FALSE_CLAIMS_MAX,
+    NavOutcome, NavResult, Observe, RECOGNITIONS_MAX, SignedTx, Transaction, TxBody,
 };
 use crate::verify::{KeyBook, Verified};
 
@@ -88,6 +92,25 @@ pub struct SlashRecord {
     pub evidence_id: Hash,
 }
 
+/// A counted report of a false claim: `reporter` found a claim of `claimant` false at block
+/// `height`. While it is in the outcome window (`outcome_window_blocks`), another report by the
+/// same reporter about the same claimant counts for nothing.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Accusation {
+    pub claimant: RobotId,
+    pub reporter: RobotId,
+    /// Height of the block that carried the report.
+    pub height: Height,
+    /// The reporter's stake as a share of the team's total when the report applied, in parts
+    /// per million.
+    pub share_ppm: u32,
+    /// The stake the claimant lost by it (micro-units).
+    pub amount: Stake,
+}
+
+/// Parts per million: the unit of [`Accusation::share_ppm`].
+pub const PPM: u64 = 1_000_000;
+
 /// The committee of the robots' accounts (robot id = position).
 fn committee_of(accounts: &[Account], size: u32) -> Committee {
     let robots = accounts
@@ -121,6 +144,12 @@ pub struct State {
     alpha_counts: BTreeMap<(RobotId, RobotId), u32>,
     slashes: Vec<SlashRecord>,
     slashed: BTreeSet<(RobotId, Height, Round)>,
+    /// Counted reports of the outcome window, oldest first.
+    accusations: VecDeque<Accusation>,
+    /// `(claimant, reporter)` of every accusation in the window.
+    accused: BTreeSet<(RobotId, RobotId)>,
+    /// Per claimant: the sum of `share_ppm` of its accusations in the window.
+    accused_share: BTreeMap<RobotId, u64>,
     committee: Committee,
     /// Each robot's key, decoded once at genesis (keys never change) and shared by every copy
     /// of the state: hosts build their `crypto::Verifier` from it.
@@ -164,6 +193,9 @@ impl State {
             alpha_counts: BTreeMap::new(),
             slashes: Vec::new(),
             slashed: BTreeSet::new(),
+            accusations: VecDeque::new(),
+            accused: BTreeSet::new(),
+            accused_share: BTreeMap::new(),
             committee,
             keys,
             committed_root: Hash::ZERO,
@@ -270,6 +302,18 @@ impl State {
 
     pub fn slashes(&self) -> &[SlashRecord] {
         &self.slashes
+    }
+
+    /// The counted reports of false claims within the outcome window, oldest first.
+    pub fn accusations(&self) -> impl Iterator<Item = &Accusation> + '_ {
+        self.accusations.iter()
+    }
+
+    /// The stake share (parts per million, at report time) of the distinct reporters whose
+    /// report against `claimant` counted within the outcome window. Planners may route around
+    /// a robot that many report (docs/PROTOCOL.md, "Outcome rules"); it moves no stake itself.
+    pub fn accused_share_ppm(&self, claimant: RobotId) -> u64 {
+        self.accused_share.get(&claimant).copied().unwrap_or(0)
     }
 
     /// Confirmed Assists with `helped = i`, `helper = j` within the window.
@@ -442,6 +486,28 @@ impl State {
                 self.check_landmark("contradicted landmark", claim.landmark)?;
             }
         }
+        Self::check_len(
+            "navoutcome recovered claims",
+            n.recovered.len(),
+            0,
+            FALSE_CLAIMS_MAX,
+        )?;
+        let mut claims = BTreeSet::new();
+        for claim in n.false_claims() {
+            if !seen.contains(&claim.claimant) {
+                return Err(LedgerError::InvalidTx {
+                    robot: n.robot,
+                    reason: "a recovered claim's claimant is not on the chain",
+                });
+            }
+            self.check_landmark("recovered claim landmark", claim.landmark)?;
+            if !claims.insert((claim.claimant, claim.landmark)) {
+                return Err(LedgerError::InvalidTx {
+                    robot: n.robot,
+                    reason: "a false claim is listed twice",
+                });
+            }
+        }
         Ok(())
     }
 
@@ -578,8 +644,19 @@ impl State {
                     }));
                 }
             }
-            TxBody::Assist(a) => pairs.push((a.helped, a.helper)),
-            TxBody::NavOutcome(n) => self.apply_nav_outcome(n),
+            // Only bonded robots count in alpha: identities without stake cannot reach the
+            // scoring of the leader weights through the committee's alpha partners.
+            TxBody::Assist(a) => {
+                let bond = self.config.report_bond();
+                if self.stake_of(a.helper) >= bond
+                    && self.stake_of(a.helped) >= bond
+                    && self.stake_of(a.helper).0 > 0
+                    && self.stake_of(a.helped).0 > 0
+                {
+                    pairs.push((a.helped, a.helper));
+                }
+            }
+            TxBody::NavOutcome(n) => self.apply_nav_outcome(n, height),
             TxBody::Evidence(e) => self.apply_evidence(e, height, id),
         }
     }
@@ -588,32 +665,95 @@ impl State {
         self.observation(robot).is_some_and(|o| o.lists(landmark))
     }
 
-    fn apply_nav_outcome(&mut self, n: &NavOutcome) {
-        match n.result {
-            NavResult::Reached => {
-                let reward = self.config.reward_helper();
-                for (&helper, &landmark) in n.chain.iter().zip(&n.landmarks) {
-                    if self.claims(helper, landmark)
-                        && let Some(account) = self.accounts.get_mut(helper.index())
-                    {
-                        account.stake = account.stake.saturating_add(reward);
-                    }
+    /// The outcome rules (docs/PROTOCOL.md, "Outcome rules"):
+    /// - `Reached`: the navigator pays each helper whose latest on-chain observation lists its
+    ///   hop landmark `reward_helper_micro` out of its own stake (as long as it has any): a
+    ///   transfer, so no outcome mints stake, and a colluding pair that rewards each other
+    ///   moves stake from one pocket to the other;
+    /// - every false claim reported (a failed route's `contradicted` and the `recovered`
+    ///   ones), when the claimant's latest on-chain observation lists that landmark, the
+    ///   navigator holds at least `report_bond_micro`, and this navigator has not had a report
+    ///   against this claimant counted within the last `outcome_window_blocks` blocks: the
+    ///   claimant loses `blame_bps * s_c * s_r / S` (at most `penalty_contradicted_micro`),
+    ///   burned, and the report is kept as an [`Accusation`].
+    fn apply_nav_outcome(&mut self, n: &NavOutcome, height: Height) {
+        if n.result == NavResult::Reached {
+            let reward = self.config.reward_helper();
+            for (&helper, &landmark) in n.chain.iter().zip(&n.landmarks) {
+                if !self.claims(helper, landmark) {
+                    continue;
+                }
+                let paid = reward.min(self.stake_of(n.robot));
+                if paid.0 == 0 {
+                    break;
+                }
+                if let Some(navigator) = self.accounts.get_mut(n.robot.index()) {
+                    navigator.stake = navigator.stake.saturating_sub(paid);
+                }
+                if let Some(account) = self.accounts.get_mut(helper.index()) {
+                    account.stake = account.stake.saturating_add(paid);
                 }
             }
-            NavResult::Failed {
-                contradicted: Some(claim),
-                ..
-            } => {
-                if self.claims(claim.claimant, claim.landmark) {
-                    let penalty = self.config.penalty_contradicted();
-                    if let Some(account) = self.accounts.get_mut(claim.claimant.index()) {
-                        account.stake = account.stake.saturating_sub(penalty);
-                    }
+        }
+        let reporter = n.robot;
+        for claim in n.false_claims() {
+            let reporter_stake = self.stake_of(reporter);
+            if reporter_stake < self.config.report_bond()
+                || reporter_stake.0 == 0
+                || self.accused.contains(&(claim.claimant, reporter))
+                || !self.claims(claim.claimant, claim.landmark)
+            {
+                continue;
+            }
+            let total = u128::from(self.total_stake().0.max(1));
+            let claimant_stake = u128::from(self.stake_of(claim.claimant).0);
+            let weighted = claimant_stake * u128::from(self.config.blame_bps)
+                * u128::from(reporter_stake.0)
+                / (u128::from(QUALITY_ONE) * total);
+            let amount = Stake(
+                u64::try_from(weighted)
+                    .unwrap_or(u64::MAX)
+                    .min(self.config.penalty_contradicted_micro),
+            );
+            if let Some(account) = self.accounts.get_mut(claim.claimant.index()) {
+                account.stake = account.stake.saturating_sub(amount);
+            }
+            let share_ppm =
+                u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
+                    .unwrap_or(u32::MAX);
+            self.push_accusation(Accusation {
+                claimant: claim.claimant,
+                reporter,
+                height,
+                share_ppm,
+                amount,
+            });
+        }
+    }
+
+    fn push_accusation(&mut self, a: Accusation) {
+        self.accused.insert((a.claimant, a.reporter));
+        *self.accused_share.entry(a.claimant).or_insert(0) += u64::from(a.share_ppm);
+        self.accusations.push_back(a);
+    }
+
+    /// Drops accusations that fall out of the outcome window once block `height` is applied.
+    fn slide_accusations(&mut self, height: Height) {
+        let window = self.config.outcome_window_blocks;
+        while let Some(front) = self.accusations.front() {
+            if front.height.saturating_add(window) > height {
+                break;
+            }
+            let Some(old) = self.accusations.pop_front() else {
+                break;
+            };
+            self.accused.remove(&(old.claimant, old.reporter));
+            if let Some(sum) = self.accused_share.get_mut(&old.claimant) {
+                *sum = sum.saturating_sub(u64::from(old.share_ppm));
+                if *sum == 0 {
+                    self.accused_share.remove(&old.claimant);
                 }
             }
-            NavResult::Failed {
-                contradicted: None, ..
-            } => {}
         }
     }
 
@@ -715,6 +855,14 @@ impl State {
             put_u64(out, s.included_at);
             s.evidence_id.encode(out);
         }
+        put_u32(out, self.accusations.len() as u32);
+        for a in &self.accusations {
+            a.claimant.encode(out);
+            a.reporter.encode(out);
+            put_u64(out, a.height);
+            put_u32(out, a.share_ppm);
+            a.amount.encode(out);
+        }
     }
 
     /// The whole state as bytes, for a host to store and load instead of replaying the chain:
@@ -799,6 +947,27 @@ impl State {
                 .insert((record.offender, record.height, record.round));
             state.slashes.push(record);
         }
+        let accusations = r.len(u32::MAX, "snapshot accusations")?;
+        for _ in 0..accusations {
+            let a = Accusation {
+                claimant: RobotId(r.u32("accusation claimant")?),
+                reporter: RobotId(r.u32("accusation reporter")?),
+                height: r.u64("accusation height")?,
+                share_ppm: r.u32("accusation share")?,
+                amount: Stake::decode(&mut r)?,
+            };
+            if !in_range(a.claimant) || !in_range(a.reporter) {
+                return Err(LedgerError::SnapshotMismatch {
+                    field: "accusation robot id",
+                });
+            }
+            if state.accused.contains(&(a.claimant, a.reporter)) {
+                return Err(LedgerError::SnapshotMismatch {
+                    field: "accusation listed twice",
+                });
+            }
+            state.push_accusation(a);
+        }
         state.committed_root = Hash::decode(&mut r)?;
         r.finish("state snapshot")?;
         state.committee = committee_of(&state.accounts, state.config.committee_size);
@@ -853,6 +1022,7 @@ impl State {
         let height = header.height;
         let mut next = self.clone();
         next.slide_window(height);
+        next.slide_accusations(height);
         let mut pairs = Vec::new();
         let mut ids = Vec::with_capacity(block.txs.len());
         let mut block_bytes = 0usize;
@@ -957,6 +1127,7 @@ impl State {
         let max = self.config.block_txs_max as usize;
         let mut next = self.clone();
         next.slide_window(height);
+        next.slide_accusations(height);
         let mut pairs = Vec::new();
         let mut keep = Vec::new();
         let mut ids = Vec::new();

@@ -24,6 +24,8 @@ pub const RECOGNITIONS_MAX: u32 = 4096;
 pub const ASSIST_LANDMARKS_MAX: u32 = 1024;
 /// Most robots in one navigation chain (and most hop landmarks).
 pub const CHAIN_LEN_MAX: u32 = 64;
+/// Most recovered false claims one `NavOutcome` may list.
+pub const FALSE_CLAIMS_MAX: u32 = 64;
 /// The nonce every `Evidence` transaction carries. Evidence is not in its reporter's nonce
 /// sequence (it neither needs nor advances the reporter's next nonce): it is valid once per
 /// offence, `(offender, height, round)`, so a replay is refused as a duplicate. Sharing the
@@ -80,11 +82,26 @@ pub struct NavOutcome {
     pub landmarks: Vec<LandmarkId>,
     pub result: NavResult,
     pub tick: u64,
+    /// The other false claims met along the route, those it recovered from (a robust route
+    /// that tried a hop's next landmark after a claimed one was absent), for `Reached` and
+    /// `Failed` alike: each claimant on the chain, no (claimant, landmark) twice, at most
+    /// [`FALSE_CLAIMS_MAX`]. The claim that ended a failed route is its `contradicted`, not here.
+    pub recovered: Vec<ContradictedClaim>,
 }
 
 impl NavOutcome {
     pub fn success(&self) -> bool {
         self.result == NavResult::Reached
+    }
+
+    /// Every false claim the outcome reports: the one that ended a failed route (if named),
+    /// then the recovered ones, in order.
+    pub fn false_claims(&self) -> impl Iterator<Item = ContradictedClaim> + '_ {
+        let ended = match self.result {
+            NavResult::Failed { contradicted, .. } => contradicted,
+            NavResult::Reached => None,
+        };
+        ended.into_iter().chain(self.recovered.iter().copied())
     }
 }
 
@@ -267,6 +284,7 @@ fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
                 }
             }
             put_u64(out, n.tick);
+            put_list(out, &n.recovered);
         }
         TxBody::Evidence(e) => {
             e.reporter.encode(out);
@@ -307,6 +325,7 @@ fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
                 }
             };
             let tick = r.u64("navoutcome tick")?;
+            let recovered = r.list(FALSE_CLAIMS_MAX, "navoutcome recovered claims")?;
             TxBody::NavOutcome(NavOutcome {
                 robot,
                 goal,
@@ -314,6 +333,7 @@ fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
                 landmarks,
                 result,
                 tick,
+                recovered,
             })
         }
         4 => TxBody::Evidence(Evidence {

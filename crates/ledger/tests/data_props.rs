@@ -96,6 +96,7 @@ fn build(spec: &Spec, next_nonce: u64) -> SignedTx {
                 landmarks,
                 result,
                 tick: 1,
+                recovered: Vec::new(),
             })
         }
     };

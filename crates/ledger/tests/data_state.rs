@@ -195,8 +195,8 @@ fn alpha_counts_caps_and_slides() {
     assert_eq!(s.alpha_count(r(0), r(2)), 0);
 }
 
-// Proves the stake rules: helpers whose claim is on chain gain on success; a contradicted
-// claimant loses only when the ledger holds the claim.
+// Proves the stake rules: helpers whose claim is on chain gain on success, paid by the
+// navigator; a contradicted claimant loses only when the ledger holds the claim.
 #[test]
 fn stake_rules_reward_and_penalty() {
     let config = LedgerConfig::default();
@@ -222,7 +222,15 @@ fn stake_rules_reward_and_penalty() {
         before[2],
         "robot 2 never claimed landmark 4"
     );
-    assert_eq!(s.stake_of(r(0)), before[0], "the navigator is not rewarded");
+    assert_eq!(
+        s.stake_of(r(0)),
+        before[0].saturating_sub(config.reward_helper()),
+        "the navigator pays the reward: nothing is minted"
+    );
+    assert_eq!(
+        s.total_stake(),
+        before.iter().fold(Stake::ZERO, |a, b| a.saturating_add(*b))
+    );
 
     let claim = |claimant: u32, landmark: u32| NavResult::Failed {
         hop: 0,

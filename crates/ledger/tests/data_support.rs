@@ -92,6 +92,7 @@ pub fn nav(
             landmarks: landmarks.iter().map(|&k| l(k)).collect(),
             result,
             tick: 1,
+            recovered: Vec::new(),
         }),
     }
     .sign(&keypair(robot), None)

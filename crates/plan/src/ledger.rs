@@ -20,7 +20,8 @@ use crate::reliability::Reliability;
 #[derive(Clone, Debug)]
 pub struct LedgerView {
     pub recognitions: Recognitions,
-    /// Stake units per robot (at least the ledger's `scoring::STAKE_FLOOR`).
+    /// Stake units per robot (at least the ledger's `scoring::STAKE_FLOOR`), times its
+    /// [`routing_trust`].
     pub stakes: Vec<f64>,
     pub alpha: Alpha,
     /// Robots by the height (then tick, then id) of their latest finalized observation;
@@ -33,8 +34,14 @@ impl LedgerView {
     /// the scoring inputs (`State::scoring_inputs_all`), which the leader draw reads too.
     pub fn from_state(state: &State) -> LedgerView {
         let inputs = state.scoring_inputs_all();
+        let stakes = inputs
+            .stakes_units()
+            .into_iter()
+            .enumerate()
+            .map(|(i, stake)| stake * routing_trust(state.accused_share_ppm(RobotId(i as u32))))
+            .collect();
         LedgerView {
-            stakes: inputs.stakes_units(),
+            stakes,
             recognitions: inputs.recognitions,
             alpha: inputs.alpha,
             order: state.observation_order(),
@@ -55,6 +62,25 @@ impl LedgerView {
             },
         ))
     }
+}
+
+/// Per unit of accused share (the stake share of the distinct navigators whose report of a
+/// false claim of the robot counted within the outcome window), how much of its stake the
+/// planners' trust `tau` loses: a robot that navigators holding a quarter of the team's stake
+/// found lying is trusted as one with [`ROUTING_TRUST_MIN`] of its stake.
+pub const ROUTING_ACCUSED_WEIGHT: f64 = 4.0;
+/// The least share of its stake a robot keeps in the planners' trust however accused.
+pub const ROUTING_TRUST_MIN: f64 = 0.05;
+
+/// The factor on a robot's stake in the planners' trust for an accused share of
+/// `accused_ppm` parts per million: `max(ROUTING_TRUST_MIN, 1 - ROUTING_ACCUSED_WEIGHT * a)`.
+/// The ledger bounds what reports take from a robot's stake (docs/PROTOCOL.md, "Outcome
+/// rules"), so a liar keeps most of its stake for a while; its accusations are what the
+/// planners route around. A slandered robot is routed around too, which costs routes, not
+/// stake.
+pub fn routing_trust(accused_ppm: u64) -> f64 {
+    let a = accused_ppm as f64 / navchain_ledger::state::PPM as f64;
+    (1.0 - ROUTING_ACCUSED_WEIGHT * a).max(ROUTING_TRUST_MIN)
 }
 
 /// A digest of everything the planners read from a state: every robot's stake and latest
@@ -87,6 +113,10 @@ pub fn planning_digest(state: &State) -> Hash {
         hasher.update(&helped.0.to_le_bytes());
         hasher.update(&helper.0.to_le_bytes());
         hasher.update(&count.to_le_bytes());
+    }
+    // The accused shares (routing trust).
+    for robot in 0..state.robot_count() {
+        hasher.update(&state.accused_share_ppm(RobotId(robot)).to_le_bytes());
     }
     Hash(*hasher.finalize().as_bytes())
 }
