@@ -181,9 +181,8 @@ pub fn experiment_scenario(
         .into_iter()
         .take(liars)
         .map(|robot| ByzantineConfig {
-            robot,
-            behaviour: Behaviour::Liar,
             fake_landmarks: FAKE_LANDMARKS,
+            ..ByzantineConfig::new(robot, Behaviour::Liar)
         })
         .collect();
     let source = ScenarioSource {

@@ -117,6 +117,9 @@ pub fn team_genesis(
         reward_helper_micro: (rules.reward_helper * STAKE_UNIT as f64).round() as u64,
         penalty_contradicted_micro: (rules.penalty_contradicted * STAKE_UNIT as f64).round() as u64,
         slash_bps: (rules.slash_fraction * QUALITY_UNITS).round() as u16,
+        outcome_window_blocks: u64::from(rules.outcome_window),
+        report_bond_micro: (rules.report_bond * STAKE_UNIT as f64).round() as u64,
+        blame_bps: (rules.blame * QUALITY_UNITS).round() as u16,
     };
     (keys, genesis, config)
 }

@@ -5,6 +5,8 @@
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
+pub mod attack;
+pub mod attacks;
 pub mod error;
 pub mod events;
 pub mod experiment;

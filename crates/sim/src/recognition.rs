@@ -266,9 +266,8 @@ mod tests {
     fn liar_claims_fakes() {
         let (mut scenario, world, _) = setup("paper");
         scenario.byzantine.push(scenario::ByzantineConfig {
-            robot: 1,
-            behaviour: Behaviour::Liar,
             fake_landmarks: 3,
+            ..scenario::ByzantineConfig::new(1, Behaviour::Liar)
         });
         let team = Team::new(&scenario, &world);
         let view = observe(&scenario, &world, &team, |_| {}, 2, 0);

@@ -165,9 +165,13 @@ pub fn run_with(
 ) -> Result<RunResult, SimError> {
     let mut navigation = (scenario.navigation.tasks_per_loop > 0)
         .then(|| NavHook::new(NavConfig::from_scenario(&scenario.navigation)));
+    let mut attacks = crate::attack::AttackHook::from_scenario(scenario);
     let mut hooks: Vec<&mut dyn LoopHook> = hooks.iter_mut().map(|h| &mut **h).collect();
     if let Some(nav) = navigation.as_mut() {
         hooks.push(nav);
+    }
+    if let Some(attacks) = attacks.as_mut() {
+        hooks.push(attacks);
     }
     let started = Instant::now();
     let world = SimWorld::build(scenario, source, seed)?;

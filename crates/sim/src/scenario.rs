@@ -285,6 +285,17 @@ pub struct LedgerConfig {
     /// Fraction of its stake an equivocator loses per piece of evidence, in [0, 1].
     #[serde(default = "default_slash_fraction")]
     pub slash_fraction: f64,
+    /// W: a navigator's report of a false claim counts against one claimant at most once in
+    /// this many blocks.
+    #[serde(default = "default_outcome_window")]
+    pub outcome_window: u32,
+    /// Least stake (units) a navigator must hold for its reports of false claims to count.
+    #[serde(default = "default_report_bond")]
+    pub report_bond: f64,
+    /// b, in [0, 1]: a counted report takes `b * s_claimant * s_reporter / S` (at most
+    /// `penalty_contradicted`).
+    #[serde(default = "default_blame")]
+    pub blame: f64,
 }
 
 impl Default for LedgerConfig {
@@ -302,6 +313,9 @@ impl Default for LedgerConfig {
             reward_helper: default_reward_helper(),
             penalty_contradicted: default_penalty_contradicted(),
             slash_fraction: default_slash_fraction(),
+            outcome_window: default_outcome_window(),
+            report_bond: default_report_bond(),
+            blame: default_blame(),
         }
     }
 }
@@ -377,12 +391,44 @@ pub struct ByzantineConfig {
     pub robot: u32,
     /// `liar`: claims `fake_landmarks` landmarks it does not see in each Observe (and assists
     /// on them). `equivocator`: as proposer, signs two different blocks for one height and
-    /// round. `silent`: never submits, proposes or votes.
+    /// round. `silent`: never submits, proposes or votes. `slanderer`: each loop, reports
+    /// `reports_per_loop` made-up failed navigations naming a real on-chain claim of `target`.
+    /// `farmer`: each loop, reports `reports_per_loop` made-up successful navigations along
+    /// `partner` (by default the next farmer listed, pairs in listing order). `sybil`: a new
+    /// identity with no stake (its genesis stake is 0 whatever its type) that slanders
+    /// `target` like a slanderer. All of them observe honestly and run honest nodes.
     pub behaviour: Behaviour,
     /// For `liar`: how many unseen landmarks it claims per loop.
     #[serde(default = "default_fake_landmarks")]
     pub fake_landmarks: u32,
+    /// For `slanderer` and `sybil`: the robot slandered (default 0, or 1 when this is 0).
+    #[serde(default)]
+    pub target: Option<u32>,
+    /// For `farmer`: the robot it farms with.
+    #[serde(default)]
+    pub partner: Option<u32>,
+    /// For `slanderer`, `sybil` and `farmer`: made-up outcomes sent per loop (at most 64, the
+    /// transactions a robot may have waiting).
+    #[serde(default = "default_reports_per_loop")]
+    pub reports_per_loop: u32,
 }
+
+impl ByzantineConfig {
+    /// A robot with `behaviour` and the defaults of every other field.
+    pub fn new(robot: u32, behaviour: Behaviour) -> ByzantineConfig {
+        ByzantineConfig {
+            robot,
+            behaviour,
+            fake_landmarks: default_fake_landmarks(),
+            target: None,
+            partner: None,
+            reports_per_loop: default_reports_per_loop(),
+        }
+    }
+}
+
+/// Most made-up outcomes a Byzantine robot sends per loop (`NONCE_AHEAD_MAX`).
+pub const REPORTS_PER_LOOP_MAX: u32 = 64;
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
@@ -390,6 +436,9 @@ pub enum Behaviour {
     Liar,
     Equivocator,
     Silent,
+    Slanderer,
+    Farmer,
+    Sybil,
 }
 
 /// What the run writes.
@@ -473,6 +522,18 @@ fn default_penalty_contradicted() -> f64 {
 }
 fn default_slash_fraction() -> f64 {
     0.5
+}
+fn default_outcome_window() -> u32 {
+    50
+}
+fn default_report_bond() -> f64 {
+    1.0
+}
+fn default_blame() -> f64 {
+    0.15
+}
+fn default_reports_per_loop() -> u32 {
+    20
 }
 fn default_fake_landmarks() -> u32 {
     3
@@ -803,6 +864,17 @@ impl Scenario {
             format!("must be >= 0, got {}", ledger.penalty_contradicted),
         )?;
         check_unit(ledger.slash_fraction, "ledger.slash_fraction")?;
+        check_unit(ledger.blame, "ledger.blame")?;
+        check(
+            (1..=window_max).contains(&u64::from(ledger.outcome_window)),
+            "ledger.outcome_window",
+            format!("must be in 1..={window_max}, got {}", ledger.outcome_window),
+        )?;
+        check(
+            ledger.report_bond.is_finite() && ledger.report_bond >= 0.0,
+            "ledger.report_bond",
+            format!("must be >= 0, got {}", ledger.report_bond),
+        )?;
         let network = &self.network;
         check(
             network.latency_max >= network.latency_min,
@@ -898,6 +970,26 @@ impl Scenario {
                     byzantine.fake_landmarks
                 ),
             )?;
+            check(
+                byzantine.reports_per_loop <= REPORTS_PER_LOOP_MAX,
+                format!("byzantine[{index}].reports_per_loop"),
+                format!(
+                    "must be <= {REPORTS_PER_LOOP_MAX}, got {}",
+                    byzantine.reports_per_loop
+                ),
+            )?;
+            for (field, value) in [("target", byzantine.target), ("partner", byzantine.partner)] {
+                if let Some(other) = value {
+                    check(
+                        other < robots && other != byzantine.robot,
+                        format!("byzantine[{index}].{field}"),
+                        format!(
+                            "must be another robot of the team (0..{robots}, not {}), got {other}",
+                            byzantine.robot
+                        ),
+                    )?;
+                }
+            }
         }
         Ok(())
     }

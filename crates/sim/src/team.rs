@@ -97,10 +97,17 @@ impl Team {
             .collect()
     }
 
+    /// Each robot's genesis stake: its type's, and 0 for a `sybil` (a new identity).
     pub fn stakes(&self) -> Vec<u64> {
         self.robots
             .iter()
-            .map(|r| self.kind_of(r).map_or(1, |k| k.stake))
+            .map(|r| {
+                if r.behaviour == Some(Behaviour::Sybil) {
+                    0
+                } else {
+                    self.kind_of(r).map_or(1, |k| k.stake)
+                }
+            })
             .collect()
     }
 

@@ -78,6 +78,9 @@ pub struct Execution {
     pub used: Vec<u32>,
     /// Landmarks tried that were absent or blocked.
     pub absent: u32,
+    /// Every false claim met, in the order met (the one that ended a failed route too): what
+    /// the `NavOutcome` reports.
+    pub false_claims: Vec<Contradiction>,
     pub blocked: u32,
 }
 
@@ -125,6 +128,7 @@ pub fn execute(
         used: Vec::with_capacity(chain.landmarks.len()),
         absent: 0,
         blocked: 0,
+        false_claims: Vec::new(),
     };
     let k = chain.hops();
     let mut here = start;
@@ -137,10 +141,14 @@ pub fn execute(
             let l = landmark.0;
             if let Some(claimant) = false_claimant(truth, hop, current, next, l) {
                 exec.absent += 1;
-                contradicted.get_or_insert(Contradiction {
+                let claim = Contradiction {
                     claimant,
                     landmark: l,
-                });
+                };
+                contradicted.get_or_insert(claim);
+                if !exec.false_claims.contains(&claim) {
+                    exec.false_claims.push(claim);
+                }
                 continue;
             }
             // Drawn only for landmarks that are there, so a liar does not shift the draws.

@@ -20,7 +20,7 @@
 
 use std::time::Instant;
 
-use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, NavOutcome, NavResult};
+use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, FALSE_CLAIMS_MAX, NavOutcome, NavResult};
 use navchain_plan::{Chain, PlannerKind, RscParams};
 use rand::Rng;
 
@@ -189,14 +189,31 @@ impl NavHook {
         None
     }
 
-    fn outcome(
+    /// The outcome of an execution: the route, how it ended, and every false claim met (the
+    /// one that ended a failed route as its `contradicted`, the others as `recovered`).
+    pub fn outcome(
         navigator: u32,
         goal: u32,
         chain: &Chain,
-        used: &[u32],
-        result: ExecResult,
+        exec: &crate::nav::exec::Execution,
         tick: u64,
     ) -> NavOutcome {
+        let used = &exec.used;
+        let result = exec.result;
+        let ended = match result {
+            ExecResult::Failed { contradicted, .. } => contradicted,
+            ExecResult::Reached => None,
+        };
+        let recovered = exec
+            .false_claims
+            .iter()
+            .filter(|c| Some(**c) != ended)
+            .take(FALSE_CLAIMS_MAX as usize)
+            .map(|c| ContradictedClaim {
+                claimant: navchain_core::RobotId(c.claimant),
+                landmark: navchain_core::LandmarkId(c.landmark),
+            })
+            .collect();
         let helpers: Vec<u32> = chain.robots.iter().skip(1).map(|r| r.0).collect();
         // The landmark actually homed to at each completed hop; the planned one beyond.
         let landmarks: Vec<u32> = (0..helpers.len())
@@ -226,6 +243,7 @@ impl NavHook {
                 .collect(),
             result,
             tick,
+            recovered,
         }
     }
 }
@@ -316,14 +334,7 @@ impl LoopHook for NavHook {
                 record.contradicted = contradicted.map(|c| c.claimant);
             }
             if chain.hops() > 0 {
-                ctx.submit_nav_outcome(Self::outcome(
-                    navigator,
-                    goal,
-                    &chain,
-                    &exec.used,
-                    exec.result,
-                    ctx.tick,
-                ))?;
+                ctx.submit_nav_outcome(Self::outcome(navigator, goal, &chain, &exec, ctx.tick))?;
             }
             if self.config.drive
                 && let Some(robot) = ctx.team.robots.get_mut(navigator as usize)
