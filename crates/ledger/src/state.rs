@@ -707,9 +707,9 @@ impl State {
             }
             let total = u128::from(self.total_stake().0.max(1));
             let claimant_stake = u128::from(self.stake_of(claim.claimant).0);
-            let weighted = claimant_stake * u128::from(self.config.blame_bps)
-                * u128::from(reporter_stake.0)
-                / (u128::from(QUALITY_ONE) * total);
+            let weighted =
+                claimant_stake * u128::from(self.config.blame_bps) * u128::from(reporter_stake.0)
+                    / (u128::from(QUALITY_ONE) * total);
             let amount = Stake(
                 u64::try_from(weighted)
                     .unwrap_or(u64::MAX)
@@ -718,9 +718,8 @@ impl State {
             if let Some(account) = self.accounts.get_mut(claim.claimant.index()) {
                 account.stake = account.stake.saturating_sub(amount);
             }
-            let share_ppm =
-                u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
-                    .unwrap_or(u32::MAX);
+            let share_ppm = u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
+                .unwrap_or(u32::MAX);
             self.push_accusation(Accusation {
                 claimant: claim.claimant,
                 reporter,
