@@ -710,3 +710,110 @@ fn another_robots_late_proposal_frames_no_leader() {
         "reported equivocations of {reported:?}"
     );
 }
+
+/// The messages this node sent to `to` alone.
+fn sent_to(effects: &[Effect], to: RobotId) -> Vec<&Message> {
+    effects
+        .iter()
+        .filter_map(|e| match e {
+            Effect::Send { to: t, message } if *t == to => Some(message),
+            _ => None,
+        })
+        .collect()
+}
+
+// A locked node, offered a different block by a leader that never saw its polka (pol_round
+// older than its valid round), sends that leader, once per round, the signed proposal of its
+// valid round and the polka behind it, so that the leader can re-propose it (campaign seed
+// 24837: a leader restarted without the block, and the locked nodes prevoted nil forever).
+#[test]
+fn a_locked_node_hands_a_leader_that_missed_the_polka_its_block_and_polka() {
+    let (l0, l1) = (leader(0), leader(1));
+    let me = robots().find(|r| ![l0, l1].contains(r)).unwrap();
+    let (mut node, _) = engine(me);
+    let state = genesis_state();
+    let b = block(&state, 0, l0, 100);
+    deliver(&mut node, l0, propose(0, &b, None));
+    for voter in robots().filter(|v| *v != me).take(2) {
+        deliver(
+            &mut node,
+            voter,
+            Message::Vote(vote(VoteKind::Prevote, 0, Some(b.hash()), voter)),
+        );
+    }
+    assert_eq!(node.locked(), Some((0, b.hash())));
+
+    skip_to(&mut node, 1);
+    assert_eq!(node.round(), 1);
+    let c = block(&state, 1, l1, 101);
+    let effects = deliver(&mut node, l1, propose(1, &c, None));
+    assert_eq!(own_votes(&effects)[0], (VoteKind::Prevote, 1, None));
+    let sent = sent_to(&effects, l1);
+    assert_eq!(sent.len(), 2, "{sent:?}");
+    match sent[0] {
+        Message::Proposal(p) => {
+            assert_eq!(p.proposal.round, 0);
+            assert_eq!(p.proposal.proposer, l0);
+            assert_eq!(p.proposal.block.hash(), b.hash());
+        }
+        other => panic!("not the valid round's proposal: {other:?}"),
+    }
+    match sent[1] {
+        Message::Gossip(g) => {
+            assert!(g.votes.len() >= 3, "{g:?}");
+            assert!(g.votes.iter().all(|v| v.vote.kind == VoteKind::Prevote
+                && v.vote.round == 0
+                && v.vote.block == Some(b.hash())));
+        }
+        other => panic!("not the polka: {other:?}"),
+    }
+    // Once per round: the leader's proposal again sends nothing more.
+    let again = deliver(&mut node, l1, propose(1, &c, None));
+    assert!(sent_to(&again, l1).is_empty(), "{again:?}");
+}
+
+// A polka of an earlier round, seen late, for a block the node holds makes that block the
+// node's valid value (not its lock), so the node re-proposes it with that pol_round when it
+// leads: without it, a node that missed the polka while it happened proposes a fresh block
+// the locked nodes refuse.
+#[test]
+fn a_polka_seen_late_makes_the_block_valid_and_the_leader_re_proposes_it() {
+    let (l0, l1) = (leader(0), leader(1));
+    let round = (2..64).find(|r| ![l0, l1].contains(&leader(*r))).unwrap();
+    let me = leader(round);
+    let (mut node, _) = engine(me);
+    let state = genesis_state();
+    let b = block(&state, 0, l0, 100);
+    deliver(&mut node, l0, propose(0, &b, None));
+    skip_to(&mut node, 1);
+    assert_eq!(node.round(), 1);
+    let others: Vec<RobotId> = robots().filter(|v| *v != me).collect();
+    let votes: Vec<SignedVote> = others
+        .iter()
+        .map(|v| vote(VoteKind::Prevote, 0, Some(b.hash()), *v))
+        .collect();
+    deliver(
+        &mut node,
+        others[0],
+        Message::Gossip(Gossip {
+            height: 1,
+            proposals: vec![],
+            votes,
+        }),
+    );
+    // Valid, not locked: the node never precommitted b.
+    assert_eq!(node.locked(), None);
+    let effects = skip_to(&mut node, round);
+    assert_eq!(node.round(), round);
+    let proposals: Vec<&Proposal> = effects
+        .iter()
+        .filter_map(|e| match e {
+            Effect::Broadcast(Message::Proposal(p)) => Some(&p.proposal),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(proposals.len(), 1, "{effects:?}");
+    assert_eq!(proposals[0].round, round);
+    assert_eq!(proposals[0].block.hash(), b.hash());
+    assert_eq!(proposals[0].pol_round, Some(0));
+}
