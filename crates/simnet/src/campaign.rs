@@ -28,6 +28,11 @@ pub const ROUNDS_AFTER_HEAL_MAX: u32 = 12;
 pub const TICKS_AFTER_HEAL_MAX: u64 = 600;
 /// Ticks a run may take to include the evidence it found.
 pub const EVIDENCE_TICKS: u64 = 600;
+/// Ticks a run goes on after the last equivocation any node sent, so that its halves reach the
+/// honest nodes (latency at most 3 ticks) before the run can end: an equivocation sent in the
+/// run's last tick was never seen, so never detected (lossless campaign, seed 127 once the
+/// leader draws moved).
+pub const EQUIVOCATION_SETTLE_TICKS: u64 = 10;
 /// Most crash waves one seed draws.
 pub const CRASH_WAVES_MAX: u64 = 3;
 /// Latest tick a crash wave starts at.
@@ -217,6 +222,8 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
     let mut round_at_heal = 0u32;
     let mut healed_height_tick: Option<u64> = None;
     let mut evidence_done_at: Option<u64> = None;
+    let mut equivocations_sent = 0u64;
+    let mut equivocated_at: Option<u64> = None;
     loop {
         let now = simnet.now();
         for wave in &crashes {
@@ -271,6 +278,14 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         {
             healed_height_tick = Some(now);
         }
+        let sent: u64 = (0..simnet.node_count())
+            .map(|i| simnet.equivocations_sent(i))
+            .sum();
+        if sent != equivocations_sent {
+            equivocations_sent = sent;
+            equivocated_at = Some(now);
+        }
+        let settled = equivocated_at.is_none_or(|at| now >= at + EQUIVOCATION_SETTLE_TICKS);
         let detected = offenders_detected(&simnet);
         let slashed = offenders_slashed(&simnet, &genesis_state);
         if evidence_done_at.is_none() && detected.iter().all(|o| slashed.contains(o)) {
@@ -280,7 +295,8 @@ pub fn run_seed(seed: u64, config: &CampaignConfig) -> Result<SeedReport> {
         }
         let done = min_height >= config.heights
             && healed_height_tick.is_some()
-            && evidence_done_at.is_some();
+            && evidence_done_at.is_some()
+            && settled;
         if done || now >= tick_max {
             break;
         }
