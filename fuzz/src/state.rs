@@ -442,6 +442,7 @@ fn body_author(body: &TxBody) -> RobotId {
         TxBody::Assist(a) => a.helper,
         TxBody::NavOutcome(n) => n.robot,
         TxBody::Evidence(e) => e.reporter,
+        TxBody::Member(m) => m.robot,
     }
 }
 

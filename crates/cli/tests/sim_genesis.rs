@@ -109,7 +109,10 @@ fn genesis_hash_from_docs(file: &Value) -> Hash {
         bytes.extend(u64_of(ledger, key).to_le_bytes());
     }
     bytes.extend(u16_of("blame_bps"));
-    assert_eq!(bytes.len() - config_start, 67, "the config is 67 bytes");
+    for key in ["join_bond_micro", "unbond_delay_blocks"] {
+        bytes.extend(u64_of(ledger, key).to_le_bytes());
+    }
+    assert_eq!(bytes.len() - config_start, 83, "the config is 83 bytes");
     Hash::of(&bytes)
 }
 

@@ -19,6 +19,8 @@ pub const MEMPOOL_CAPACITY_MAX: u32 = 1_000_000;
 pub const ALPHA_WINDOW_BLOCKS_MAX: u64 = 100_000;
 /// Longest outcome window the config may ask for, in blocks.
 pub const OUTCOME_WINDOW_BLOCKS_MAX: u64 = 100_000;
+/// Longest unbonding delay the config may ask for, in blocks.
+pub const UNBOND_DELAY_BLOCKS_MAX: u64 = 1_000_000;
 /// The cap on the Assist count in alpha: `alpha_ij = min(count, ALPHA_LEVELS) / ALPHA_LEVELS`.
 pub const ALPHA_LEVELS: u32 = 10;
 
@@ -56,6 +58,12 @@ pub struct LedgerConfig {
     /// Reporters holding a stake fraction f so take at most `b * f` of a robot's stake in any
     /// W blocks (docs/PROTOCOL.md, "Outcome rules").
     pub blame_bps: u16,
+    /// Least bond a `Member` join must move to the new identity (micro-units, at least 1):
+    /// an identity never exists without stake (docs/PROTOCOL.md, "Membership").
+    pub join_bond_micro: u64,
+    /// Blocks a leaving robot's stake stays unbonding, and slashable, before `Unbond` may take
+    /// it out.
+    pub unbond_delay_blocks: u64,
 }
 
 impl Default for LedgerConfig {
@@ -73,6 +81,8 @@ impl Default for LedgerConfig {
             outcome_window_blocks: 50,
             report_bond_micro: 1_000_000,
             blame_bps: 1_500,
+            join_bond_micro: 1_000_000,
+            unbond_delay_blocks: 100,
         }
     }
 }
@@ -129,6 +139,12 @@ impl LedgerConfig {
         if self.blame_bps > QUALITY_ONE {
             return bad("blame_bps", "must be within 0..=10000");
         }
+        if self.join_bond_micro == 0 {
+            return bad("join_bond_micro", "must be at least 1");
+        }
+        if self.unbond_delay_blocks == 0 || self.unbond_delay_blocks > UNBOND_DELAY_BLOCKS_MAX {
+            return bad("unbond_delay_blocks", "must be within 1..=1000000");
+        }
         Ok(())
     }
 }
@@ -148,6 +164,8 @@ impl Encode for LedgerConfig {
         put_u64(out, self.outcome_window_blocks);
         put_u64(out, self.report_bond_micro);
         put_u16(out, self.blame_bps);
+        put_u64(out, self.join_bond_micro);
+        put_u64(out, self.unbond_delay_blocks);
     }
 }
 
@@ -167,6 +185,8 @@ impl Decode for LedgerConfig {
             outcome_window_blocks: r.u64("outcome_window_blocks")?,
             report_bond_micro: r.u64("report_bond_micro")?,
             blame_bps: r.u16("blame_bps")?,
+            join_bond_micro: r.u64("join_bond_micro")?,
+            unbond_delay_blocks: r.u64("unbond_delay_blocks")?,
         })
     }
 }

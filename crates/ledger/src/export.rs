@@ -29,7 +29,7 @@ use crate::committee::Committee;
 use crate::crypto::PublicKey;
 use crate::error::{LedgerError, Result};
 use crate::state::State;
-use crate::tx::{NavResult, SignedTx, TxBody};
+use crate::tx::{MemberOp, NavResult, SignedTx, TxBody};
 use crate::verify::Verified;
 use crate::votes::{Certificate, Equivocation, SignedProposalId, SignedVote};
 
@@ -160,6 +160,18 @@ fn body_json(body: &TxBody) -> Value {
             "equivocation_round": e.equivocation.round(),
             "equivocation": equivocation_json(&e.equivocation),
         }),
+        TxBody::Member(m) => match m.op {
+            MemberOp::Join { key, bond } => json!({
+                "robot": m.robot,
+                "op": m.op.name(),
+                "key": key.to_hex(),
+                "bond": bond.0,
+            }),
+            MemberOp::Leave | MemberOp::Unbond => json!({
+                "robot": m.robot,
+                "op": m.op.name(),
+            }),
+        },
     }
 }
 

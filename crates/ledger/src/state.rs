@@ -24,8 +24,13 @@
 //!   claimant loses `blame_bps * s_c * s_r / S` (at most `penalty_contradicted_micro`), and an
 //!   [`Accusation`] is kept. A group holding a stake fraction f so takes at most
 //!   `blame_bps * f` of a robot's stake per window, however many identities and reports;
-//! - `Evidence`: the offender loses `slash_bps` of its stake, once per (offender, height, round),
-//!   and a [`SlashRecord`] is kept.
+//! - `Evidence`: the offender loses `slash_bps` of its stake (its unbonding stake included),
+//!   once per (offender, height, round), and a [`SlashRecord`] is kept;
+//! - `Member` (docs/PROTOCOL.md, "Membership"): `Join` moves at least `join_bond_micro` of the
+//!   sponsor's stake to a new account with a new key (id = the robot count before it);
+//!   `Leave` moves the robot's whole stake to unbonding, released by `Unbond` no earlier than
+//!   `unbond_delay_blocks` later. The committee is derived from the stakes after each block,
+//!   so a join or a leave changes it from the next height on, never within one.
 //!
 //! Navigability and the leader weights read the state through one conversion, in
 //! [`crate::scoring`].
@@ -41,11 +46,12 @@ use crate::committee::Committee;
 use crate::config::{ALPHA_LEVELS, LedgerConfig};
 use crate::crypto::{PublicKey, SIGNATURE_LEN};
 use crate::error::{LedgerError, Result};
-use crate::genesis::{Genesis, genesis_hash};
+use crate::genesis::{Genesis, ROBOTS_MAX, genesis_hash};
 use crate::merkle::merkle_root;
 use crate::tx::{
     ASSIST_LANDMARKS_MAX, Assist, CHAIN_LEN_MAX, EVIDENCE_NONCE, Evidence, FALSE_CLAIMS_MAX,
-    NavOutcome, NavResult, Observe, RECOGNITIONS_MAX, SignedTx, Transaction, TxBody,
+    Member, MemberOp, NavOutcome, NavResult, Observe, RECOGNITIONS_MAX, SignedTx, Transaction,
+    TxBody,
 };
 use crate::verify::{KeyBook, Verified};
 
@@ -76,6 +82,10 @@ pub struct Account {
     /// Shared between state copies: a block copies the state, and most observations do not
     /// change in one block.
     pub observation: Option<Arc<Observation>>,
+    /// Stake that left (`Leave`) and is not yet released: no power, no weight, still slashable.
+    pub unbonding: Stake,
+    /// The first height at which `Unbond` may release `unbonding` (0 when nothing unbonds).
+    pub unbond_at: Height,
 }
 
 /// A slashing, kept forever.
@@ -151,8 +161,9 @@ pub struct State {
     /// Per claimant: the sum of `share_ppm` of its accusations in the window.
     accused_share: BTreeMap<RobotId, u64>,
     committee: Committee,
-    /// Each robot's key, decoded once at genesis (keys never change) and shared by every copy
-    /// of the state: hosts build their `crypto::Verifier` from it.
+    /// Each robot's key, decoded once (at genesis, or when its `Join` applied; a robot's key
+    /// never changes) and shared by every copy of the state: hosts build their
+    /// `crypto::Verifier` from it.
     keys: KeyBook,
     /// The state root in the last applied header (not part of the encoding it hashes).
     committed_root: Hash,
@@ -171,6 +182,8 @@ impl State {
                 stake: r.stake,
                 next_nonce: 0,
                 observation: None,
+                unbonding: Stake::ZERO,
+                unbond_at: 0,
             })
             .collect();
         let committee = committee_of(&accounts, config.committee_size);
@@ -250,7 +263,8 @@ impl State {
         &self.accounts
     }
 
-    /// The robots' keys (never change), for hosts that verify signatures (`crypto::Verifier`).
+    /// The robots' keys (a robot's never changes; a `Join` adds one), for hosts that verify
+    /// signatures (`crypto::Verifier`).
     pub fn keys(&self) -> &KeyBook {
         &self.keys
     }
@@ -284,11 +298,17 @@ impl State {
         self.account(robot).map_or(Stake::ZERO, |a| a.stake)
     }
 
-    /// Sum of all stakes (saturating).
+    /// Sum of all stakes (saturating), unbonding stake not counted: it has no weight.
     pub fn total_stake(&self) -> Stake {
         self.accounts
             .iter()
             .fold(Stake::ZERO, |sum, a| sum.saturating_add(a.stake))
+    }
+
+    /// The robot's unbonding stake and the height from which `Unbond` may release it.
+    pub fn unbonding_of(&self, robot: RobotId) -> (Stake, Height) {
+        self.account(robot)
+            .map_or((Stake::ZERO, 0), |a| (a.unbonding, a.unbond_at))
     }
 
     /// The nonce the robot's next transaction must carry.
@@ -511,6 +531,66 @@ impl State {
         Ok(())
     }
 
+    /// The membership checks (docs/PROTOCOL.md, "Membership"), for a transaction in the block
+    /// at the next height.
+    fn check_member(&self, m: &Member) -> Result<()> {
+        let account = self.known(m.robot)?;
+        let height = self.height.saturating_add(1);
+        match m.op {
+            MemberOp::Join { key, bond } => {
+                if bond.0 < self.config.join_bond_micro || bond > account.stake {
+                    return Err(LedgerError::OutOfRange {
+                        field: "join bond",
+                        value: bond.0,
+                        min: self.config.join_bond_micro,
+                        max: account.stake.0,
+                    });
+                }
+                if self.accounts.len() >= ROBOTS_MAX as usize {
+                    return Err(LedgerError::InvalidTx {
+                        robot: m.robot,
+                        reason: "the team already has the most robots a genesis may list",
+                    });
+                }
+                key.to_verifying_key()?;
+                // At most ROBOTS_MAX keys to compare, and at most block_txs_max joins a block.
+                if self.accounts.iter().any(|a| a.key == key) {
+                    return Err(LedgerError::InvalidTx {
+                        robot: m.robot,
+                        reason: "the joining key is a robot's key already",
+                    });
+                }
+                Ok(())
+            }
+            MemberOp::Leave => {
+                if account.stake.0 == 0 {
+                    return Err(LedgerError::InvalidTx {
+                        robot: m.robot,
+                        reason: "a robot without stake has nothing to leave with",
+                    });
+                }
+                Ok(())
+            }
+            MemberOp::Unbond => {
+                if account.unbonding.0 == 0 {
+                    return Err(LedgerError::InvalidTx {
+                        robot: m.robot,
+                        reason: "nothing is unbonding (Leave first)",
+                    });
+                }
+                if height < account.unbond_at {
+                    return Err(LedgerError::OutOfRange {
+                        field: "unbond height",
+                        value: height,
+                        min: account.unbond_at,
+                        max: u64::MAX,
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+
     fn check_evidence(&self, e: &Evidence) -> Result<()> {
         self.known(e.reporter)?;
         let offender = e.equivocation.offender();
@@ -593,6 +673,7 @@ impl State {
             TxBody::Assist(a) => self.check_assist(a),
             TxBody::NavOutcome(n) => self.check_nav_outcome(n),
             TxBody::Evidence(e) => self.check_evidence(e),
+            TxBody::Member(m) => self.check_member(m),
         }
     }
 
@@ -658,6 +739,45 @@ impl State {
             }
             TxBody::NavOutcome(n) => self.apply_nav_outcome(n, height),
             TxBody::Evidence(e) => self.apply_evidence(e, height, id),
+            TxBody::Member(m) => self.apply_member(m, height),
+        }
+    }
+
+    /// Join, leave, unbond (checked by [`State::check_member`]).
+    fn apply_member(&mut self, m: &Member, height: Height) {
+        let delay = self.config.unbond_delay_blocks;
+        match m.op {
+            MemberOp::Join { key, bond } => {
+                let Ok(keys) = self.keys.with(key) else {
+                    return;
+                };
+                let Some(sponsor) = self.accounts.get_mut(m.robot.index()) else {
+                    return;
+                };
+                sponsor.stake = sponsor.stake.saturating_sub(bond);
+                self.keys = keys;
+                self.accounts.push(Account {
+                    key,
+                    stake: bond,
+                    next_nonce: 0,
+                    observation: None,
+                    unbonding: Stake::ZERO,
+                    unbond_at: 0,
+                });
+            }
+            MemberOp::Leave => {
+                if let Some(a) = self.accounts.get_mut(m.robot.index()) {
+                    a.unbonding = a.unbonding.saturating_add(a.stake);
+                    a.stake = Stake::ZERO;
+                    a.unbond_at = height.saturating_add(delay);
+                }
+            }
+            MemberOp::Unbond => {
+                if let Some(a) = self.accounts.get_mut(m.robot.index()) {
+                    a.unbonding = Stake::ZERO;
+                    a.unbond_at = 0;
+                }
+            }
         }
     }
 
@@ -707,9 +827,9 @@ impl State {
             }
             let total = u128::from(self.total_stake().0.max(1));
             let claimant_stake = u128::from(self.stake_of(claim.claimant).0);
-            let weighted = claimant_stake * u128::from(self.config.blame_bps)
-                * u128::from(reporter_stake.0)
-                / (u128::from(QUALITY_ONE) * total);
+            let weighted =
+                claimant_stake * u128::from(self.config.blame_bps) * u128::from(reporter_stake.0)
+                    / (u128::from(QUALITY_ONE) * total);
             let amount = Stake(
                 u64::try_from(weighted)
                     .unwrap_or(u64::MAX)
@@ -718,9 +838,8 @@ impl State {
             if let Some(account) = self.accounts.get_mut(claim.claimant.index()) {
                 account.stake = account.stake.saturating_sub(amount);
             }
-            let share_ppm =
-                u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
-                    .unwrap_or(u32::MAX);
+            let share_ppm = u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
+                .unwrap_or(u32::MAX);
             self.push_accusation(Accusation {
                 claimant: claim.claimant,
                 reporter,
@@ -764,8 +883,14 @@ impl State {
         let Some(account) = self.accounts.get_mut(offender.index()) else {
             return;
         };
-        let amount = fraction.of_stake(account.stake);
-        account.stake = account.stake.saturating_sub(amount);
+        // Unbonding stake answers for what the robot did while it was bonded: the delay is
+        // there so that evidence can still reach it.
+        let amount = fraction.of_stake(account.stake.saturating_add(account.unbonding));
+        let from_stake = amount.min(account.stake);
+        account.stake = account.stake.saturating_sub(from_stake);
+        account.unbonding = account
+            .unbonding
+            .saturating_sub(amount.saturating_sub(from_stake));
         self.slashed.insert((offender, height, round));
         self.slashes.push(SlashRecord {
             offender,
@@ -839,6 +964,8 @@ impl State {
             put_u64(out, a.next_nonce);
             let observation = a.observation.as_deref().map(ObservationBytes);
             put_option(out, &observation);
+            a.unbonding.encode(out);
+            put_u64(out, a.unbond_at);
         }
         put_u32(out, self.assist_window.len() as u32);
         for b in &self.assist_window {
@@ -876,8 +1003,9 @@ impl State {
     }
 
     /// The state that [`State::snapshot_bytes`] wrote, for the team of `genesis` and `config`.
-    /// Refuses bytes that do not decode, that belong to another genesis (hash, robot count or
-    /// keys differ) or that hold out-of-range robot ids. The caller must still check the
+    /// Refuses bytes that do not decode, that belong to another genesis (hash or a genesis
+    /// robot's key differ, fewer robots than the genesis lists) or that hold out-of-range robot
+    /// ids. The caller must still check the
     /// result against its chain (height, `last_hash` and `state_root` of the block there):
     /// bytes that decode are not yet bytes that are right.
     pub fn from_snapshot(genesis: &Genesis, config: &LedgerConfig, bytes: &[u8]) -> Result<State> {
@@ -892,19 +1020,25 @@ impl State {
         state.height = r.u64("snapshot height")?;
         state.last_hash = Hash::decode(&mut r)?;
         state.last_timestamp = r.u64("snapshot timestamp")?;
-        let robots = state.accounts.len();
-        if r.len(u32::MAX, "snapshot accounts")? != robots {
+        // The genesis robots first, then those that joined, in the order they joined.
+        let genesis_robots = state.accounts.len();
+        let robots = r.len(ROBOTS_MAX, "snapshot accounts")?;
+        if robots < genesis_robots {
             return Err(LedgerError::SnapshotMismatch {
                 field: "robot count",
             });
         }
-        for account in &mut state.accounts {
-            if PublicKey::decode(&mut r)? != account.key {
+        let mut accounts = Vec::with_capacity(robots);
+        for index in 0..robots {
+            let key = PublicKey::decode(&mut r)?;
+            if let Some(genesis) = state.accounts.get(index)
+                && genesis.key != key
+            {
                 return Err(LedgerError::SnapshotMismatch { field: "robot key" });
             }
-            account.stake = Stake::decode(&mut r)?;
-            account.next_nonce = r.u64("snapshot nonce")?;
-            account.observation = if r.bool("snapshot observation")? {
+            let stake = Stake::decode(&mut r)?;
+            let next_nonce = r.u64("snapshot nonce")?;
+            let observation = if r.bool("snapshot observation")? {
                 Some(Arc::new(Observation {
                     tick: r.u64("observation tick")?,
                     height: r.u64("observation height")?,
@@ -913,7 +1047,20 @@ impl State {
             } else {
                 None
             };
+            accounts.push(Account {
+                key,
+                stake,
+                next_nonce,
+                observation,
+                unbonding: Stake::decode(&mut r)?,
+                unbond_at: r.u64("snapshot unbond_at")?,
+            });
         }
+        if robots > genesis_robots {
+            let keys: Vec<PublicKey> = accounts.iter().map(|a| a.key).collect();
+            state.keys = KeyBook::new(&keys)?;
+        }
+        state.accounts = accounts;
         let in_range = |id: RobotId| id.index() < robots;
         let windows = r.len(u32::MAX, "snapshot assist window")?;
         for _ in 0..windows {

@@ -1,4 +1,5 @@
-//! Transactions (DESIGN.md section 2): `Observe`, `Assist`, `NavOutcome`, `Evidence`.
+//! Transactions (DESIGN.md section 2): `Observe`, `Assist`, `NavOutcome`, `Evidence`, and
+//! `Member` (join, leave, unbond: docs/PROTOCOL.md, "Membership").
 //!
 //! A [`Transaction`] is a per-author `nonce` and a [`TxBody`]. Its author is a field of the body
 //! (the observing robot, the helper, the navigator, the reporter). The author signs the
@@ -11,10 +12,10 @@
 //! module only defines, encodes and signs. Robots are numbered by their position in the genesis
 //! (`RobotId`), landmarks by their index in the world (`LandmarkId`).
 
-use navchain_core::{Hash, LandmarkId, Recognition, RobotId};
+use navchain_core::{Hash, LandmarkId, Recognition, RobotId, Stake};
 
 use crate::codec::{Decode, Encode, Reader, put_list, put_option, put_u8, put_u64, put_version};
-use crate::crypto::{Keypair, Namespace, Signature, sign, signed_message};
+use crate::crypto::{Keypair, Namespace, PublicKey, Signature, sign, signed_message};
 use crate::error::DecodeError;
 use crate::votes::Equivocation;
 
@@ -114,6 +115,38 @@ pub struct Evidence {
     pub equivocation: Equivocation,
 }
 
+/// A change of the team (docs/PROTOCOL.md, "Membership"), signed by `robot` alone.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Member {
+    pub robot: RobotId,
+    pub op: MemberOp,
+}
+
+/// What a [`Member`] transaction does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MemberOp {
+    /// `robot` sponsors a new identity with public key `key`, moving `bond` of its own stake to
+    /// it (at least `join_bond_micro`). The new robot's id is the robot count before the
+    /// transaction applied; it holds `bond` and votes from the next height on.
+    Join { key: PublicKey, bond: Stake },
+    /// `robot` leaves: its whole stake starts unbonding, so it holds no power from the next
+    /// height on, and can still be slashed until it unbonds.
+    Leave,
+    /// `robot` takes its unbonding stake out of the ledger, once `unbond_delay_blocks` have
+    /// passed since it left.
+    Unbond,
+}
+
+impl MemberOp {
+    pub fn name(&self) -> &'static str {
+        match self {
+            MemberOp::Join { .. } => "join",
+            MemberOp::Leave => "leave",
+            MemberOp::Unbond => "unbond",
+        }
+    }
+}
+
 /// The kind of a transaction, with its wire tag.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum TxKind {
@@ -121,6 +154,7 @@ pub enum TxKind {
     Assist = 2,
     NavOutcome = 3,
     Evidence = 4,
+    Member = 5,
 }
 
 impl TxKind {
@@ -130,6 +164,7 @@ impl TxKind {
             TxKind::Assist => "Assist",
             TxKind::NavOutcome => "NavOutcome",
             TxKind::Evidence => "Evidence",
+            TxKind::Member => "Member",
         }
     }
 }
@@ -141,6 +176,7 @@ pub enum TxBody {
     Assist(Assist),
     NavOutcome(NavOutcome),
     Evidence(Evidence),
+    Member(Member),
 }
 
 /// A transaction: a per-author nonce and a body.
@@ -157,6 +193,7 @@ impl Transaction {
             TxBody::Assist(_) => TxKind::Assist,
             TxBody::NavOutcome(_) => TxKind::NavOutcome,
             TxBody::Evidence(_) => TxKind::Evidence,
+            TxBody::Member(_) => TxKind::Member,
         }
     }
 
@@ -167,6 +204,7 @@ impl Transaction {
             TxBody::Assist(a) => a.helper,
             TxBody::NavOutcome(n) => n.robot,
             TxBody::Evidence(e) => e.reporter,
+            TxBody::Member(m) => m.robot,
         }
     }
 
@@ -290,6 +328,18 @@ fn encode_body(body: &TxBody, out: &mut Vec<u8>) {
             e.reporter.encode(out);
             e.equivocation.encode(out);
         }
+        TxBody::Member(m) => {
+            m.robot.encode(out);
+            match m.op {
+                MemberOp::Join { key, bond } => {
+                    put_u8(out, 0);
+                    key.encode(out);
+                    bond.encode(out);
+                }
+                MemberOp::Leave => put_u8(out, 1),
+                MemberOp::Unbond => put_u8(out, 2),
+            }
+        }
     }
 }
 
@@ -339,6 +389,23 @@ fn decode_body(tag: u8, r: &mut Reader<'_>) -> Result<TxBody, DecodeError> {
         4 => TxBody::Evidence(Evidence {
             reporter: RobotId(r.u32("evidence reporter")?),
             equivocation: Equivocation::decode(r)?,
+        }),
+        5 => TxBody::Member(Member {
+            robot: RobotId(r.u32("member robot")?),
+            op: match r.u8("member op")? {
+                0 => MemberOp::Join {
+                    key: PublicKey::decode(r)?,
+                    bond: Stake::decode(r)?,
+                },
+                1 => MemberOp::Leave,
+                2 => MemberOp::Unbond,
+                tag => {
+                    return Err(DecodeError::BadTag {
+                        what: "member op",
+                        tag,
+                    });
+                }
+            },
         }),
         tag => {
             return Err(DecodeError::BadTag {

@@ -223,6 +223,17 @@ impl KeyBook {
         })
     }
 
+    /// This book and `key` as the next robot's (a `Member` join); refuses a key that is not
+    /// a valid point. The keys are copied: joins are rare next to verifications.
+    pub fn with(&self, key: PublicKey) -> Result<KeyBook> {
+        let mut keys = Vec::with_capacity(self.keys.len() + 1);
+        keys.extend(self.keys.iter().cloned());
+        keys.push((key, key.to_verifying_key()?));
+        Ok(KeyBook {
+            keys: Arc::new(keys),
+        })
+    }
+
     pub fn len(&self) -> usize {
         self.keys.len()
     }

@@ -63,8 +63,11 @@ fn format_md_vectors() {
     // Sizes the document states.
     assert_eq!(header.split(' ').next().unwrap().len(), 2 * 121);
     let config = navchain_ledger::config::LedgerConfig::default().to_bytes();
-    assert_eq!(config.len(), 67);
-    assert!(doc.contains("(67 bytes;"), "docs/FORMAT.md states the config size");
+    assert_eq!(config.len(), 83);
+    assert!(
+        doc.contains("(83\nbytes;"),
+        "docs/FORMAT.md states the config size"
+    );
     // Vote sizes and the block hash offset in a signed precommit (section 7).
     let vote = Vote {
         kind: VoteKind::Precommit,

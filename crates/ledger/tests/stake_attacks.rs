@@ -11,7 +11,9 @@ use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::error::LedgerError;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{ContradictedClaim, NavOutcome, NavResult, SignedTx, Transaction, TxBody};
+use navchain_ledger::tx::{
+    ContradictedClaim, NavOutcome, NavResult, SignedTx, Transaction, TxBody,
+};
 
 const UNIT: u64 = STAKE_UNIT;
 
@@ -98,12 +100,19 @@ fn slander_flood_costs_the_victim_at_most_the_bound() {
     let start = s.stake_of(r(victim));
 
     // The zero-stake robot alone first: a whole block of its reports moves nothing.
-    let mut nonces = vec![0u64; 21];
+    let mut nonces = [0u64; 21];
     let mut flood = |s: &mut State, authors: &[u32], per_author: usize| {
         let mut txs = Vec::new();
         for &a in authors {
             for _ in 0..per_author {
-                txs.push(outcome(a, nonces[a as usize], &[victim], &[5], failed_about(victim, 5), vec![]));
+                txs.push(outcome(
+                    a,
+                    nonces[a as usize],
+                    &[victim],
+                    &[5],
+                    failed_about(victim, 5),
+                    vec![],
+                ));
                 nonces[a as usize] += 1;
             }
         }
@@ -112,7 +121,11 @@ fn slander_flood_costs_the_victim_at_most_the_bound() {
         assert_eq!(block.txs.len(), n, "every report is valid and final");
     };
     flood(&mut s, &[zero], 10);
-    assert_eq!(s.stake_of(r(victim)), start, "a robot with no stake fines no one");
+    assert_eq!(
+        s.stake_of(r(victim)),
+        start,
+        "a robot with no stake fines no one"
+    );
     assert_eq!(s.accusations().count(), 0);
 
     let mut authors = group.clone();
@@ -250,29 +263,50 @@ fn recovered_lies_are_penalized() {
     // absent.
     commit(
         &mut s,
-        vec![outcome(0, 0, &[1, 2], &[3, 6], NavResult::Reached, vec![claim(1, 7)])],
+        vec![outcome(
+            0,
+            0,
+            &[1, 2],
+            &[3, 6],
+            NavResult::Reached,
+            vec![claim(1, 7)],
+        )],
     );
     let after_one = s.stake_of(r(1));
     // Robot 1 was paid for its real claim of landmark 3 first, then b = 1 and s_r / S = (about
     // 1/4) take a quarter of its stake: s_1 * s_0 / S, with the navigator's stake after paying.
     let reward = config.reward_helper_micro;
-    let (s1, s0) = (u128::from(start.0 + reward), u128::from(100 * UNIT - 2 * reward));
+    let (s1, s0) = (
+        u128::from(start.0 + reward),
+        u128::from(100 * UNIT - 2 * reward),
+    );
     let taken = (s1 * s0 / u128::from(400 * UNIT)) as u64;
     assert_eq!(after_one.0, start.0 + reward - taken);
     // The honest helper 2 was paid by the navigator for its real claim of 6.
-    assert_eq!(
-        s.stake_of(r(2)).0,
-        100 * UNIT + config.reward_helper_micro
-    );
+    assert_eq!(s.stake_of(r(2)).0, 100 * UNIT + config.reward_helper_micro);
     commit(
         &mut s,
         vec![
-            outcome(0, 1, &[1, 2], &[3, 6], NavResult::Reached, vec![claim(1, 7)]),
+            outcome(
+                0,
+                1,
+                &[1, 2],
+                &[3, 6],
+                NavResult::Reached,
+                vec![claim(1, 7)],
+            ),
             outcome(3, 0, &[1], &[7], failed_about(1, 7), vec![]),
         ],
     );
-    let accusations: Vec<_> = s.accusations().map(|a| (a.claimant.0, a.reporter.0)).collect();
-    assert_eq!(accusations, vec![(1, 0), (1, 3)], "navigator 0 counted once");
+    let accusations: Vec<_> = s
+        .accusations()
+        .map(|a| (a.claimant.0, a.reporter.0))
+        .collect();
+    assert_eq!(
+        accusations,
+        vec![(1, 0), (1, 3)],
+        "navigator 0 counted once"
+    );
     assert!(s.stake_of(r(1)) < after_one);
 
     let refused = |s: &State, tx: SignedTx| {
@@ -287,18 +321,26 @@ fn recovered_lies_are_penalized() {
     ));
     assert!(refused(
         &s,
-        outcome(0, 2, &[1], &[3], NavResult::Reached, vec![claim(1, 7), claim(1, 7)])
+        outcome(
+            0,
+            2,
+            &[1],
+            &[3],
+            NavResult::Reached,
+            vec![claim(1, 7), claim(1, 7)]
+        )
     ));
     assert!(refused(
         &s,
         outcome(0, 2, &[1], &[7], failed_about(1, 7), vec![claim(1, 7)])
     ));
-    assert!(s
-        .check_tx(&checked(
+    assert!(
+        s.check_tx(&checked(
             &s,
             outcome(0, 2, &[1], &[3], NavResult::Reached, vec![claim(1, 7)])
         ))
-        .is_ok());
+        .is_ok()
+    );
 }
 
 // A Sybil wave: 1,000 new identities with no stake observe what the team observes, assist the
@@ -350,8 +392,22 @@ fn sybil_wave_changes_no_committee_or_leader_weight() {
                 seen.dedup_by_key(|x| x.0);
                 waved_txs.push(observe(s, take(&mut waved_nonce, s), height + 1, &seen));
                 waved_txs.push(assist(s, buddy, take(&mut waved_nonce, s), &[0]));
-                waved_txs.push(outcome(s, take(&mut waved_nonce, s), &[0], &[0], failed_about(0, 0), vec![]));
-                waved_txs.push(outcome(s, take(&mut waved_nonce, s), &[buddy], &[0], NavResult::Reached, vec![]));
+                waved_txs.push(outcome(
+                    s,
+                    take(&mut waved_nonce, s),
+                    &[0],
+                    &[0],
+                    failed_about(0, 0),
+                    vec![],
+                ));
+                waved_txs.push(outcome(
+                    s,
+                    take(&mut waved_nonce, s),
+                    &[buddy],
+                    &[0],
+                    NavResult::Reached,
+                    vec![],
+                ));
             }
             for buddy in 0..20u32 {
                 for k in 0..3u32 {
@@ -362,9 +418,21 @@ fn sybil_wave_changes_no_committee_or_leader_weight() {
         }
         let (np, nw) = (plain_txs.len(), waved_txs.len());
         assert_eq!(commit(&mut plain, plain_txs).txs.len(), np);
-        assert_eq!(commit(&mut waved, waved_txs).txs.len(), nw, "every wave tx is final");
-        assert_eq!(plain.committee().members, waved.committee().members, "height {height}");
-        assert_eq!(plain.leader_weights(), waved.leader_weights(), "height {height}");
+        assert_eq!(
+            commit(&mut waved, waved_txs).txs.len(),
+            nw,
+            "every wave tx is final"
+        );
+        assert_eq!(
+            plain.committee().members,
+            waved.committee().members,
+            "height {height}"
+        );
+        assert_eq!(
+            plain.leader_weights(),
+            waved.leader_weights(),
+            "height {height}"
+        );
         assert_eq!(waved.stake_of(r(0)), plain.stake_of(r(0)));
     }
     assert_eq!(waved.accusations().count(), 0);

@@ -437,7 +437,7 @@ fn submitted(tx: &Pooled, contradicted: Option<ClaimJson>) -> Submitted {
         navchain_ledger::tx::TxBody::Observe(o) => o.tick,
         navchain_ledger::tx::TxBody::NavOutcome(n) => n.tick,
         navchain_ledger::tx::TxBody::Assist(a) => a.tick,
-        navchain_ledger::tx::TxBody::Evidence(_) => 0,
+        navchain_ledger::tx::TxBody::Evidence(_) | navchain_ledger::tx::TxBody::Member(_) => 0,
     };
     Submitted {
         tx: tx.id.to_hex(),

@@ -248,7 +248,10 @@ fn farming(seed: u64, stats: &mut SeedStats) -> Result<(), SimError> {
     let n = scenario.robot_count();
     let mut ids: Vec<u32> = (0..n).collect();
     ids.shuffle(&mut stream(seed, Purpose::Liar, 0xA2, 0));
-    let pair = [ids.first().copied().unwrap_or(0), ids.get(1).copied().unwrap_or(1)];
+    let pair = [
+        ids.first().copied().unwrap_or(0),
+        ids.get(1).copied().unwrap_or(1),
+    ];
     let without = run(&scenario, seed)?;
     let mut attacked = scenario.clone();
     attacked.byzantine = vec![
@@ -463,7 +466,12 @@ impl AttackResults {
     /// attacks.md: the figures against the targets.
     pub fn markdown(&self) -> String {
         let j = self.json();
-        let g = |a: &str, b: &str| j.get(a).and_then(|x| x.get(b)).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let g = |a: &str, b: &str| {
+            j.get(a)
+                .and_then(|x| x.get(b))
+                .and_then(|v| v.as_f64())
+                .unwrap_or(f64::NAN)
+        };
         let verdict = |ok: bool| if ok { "met" } else { "**missed**" };
         let mut out = String::new();
         let _ = writeln!(out, "{} seeds. \n", self.seeds.len());
@@ -540,9 +548,17 @@ impl AttackResults {
                 .map(|(b, v)| ((b + 1) as f64, 100.0 * v))
                 .collect::<Vec<_>>()
         };
-        let victim: Vec<&[f64]> = self.seeds.iter().map(|s| s.victim_stake.as_slice()).collect();
+        let victim: Vec<&[f64]> = self
+            .seeds
+            .iter()
+            .map(|s| s.victim_stake.as_slice())
+            .collect();
         let pair: Vec<&[f64]> = self.seeds.iter().map(|s| s.pair_stake.as_slice()).collect();
-        let liars: Vec<&[f64]> = self.seeds.iter().map(|s| s.liars.liar_stake.as_slice()).collect();
+        let liars: Vec<&[f64]> = self
+            .seeds
+            .iter()
+            .map(|s| s.liars.liar_stake.as_slice())
+            .collect();
         let chart = LineChart::new(
             "Stake under attack (mean over seeds)",
             "finalized blocks",
@@ -551,8 +567,16 @@ impl AttackResults {
         .line("slandered robot", points(mean_series(&victim)), false)
         .line("farming pair", points(mean_series(&pair)), false)
         .line("liars (30%, pos)", points(mean_series(&liars)), false)
-        .line("95% (slander bound)", vec![(1.0, 95.0), (TARGET_BLOCK as f64, 95.0)], false)
-        .line("10% (liars' target)", vec![(1.0, 10.0), (TARGET_BLOCK as f64, 10.0)], false);
+        .line(
+            "95% (slander bound)",
+            vec![(1.0, 95.0), (TARGET_BLOCK as f64, 95.0)],
+            false,
+        )
+        .line(
+            "10% (liars' target)",
+            vec![(1.0, 10.0), (TARGET_BLOCK as f64, 10.0)],
+            false,
+        );
         written.extend(chart.render(&dir.join("attacks_stake"))?);
         Ok(written)
     }

@@ -120,6 +120,8 @@ pub fn team_genesis(
         outcome_window_blocks: u64::from(rules.outcome_window),
         report_bond_micro: (rules.report_bond * STAKE_UNIT as f64).round() as u64,
         blame_bps: (rules.blame * QUALITY_UNITS).round() as u16,
+        // The simulator's teams do not change: the membership rules keep their defaults.
+        ..LedgerConfig::default()
     };
     (keys, genesis, config)
 }

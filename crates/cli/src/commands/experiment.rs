@@ -44,10 +44,14 @@ pub fn run(args: ExperimentArgs) -> Result<(), CliError> {
             ProgressStyle::with_template(&format!(
                 "{{spinner}} {} [{{bar:40}}] {} {{pos}}/{{len}} ({{elapsed}})",
                 args.name,
-                if args.name == "attacks" { "seed" } else { "run" }
+                if args.name == "attacks" {
+                    "seed"
+                } else {
+                    "run"
+                }
             ))
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
         );
         bar
     };

@@ -20,7 +20,9 @@
 
 use std::time::Instant;
 
-use navchain_ledger::tx::{CHAIN_LEN_MAX, ContradictedClaim, FALSE_CLAIMS_MAX, NavOutcome, NavResult};
+use navchain_ledger::tx::{
+    CHAIN_LEN_MAX, ContradictedClaim, FALSE_CLAIMS_MAX, NavOutcome, NavResult,
+};
 use navchain_plan::{Chain, PlannerKind, RscParams};
 use rand::Rng;
 
