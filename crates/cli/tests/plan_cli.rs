@@ -331,3 +331,53 @@ fn experiment_bad_input_exits_2_with_one_line() {
     }
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
 }
+
+// `navchain experiment attacks` with one seed runs every attack on the real ledger and writes
+// attacks.json with the fields docs/RESULTS.md reads (each a number in its range), attacks.md
+// and the plot. It checks the command works, not the figures' targets.
+#[test]
+fn experiment_attacks_writes_its_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("attacks");
+    let run = navchain(&[
+        "experiment",
+        "attacks",
+        "--seeds",
+        "1",
+        "--quiet",
+        "--out",
+        &out.display().to_string(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(out.join("attacks.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["seeds"], 1);
+    for (section, field) in [
+        ("slander", "honest_stake_loss_max_fraction"),
+        ("farming", "colluders_net_gain_fraction"),
+        ("sybil", "sybil_power_fraction_max"),
+        ("liars", "pos_vs_honest"),
+        ("liars", "pos_vs_honest_last_third"),
+        ("liars", "liar_stake_share_block_30"),
+    ] {
+        let x = v[section][field]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{section}.{field} in {text}"));
+        assert!((-1.0..=2.0).contains(&x), "{section}.{field} = {x}");
+    }
+    // The slander run really sent reports, and they were bounded.
+    assert!(v["slander"]["reports_sent_mean"].as_f64().unwrap() > 0.0);
+    assert!(
+        v["slander"]["honest_stake_loss_max_fraction"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    for file in ["attacks.md", "attacks_stake.svg", "attacks_stake.png"] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
+}
