@@ -217,7 +217,9 @@ fn tx_text(
             tick: a.tick,
         })
         .map_err(fail),
-        TxBody::NavOutcome(_) | TxBody::Evidence(_) => Ok(tx_json(stx, key_of, index)?.to_string()),
+        TxBody::NavOutcome(_) | TxBody::Evidence(_) | TxBody::Member(_) => {
+            Ok(tx_json(stx, key_of, index)?.to_string())
+        }
     }
 }
 

@@ -16,7 +16,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use navchain_core::Point;
 use navchain_ledger::block::Block;
-use navchain_ledger::tx::{NavResult, TxBody};
+use navchain_ledger::tx::{MemberOp, NavResult, TxBody};
 use serde_json::{Value, json};
 
 use crate::run::SharedPair;
@@ -595,6 +595,22 @@ impl Scene {
                         }
                     }
                     routes.push(self.route(ns, o));
+                }
+                TxBody::Member(m) => {
+                    let what = match m.op {
+                        MemberOp::Join { bond, .. } => format!(
+                            "r{} sponsors a new robot with a bond of {:.2}",
+                            m.robot.0,
+                            bond.to_f64()
+                        ),
+                        MemberOp::Leave => format!("r{} leaves: its stake unbonds", m.robot.0),
+                        MemberOp::Unbond => format!("r{} unbonds its stake", m.robot.0),
+                    };
+                    out.push(log(
+                        INFO,
+                        "navchain.ledger",
+                        format!("{what} (block {height})"),
+                    ));
                 }
                 TxBody::Observe(_) | TxBody::Assist(_) => {}
             }
