@@ -147,6 +147,33 @@ fn last_record(effects: &[Effect]) -> Option<SignedRecord> {
     })
 }
 
+/// Round 0's leader proposes a block and two others prevote it: with the node's own prevote a
+/// polka, so the node (not round 0's leader) locks on it. Returns the block.
+fn lock_in_round_0(node: &mut Engine<LedgerApp>, state: &State) -> Verified<Block> {
+    let me = node.id();
+    let b = block(state, 0, leader(0), 100);
+    deliver(node, leader(0), propose(0, &b, None));
+    for voter in robots().filter(|v| *v != me).take(2) {
+        deliver(
+            node,
+            voter,
+            Message::Vote(vote(VoteKind::Prevote, 0, Some(b.hash()), voter)),
+        );
+    }
+    assert_eq!(node.locked(), Some((0, b.hash())));
+    b
+}
+
+/// Moves the node into round 1, whose leader proposes a fresh block with no polka behind it.
+/// Returns the block and the node's effects of that proposal.
+fn offer_in_round_1(node: &mut Engine<LedgerApp>, state: &State) -> (Verified<Block>, Vec<Effect>) {
+    skip_to(node, 1);
+    assert_eq!(node.round(), 1);
+    let c = block(state, 1, leader(1), 101);
+    let effects = deliver(node, leader(1), propose(1, &c, None));
+    (c, effects)
+}
+
 // A valid proposal and a polka for it make a node precommit it and lock on it.
 #[test]
 fn polka_locks_and_precommits() {
@@ -182,22 +209,10 @@ fn lock_holds_until_a_later_polka() {
     let me = robots().find(|r| ![l0, l1, l2].contains(r)).unwrap();
     let (mut node, _) = engine(me);
     let state = genesis_state();
-    let b = block(&state, 0, l0, 100);
-    deliver(&mut node, l0, propose(0, &b, None));
-    for voter in robots().filter(|v| *v != me).take(2) {
-        deliver(
-            &mut node,
-            voter,
-            Message::Vote(vote(VoteKind::Prevote, 0, Some(b.hash()), voter)),
-        );
-    }
-    assert_eq!(node.locked(), Some((0, b.hash())));
+    let b = lock_in_round_0(&mut node, &state);
 
     // Round 1: another block, no polka behind it -> prevote nil.
-    skip_to(&mut node, 1);
-    assert_eq!(node.round(), 1);
-    let c = block(&state, 1, l1, 101);
-    let effects = deliver(&mut node, l1, propose(1, &c, None));
+    let (c, effects) = offer_in_round_1(&mut node, &state);
     assert_eq!(own_votes(&effects)[0], (VoteKind::Prevote, 1, None));
     assert_eq!(node.locked(), Some((0, b.hash())));
 
@@ -732,21 +747,8 @@ fn a_locked_node_hands_a_leader_that_missed_the_polka_its_block_and_polka() {
     let me = robots().find(|r| ![l0, l1].contains(r)).unwrap();
     let (mut node, _) = engine(me);
     let state = genesis_state();
-    let b = block(&state, 0, l0, 100);
-    deliver(&mut node, l0, propose(0, &b, None));
-    for voter in robots().filter(|v| *v != me).take(2) {
-        deliver(
-            &mut node,
-            voter,
-            Message::Vote(vote(VoteKind::Prevote, 0, Some(b.hash()), voter)),
-        );
-    }
-    assert_eq!(node.locked(), Some((0, b.hash())));
-
-    skip_to(&mut node, 1);
-    assert_eq!(node.round(), 1);
-    let c = block(&state, 1, l1, 101);
-    let effects = deliver(&mut node, l1, propose(1, &c, None));
+    let b = lock_in_round_0(&mut node, &state);
+    let (c, effects) = offer_in_round_1(&mut node, &state);
     assert_eq!(own_votes(&effects)[0], (VoteKind::Prevote, 1, None));
     let sent = sent_to(&effects, l1);
     assert_eq!(sent.len(), 2, "{sent:?}");
