@@ -25,8 +25,7 @@ fn restarted_node_catches_up() {
     let target = team.height(0);
     team.start(3);
     team.wait_height(3, target, Duration::from_secs(20));
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
     let chains: Vec<Vec<navchain_core::Hash>> = (0..4)
         .map(|n| {
             let store = Store::open(&team.store(n)).unwrap();

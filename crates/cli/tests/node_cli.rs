@@ -109,8 +109,7 @@ fn inspect_verifies_and_refuses_corrupt_stores() {
         team.start(node);
     }
     team.wait_height(0, 5, Duration::from_secs(30));
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "{clean:?}");
+    team.stop_all_cleanly();
     let store = team.store(0);
     let genesis = team.dir.join("genesis.json");
     let output = run(&[

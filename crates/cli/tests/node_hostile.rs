@@ -54,8 +54,7 @@ fn hostile_messages_are_dropped_and_the_node_keeps_finalizing() {
             "{counter} not counted: {stats}"
         );
     }
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
 }
 
 // The sync-request flood of issue 15: 20,000 requests for every block from height 1 under
@@ -106,6 +105,5 @@ fn a_sync_request_flood_is_not_amplified() {
         dropped >= NAMES / 2 / 2,
         "only {dropped} forged requests dropped"
     );
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
 }

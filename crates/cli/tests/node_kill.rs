@@ -100,8 +100,7 @@ fn all_nodes_killed_together_again_and_again_keep_finalizing() {
             std::thread::sleep(Duration::from_millis(50));
         }
     }
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
     // The stores agree on every height they share.
     let stores: Vec<_> = (0..4)
         .map(|n| Store::open(&team.store(n)).unwrap())

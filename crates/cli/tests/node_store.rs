@@ -123,8 +123,7 @@ fn inspect_leaves_a_killed_store_and_a_redb2_store_is_migrated_by_its_node() {
         "{log}"
     );
     assert!(store.with_extension("redb.redb2").exists());
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
 }
 
 // Issue 15, item 4: four bytes of the store header set to FF (24..28 overflowed a layout check
@@ -173,8 +172,7 @@ fn a_zero_extended_store_verifies_every_time() {
         team.start(node);
     }
     team.wait_height(0, 4, Duration::from_secs(60));
-    let clean = team.stop_all();
-    assert!(clean.iter().all(|&c| c), "clean stops: {clean:?}");
+    team.stop_all_cleanly();
     let store = team.store(0);
     let len = std::fs::metadata(&store).unwrap().len();
     let file = std::fs::OpenOptions::new()

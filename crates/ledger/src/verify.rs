@@ -298,6 +298,13 @@ impl Verifier {
         &self.keys
     }
 
+    /// Follows the chain's key book after a block: a `Member` join adds a robot's key, and a
+    /// verifier still on the old book would refuse every transaction of the newcomer. Joins
+    /// only append, so what the cache remembers stays true.
+    pub fn set_keys(&mut self, keys: KeyBook) {
+        self.keys = keys;
+    }
+
     /// Checks every signature of `value` (one batch, statements seen before skipped).
     pub fn verify<T: Signed>(&mut self, value: T) -> Result<Verified<T>> {
         self.verify_all(vec![value])

@@ -16,6 +16,7 @@ use navchain_ledger::error::LedgerError;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{Evidence, Member, MemberOp, NavResult, SignedTx, Transaction, TxBody};
+use navchain_ledger::verify::Verifier;
 use navchain_ledger::votes::{Equivocation, SignedVote, Vote, VoteKind};
 
 const UNIT: u64 = STAKE_UNIT;
@@ -103,6 +104,8 @@ fn join_with_a_bond_enters_the_committee_at_the_next_height() {
     ));
     // Robot 4 does not exist yet: its transactions are from an unknown robot.
     assert!(s.keys().verify(observe(4, 0, 1, &[(2, 9000)])).is_err());
+    let mut verifier = Verifier::new(s.keys().clone(), 64);
+    assert!(verifier.verify(observe(4, 0, 1, &[(2, 9000)])).is_err());
 
     // Robot 0 sponsors robot 4 with 45 of its 50 units: 4 is then the biggest.
     let total = s.total_stake();
@@ -115,6 +118,9 @@ fn join_with_a_bond_enters_the_committee_at_the_next_height() {
     // The committee of the next height: 4, 1, 2 (robot 0 and 3 hold 5 each).
     assert_eq!(members(&s), vec![1, 2, 4]);
     assert_eq!(s.committee().power_of(r(4)), 45 * UNIT);
+    // A host's verifier that follows the chain's book checks the newcomer's signatures.
+    verifier.set_keys(s.keys().clone());
+    assert!(verifier.verify(observe(4, 0, 1, &[(2, 9000)])).is_ok());
     // The newcomer signs with its own key, nonce 0, from the next block on.
     let block = commit(&mut s, vec![observe(4, 0, 1, &[(2, 9000)])]);
     assert_eq!(block.txs.len(), 1);

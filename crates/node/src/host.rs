@@ -52,6 +52,7 @@ use navchain_net::api::{ApiAnswer, ApiRequest, ApiServer};
 use navchain_net::config::ASSIST_BYTES_MAX;
 use navchain_net::{AssistQuery, LandmarkSeen, NetError, Position, Reject, Telemetry, Transport};
 use navchain_store::Store;
+use tokio::signal::unix::{Signal, SignalKind, signal};
 use tokio::sync::mpsc;
 
 use crate::chain;
@@ -93,15 +94,22 @@ pub fn run(config_path: &Path, rewrite: Option<Box<dyn EffectRewrite>>) -> Resul
             genesis_path: config.genesis_file.clone(),
         })?;
     let me = RobotId(u32::try_from(me).unwrap_or(u32::MAX));
-    let (store, state, snapshot) = chain::restore_from_snapshot(&config.store_path, &team)?;
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
-    runtime.block_on(serve(
-        config, team, keypair, me, store, state, snapshot, rewrite,
-    ))
+    runtime.block_on(async move {
+        // Caught before the store's replay and the Zenoh session, which can take seconds: a
+        // signal then waits for the loop, which stops cleanly at once, where it used to kill
+        // the process mid-start.
+        let signals = StopSignals::register();
+        let (store, state, snapshot) = chain::restore_from_snapshot(&config.store_path, &team)?;
+        serve(
+            config, team, keypair, me, store, state, snapshot, rewrite, signals,
+        )
+        .await
+    })
 }
 
 /// A store path whose directory is missing, or that is a directory, is a config error (exit 2),
@@ -279,6 +287,7 @@ async fn serve(
     state: State,
     snapshot: Option<u64>,
     rewrite: Option<Box<dyn EffectRewrite>>,
+    mut signals: StopSignals,
 ) -> Result<(), NodeError> {
     let team_hash = team.hash();
     let robot = TeamGenesis::robot_name(me);
@@ -383,7 +392,7 @@ async fn serve(
     let mut tick = tokio::time::interval(Duration::from_millis(tick_ms));
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let mut telemetry = tokio::time::interval(Duration::from_millis(config.timing.telemetry_ms));
-    let shutdown = shutdown_signal();
+    let shutdown = signals.recv();
     tokio::pin!(shutdown);
     let result: Result<&'static str, NodeError> = loop {
         let deadline = host.timers.next_deadline();
@@ -459,21 +468,36 @@ async fn serve(
     }
 }
 
-/// Resolves on Ctrl-C or SIGTERM, with the signal's name.
-async fn shutdown_signal() -> &'static str {
-    let mut terminate =
-        tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-    let term = async {
-        match terminate.as_mut() {
-            Some(signal) => {
-                signal.recv().await;
-            }
-            None => std::future::pending::<()>().await,
+/// Ctrl-C (SIGINT) and SIGTERM, caught from the moment they are registered: one that arrives
+/// before the loop waits for it.
+struct StopSignals {
+    interrupt: Option<Signal>,
+    terminate: Option<Signal>,
+}
+
+impl StopSignals {
+    /// Must run inside the runtime. A signal that cannot be registered is never received.
+    fn register() -> StopSignals {
+        StopSignals {
+            interrupt: signal(SignalKind::interrupt()).ok(),
+            terminate: signal(SignalKind::terminate()).ok(),
         }
-    };
-    tokio::select! {
-        _ = tokio::signal::ctrl_c() => "interrupt",
-        () = term => "terminate",
+    }
+
+    /// Resolves on Ctrl-C or SIGTERM, with the signal's name.
+    async fn recv(&mut self) -> &'static str {
+        async fn next(signal: &mut Option<Signal>) {
+            match signal {
+                Some(signal) => {
+                    signal.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        }
+        tokio::select! {
+            () = next(&mut self.interrupt) => "interrupt",
+            () = next(&mut self.terminate) => "terminate",
+        }
     }
 }
 
@@ -773,6 +797,12 @@ impl Host {
         }
         let state = self.engine.app().state();
         chain::persist(&mut self.store, certified, state)?;
+        // A block with a join adds a key: check the newcomer's signatures from now on.
+        if let Ok(mut verifier) = self.verifier.lock()
+            && verifier.keys().len() != state.keys().len()
+        {
+            verifier.set_keys(state.keys().clone());
+        }
         Ok(())
     }
 

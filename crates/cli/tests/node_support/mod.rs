@@ -121,6 +121,28 @@ impl Team {
         (0..self.nodes).map(|n| self.stop(n)).collect()
     }
 
+    /// Stops every node; panics unless each exited cleanly, with the end of each log that did
+    /// not (a node that failed on its own shows why).
+    pub fn stop_all_cleanly(&mut self) {
+        let clean = self.stop_all();
+        let unclean: Vec<String> = clean
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| !**c)
+            .map(|(node, _)| {
+                let log = std::fs::read_to_string(self.log(node)).unwrap_or_default();
+                let lines: Vec<&str> = log.lines().collect();
+                let tail = lines[lines.len().saturating_sub(20)..].join("\n");
+                format!("node {node} did not stop cleanly; its log ends:\n{tail}")
+            })
+            .collect();
+        assert!(
+            unclean.is_empty(),
+            "clean stops: {clean:?}\n{}",
+            unclean.join("\n")
+        );
+    }
+
     /// The highest height node `node` reported final (0 if none).
     pub fn height(&self, node: usize) -> u64 {
         let reports = self.reports.lock().unwrap();
