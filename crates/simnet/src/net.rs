@@ -973,6 +973,11 @@ impl Simnet {
             return;
         }
         self.follower_chain.push(certified);
+        // A join adds a key: the network's door checks the newcomer's signatures from now on.
+        let keys = self.follower.state().keys();
+        if keys.len() != self.verifier.keys().len() {
+            self.verifier.set_keys(keys.clone());
+        }
         if self.setup.net.light_followers {
             self.promote_followers();
         }
