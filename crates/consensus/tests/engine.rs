@@ -147,6 +147,26 @@ fn last_record(effects: &[Effect]) -> Option<SignedRecord> {
     })
 }
 
+/// Hands the node, as one gossip bundle, a prevote for `hash` in `round` from every other
+/// robot: a polka without the node's own vote.
+fn gossip_polka(node: &mut Engine<LedgerApp>, round: u32, hash: Hash) {
+    let me = node.id();
+    let others: Vec<RobotId> = robots().filter(|v| *v != me).collect();
+    let votes: Vec<SignedVote> = others
+        .iter()
+        .map(|v| vote(VoteKind::Prevote, round, Some(hash), *v))
+        .collect();
+    deliver(
+        node,
+        others[0],
+        Message::Gossip(Gossip {
+            height: 1,
+            proposals: vec![],
+            votes,
+        }),
+    );
+}
+
 /// Round 0's leader proposes a block and two others prevote it: with the node's own prevote a
 /// polka, so the node (not round 0's leader) locks on it. Returns the block.
 fn lock_in_round_0(node: &mut Engine<LedgerApp>, state: &State) -> Verified<Block> {
@@ -218,20 +238,7 @@ fn lock_holds_until_a_later_polka() {
 
     // A polka for c in round 1 (from the three others), then c re-proposed in round 2 with
     // pol_round 1: the lock (round 0) is older than the polka, so the node prevotes c.
-    let others: Vec<RobotId> = robots().filter(|v| *v != me).collect();
-    let votes: Vec<SignedVote> = others
-        .iter()
-        .map(|v| vote(VoteKind::Prevote, 1, Some(c.hash()), *v))
-        .collect();
-    deliver(
-        &mut node,
-        others[0],
-        Message::Gossip(Gossip {
-            height: 1,
-            proposals: vec![],
-            votes,
-        }),
-    );
+    gossip_polka(&mut node, 1, c.hash());
     skip_to(&mut node, 2);
     assert_eq!(node.round(), 2);
     let effects = deliver(&mut node, l2, propose(2, &c, Some(1)));
@@ -789,20 +796,7 @@ fn a_polka_seen_late_makes_the_block_valid_and_the_leader_re_proposes_it() {
     deliver(&mut node, l0, propose(0, &b, None));
     skip_to(&mut node, 1);
     assert_eq!(node.round(), 1);
-    let others: Vec<RobotId> = robots().filter(|v| *v != me).collect();
-    let votes: Vec<SignedVote> = others
-        .iter()
-        .map(|v| vote(VoteKind::Prevote, 0, Some(b.hash()), *v))
-        .collect();
-    deliver(
-        &mut node,
-        others[0],
-        Message::Gossip(Gossip {
-            height: 1,
-            proposals: vec![],
-            votes,
-        }),
-    );
+    gossip_polka(&mut node, 0, b.hash());
     // Valid, not locked: the node never precommitted b.
     assert_eq!(node.locked(), None);
     let effects = skip_to(&mut node, round);
