@@ -11,7 +11,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use node_support::Team;
-use python_support::{python, repo_root, skip_or_fail};
+use python_support::{output_within, python, repo_root, skip_or_fail};
 
 /// Longest the Python client may run.
 const PYTHON_TIMEOUT: Duration = Duration::from_secs(150);
@@ -52,30 +52,19 @@ fn a_python_robot_drives_its_node_and_a_hostile_client_gets_nothing_signed() {
         team.start(node);
     }
     team.wait_height(0, 1, Duration::from_secs(60));
-    let mut child = Command::new(&python)
-        .arg(repo_root().join("tests/python/test_robot_api.py"))
-        .args(["--team", "testnet", "--api0"])
-        .arg(api_endpoint(&team, 0))
-        .arg("--api1")
-        .arg(api_endpoint(&team, 1))
-        .arg("--team-endpoint")
-        .arg(team_endpoint(&team, 0))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = std::time::Instant::now() + PYTHON_TIMEOUT;
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if std::time::Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the Python robot client did not finish within {PYTHON_TIMEOUT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let output = child.wait_with_output().unwrap();
+    let output = output_within(
+        Command::new(&python)
+            .arg(repo_root().join("tests/python/test_robot_api.py"))
+            .args(["--team", "testnet", "--api0"])
+            .arg(api_endpoint(&team, 0))
+            .arg("--api1")
+            .arg(api_endpoint(&team, 1))
+            .arg("--team-endpoint")
+            .arg(team_endpoint(&team, 0)),
+        PYTHON_TIMEOUT,
+        "the Python robot client",
+    );
+    let status = output.status;
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(

@@ -14,7 +14,7 @@ use std::process::Command;
 use std::time::Duration;
 
 use node_support::Team;
-use python_support::{python, repo_root, skip_or_fail};
+use python_support::{output_within, python, repo_root, skip_or_fail};
 
 /// Longest the Python script may run.
 const PYTHON_TIMEOUT: Duration = Duration::from_secs(150);
@@ -50,27 +50,16 @@ fn a_ros2_node_over_rmw_zenohs_conventions_drives_a_navchain_node() {
         team.start(node);
     }
     team.wait_height(0, 1, Duration::from_secs(60));
-    let mut child = Command::new(&python)
-        .arg(repo_root().join("tests/python/test_ros2.py"))
-        .args(["--router", &router, "--domain", "7", "--namespace", "/r0"])
-        .args(["--robot", "r0", "--msgs"])
-        .arg(repo_root().join("ros2/navchain_msgs"))
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = std::time::Instant::now() + PYTHON_TIMEOUT;
-    let status = loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            break status;
-        }
-        if std::time::Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the Python ROS 2 client did not finish within {PYTHON_TIMEOUT:?}");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let output = child.wait_with_output().unwrap();
+    let output = output_within(
+        Command::new(&python)
+            .arg(repo_root().join("tests/python/test_ros2.py"))
+            .args(["--router", &router, "--domain", "7", "--namespace", "/r0"])
+            .args(["--robot", "r0", "--msgs"])
+            .arg(repo_root().join("ros2/navchain_msgs")),
+        PYTHON_TIMEOUT,
+        "the Python ROS 2 client",
+    );
+    let status = output.status;
     let stdout = String::from_utf8_lossy(&output.stdout);
     let stderr = String::from_utf8_lossy(&output.stderr);
     let log = std::fs::read_to_string(team.log(0)).unwrap_or_default();

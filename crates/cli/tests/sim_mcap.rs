@@ -12,7 +12,7 @@ mod python_support;
 
 use std::process::Command;
 
-use python_support::{python, repo_root, skip_or_fail};
+use python_support::{python, repo_root, run_sim, skip_or_fail};
 
 /// A short run (4 robots, 3 loops of 6 ticks, no plots) so the test stays fast in debug.
 const SCENARIO: &str = r#"
@@ -68,18 +68,7 @@ fn python_mcap_reader_matches_report() {
     let scenario = dir.path().join("mcap-check.toml");
     std::fs::write(&scenario, SCENARIO).expect("write scenario");
     let out = dir.path().join("out");
-    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
-        .args(["sim", "--quiet", "--seed", "3", "--scenario"])
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("run navchain sim");
-    assert!(
-        sim.status.success(),
-        "navchain sim failed: {}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
+    run_sim(&["--seed", "3"], Some(&scenario), &out);
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert!(report["blocks"].as_u64().unwrap() > 0, "no block: {report}");
@@ -172,16 +161,7 @@ fn foxglove_scene_marks_liars_and_routes() {
     };
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");
-    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
-        .args(["sim", "--quiet", "--scenario", "byzantine", "--out"])
-        .arg(&out)
-        .output()
-        .expect("run navchain sim");
-    assert!(
-        sim.status.success(),
-        "navchain sim failed: {}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
+    run_sim(&["--scenario", "byzantine"], None, &out);
     let checked = Command::new(&python)
         .arg(repo_root().join("tests/python/test_mcap.py"))
         .arg("--mcap")
@@ -231,18 +211,7 @@ fn ros2_decoders_read_run_ros2_mcap() {
     let text = SCENARIO.replace("mcap = true", "mcap = false\nros2_mcap = true");
     std::fs::write(&scenario, text).expect("write scenario");
     let out = dir.path().join("out");
-    let sim = Command::new(env!("CARGO_BIN_EXE_navchain"))
-        .args(["sim", "--quiet", "--seed", "3", "--scenario"])
-        .arg(&scenario)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .expect("run navchain sim");
-    assert!(
-        sim.status.success(),
-        "navchain sim failed: {}",
-        String::from_utf8_lossy(&sim.stderr)
-    );
+    run_sim(&["--seed", "3"], Some(&scenario), &out);
     assert!(
         !out.join("run.mcap").exists(),
         "run.mcap written with mcap = false"

@@ -43,6 +43,22 @@ pub fn genesis(robots: u32, landmarks: u32) -> Genesis {
     }
 }
 
+/// A team with the given stakes (whole units), robot `i` holding `keypair(i)`.
+pub fn genesis_with_stakes(stakes: &[u64], landmarks: u32) -> Genesis {
+    Genesis {
+        robots: stakes
+            .iter()
+            .enumerate()
+            .map(|(i, &units)| GenesisRobot {
+                key: keypair(i as u32).public(),
+                stake: Stake::from_units(units),
+            })
+            .collect(),
+        landmark_count: landmarks,
+        distinctiveness_bps: Vec::new(),
+    }
+}
+
 pub fn state(robots: u32, landmarks: u32) -> State {
     State::genesis(&genesis(robots, landmarks), &LedgerConfig::default()).unwrap()
 }

@@ -13,7 +13,7 @@ use navchain_ledger::codec::{Encode, from_bytes};
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::error::LedgerError;
-use navchain_ledger::genesis::{Genesis, GenesisRobot};
+use navchain_ledger::genesis::Genesis;
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{Evidence, Member, MemberOp, NavResult, SignedTx, Transaction, TxBody};
 use navchain_ledger::verify::Verifier;
@@ -22,18 +22,7 @@ use navchain_ledger::votes::{Equivocation, SignedVote, Vote, VoteKind};
 const UNIT: u64 = STAKE_UNIT;
 
 fn genesis_of(stakes: &[u64]) -> Genesis {
-    Genesis {
-        robots: stakes
-            .iter()
-            .enumerate()
-            .map(|(i, &s)| GenesisRobot {
-                key: keypair(i as u32).public(),
-                stake: Stake(s * UNIT),
-            })
-            .collect(),
-        landmark_count: 10,
-        distinctiveness_bps: Vec::new(),
-    }
+    genesis_with_stakes(stakes, 10)
 }
 
 fn config() -> LedgerConfig {

@@ -9,7 +9,6 @@ use navchain_core::Stake;
 use navchain_core::fixed::STAKE_UNIT;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::error::LedgerError;
-use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
     ContradictedClaim, NavOutcome, NavResult, SignedTx, Transaction, TxBody,
@@ -19,19 +18,7 @@ const UNIT: u64 = STAKE_UNIT;
 
 /// A team with the given stakes (units), keys from `data_support::keypair`.
 fn team(stakes: &[u64], landmarks: u32, config: &LedgerConfig) -> State {
-    let genesis = Genesis {
-        robots: stakes
-            .iter()
-            .enumerate()
-            .map(|(i, &s)| GenesisRobot {
-                key: keypair(i as u32).public(),
-                stake: Stake(s * UNIT),
-            })
-            .collect(),
-        landmark_count: landmarks,
-        distinctiveness_bps: Vec::new(),
-    };
-    State::genesis(&genesis, config).unwrap()
+    State::genesis(&genesis_with_stakes(stakes, landmarks), config).unwrap()
 }
 
 fn claim(claimant: u32, landmark: u32) -> ContradictedClaim {
@@ -153,18 +140,7 @@ fn slander_flood_costs_the_victim_at_most_the_bound() {
     assert!((299_000..=301_000).contains(&share), "{share} ppm");
     // The snapshot carries the accusations.
     let again = State::from_snapshot(
-        &Genesis {
-            robots: stakes
-                .iter()
-                .enumerate()
-                .map(|(i, &st)| GenesisRobot {
-                    key: keypair(i as u32).public(),
-                    stake: Stake(st * UNIT),
-                })
-                .collect(),
-            landmark_count: 10,
-            distinctiveness_bps: Vec::new(),
-        },
+        &genesis_with_stakes(&stakes, 10),
         &config,
         &s.snapshot_bytes(),
     )

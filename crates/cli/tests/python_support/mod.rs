@@ -38,3 +38,49 @@ pub fn skip_or_fail(test: &str, looked_at: &Path) {
     );
     println!("skipping {test}: {message}");
 }
+
+/// Runs a Python client to its end with its output piped; kills it and panics naming `what`
+/// when it takes longer than `timeout`.
+pub fn output_within(
+    command: &mut std::process::Command,
+    timeout: std::time::Duration,
+    what: &str,
+) -> std::process::Output {
+    let mut child = command
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + timeout;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("{what} did not finish within {timeout:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Runs `navchain sim --quiet ARGS [--scenario FILE] --out OUT`; panics with its stderr unless
+/// it succeeds.
+pub fn run_sim(args: &[&str], scenario: Option<&Path>, out: &Path) {
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_navchain"));
+    command.args(["sim", "--quiet"]).args(args);
+    if let Some(scenario) = scenario {
+        command.arg("--scenario").arg(scenario);
+    }
+    let sim = command
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("run navchain sim");
+    assert!(
+        sim.status.success(),
+        "navchain sim failed: {}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+}
