@@ -112,7 +112,8 @@ fn genesis_hash_from_docs(file: &Value) -> Hash {
     for key in ["join_bond_micro", "unbond_delay_blocks"] {
         bytes.extend(u64_of(ledger, key).to_le_bytes());
     }
-    assert_eq!(bytes.len() - config_start, 83, "the config is 83 bytes");
+    bytes.extend(u16_of("convict_bps"));
+    assert_eq!(bytes.len() - config_start, 85, "the config is 85 bytes");
     Hash::of(&bytes)
 }
 

@@ -64,6 +64,11 @@ pub struct LedgerConfig {
     /// Blocks a leaving robot's stake stays unbonding, and slashable, before `Unbond` may take
     /// it out.
     pub unbond_delay_blocks: u64,
+    /// Conviction: when the distinct reporters counted against a claimant within the window
+    /// come to hold more than 1/3 of the stake (so at least one of them is honest while the
+    /// faulty stake is under 1/3), the claimant loses this fraction of its stake, 1/10000
+    /// units (docs/PROTOCOL.md, "Outcome rules", rule 6). 0 turns conviction off.
+    pub convict_bps: u16,
 }
 
 impl Default for LedgerConfig {
@@ -83,6 +88,7 @@ impl Default for LedgerConfig {
             blame_bps: 1_500,
             join_bond_micro: 1_000_000,
             unbond_delay_blocks: 100,
+            convict_bps: 9_000,
         }
     }
 }
@@ -136,6 +142,9 @@ impl LedgerConfig {
         {
             return bad("outcome_window_blocks", "must be within 1..=100000");
         }
+        if self.convict_bps > QUALITY_ONE {
+            return bad("convict_bps", "must be within 0..=10000");
+        }
         if self.blame_bps > QUALITY_ONE {
             return bad("blame_bps", "must be within 0..=10000");
         }
@@ -166,6 +175,7 @@ impl Encode for LedgerConfig {
         put_u16(out, self.blame_bps);
         put_u64(out, self.join_bond_micro);
         put_u64(out, self.unbond_delay_blocks);
+        put_u16(out, self.convict_bps);
     }
 }
 
@@ -187,6 +197,7 @@ impl Decode for LedgerConfig {
             blame_bps: r.u16("blame_bps")?,
             join_bond_micro: r.u64("join_bond_micro")?,
             unbond_delay_blocks: r.u64("unbond_delay_blocks")?,
+            convict_bps: r.u16("convict_bps")?,
         })
     }
 }

@@ -795,7 +795,10 @@ impl State {
     ///   navigator holds at least `report_bond_micro`, and this navigator has not had a report
     ///   against this claimant counted within the last `outcome_window_blocks` blocks: the
     ///   claimant loses `blame_bps * s_c * s_r / S` (at most `penalty_contradicted_micro`),
-    ///   burned, and the report is kept as an [`Accusation`].
+    ///   burned, and the report is kept as an [`Accusation`];
+    /// - conviction: the counted report that lifts the claimant's accused share (the stake
+    ///   share of its distinct counted reporters in the window) past 1/3 also takes
+    ///   `convict_bps` of its stake and unbonding stake, burned.
     fn apply_nav_outcome(&mut self, n: &NavOutcome, height: Height) {
         if n.result == NavResult::Reached {
             let reward = self.config.reward_helper();
@@ -840,12 +843,32 @@ impl State {
             }
             let share_ppm = u32::try_from(u128::from(reporter_stake.0) * u128::from(PPM) / total)
                 .unwrap_or(u32::MAX);
+            // Rule 6, conviction: the report that lifts the accusers' share past 1/3 of the
+            // stake takes `convict_bps` of what the claimant has left.
+            let before = self.accused_share_ppm(claim.claimant);
+            let after = before.saturating_add(u64::from(share_ppm));
+            let third = PPM / 3;
+            let mut convicted = Stake::ZERO;
+            if before <= third
+                && after > third
+                && let Some(account) = self.accounts.get_mut(claim.claimant.index())
+            {
+                // As for a slash, unbonding stake answers too (a liar cannot leave to escape),
+                // taken from the stake first.
+                convicted = Quality(self.config.convict_bps)
+                    .of_stake(account.stake.saturating_add(account.unbonding));
+                let from_stake = convicted.min(account.stake);
+                account.stake = account.stake.saturating_sub(from_stake);
+                account.unbonding = account
+                    .unbonding
+                    .saturating_sub(convicted.saturating_sub(from_stake));
+            }
             self.push_accusation(Accusation {
                 claimant: claim.claimant,
                 reporter,
                 height,
                 share_ppm,
-                amount,
+                amount: amount.saturating_add(convicted),
             });
         }
     }

@@ -160,6 +160,61 @@ fn slander_flood_costs_the_victim_at_most_the_bound() {
     assert!((second as f64) <= 0.15 * f * before.0 as f64);
 }
 
+// Conviction (rule 6): robot 0 (stake 100 of 2000) claims landmark 5, falsely. Navigators of
+// stake 100 each report the lie, one a block. The first six (30 % of the stake, as many as the
+// slanderers of the test above) take only the blame, 0.05 each. The seventh lifts the
+// accusers' share to 35 %, past 1/3: robot 0 loses 90 % of what it had left. An eighth report
+// in the same window is a plain report again.
+#[test]
+fn a_lie_reported_by_more_than_a_third_of_the_stake_is_convicted() {
+    let config = LedgerConfig::default();
+    let stakes = vec![100u64; 20];
+    let mut s = team(&stakes, 10, &config);
+    commit(&mut s, vec![observe(0, 0, 1, &[(5, 9000)])]);
+    let start = s.stake_of(r(0));
+    let report = |s: &mut State, reporter: u32| {
+        commit(
+            s,
+            vec![outcome(reporter, 0, &[0], &[5], failed_about(0, 5), vec![])],
+        );
+    };
+    for reporter in 1..=6 {
+        report(&mut s, reporter);
+    }
+    let after_six = s.stake_of(r(0));
+    assert_eq!(
+        start.0 - after_six.0,
+        6 * config.penalty_contradicted_micro,
+        "under a third of the stake, each report takes only its blame"
+    );
+    assert!(s.accused_share_ppm(r(0)) < 333_333);
+    report(&mut s, 7);
+    assert!(s.accused_share_ppm(r(0)) > 333_334);
+    let convicted = s.stake_of(r(0));
+    let left = after_six.0 - config.penalty_contradicted_micro;
+    assert_eq!(convicted.0, left - left * 9 / 10, "90 % of what was left");
+    let record = s.accusations().last().unwrap();
+    assert_eq!(
+        record.amount.0,
+        after_six.0 - convicted.0,
+        "the record holds both"
+    );
+    report(&mut s, 8);
+    assert_eq!(
+        s.stake_of(r(0)).0,
+        convicted.0 - config.penalty_contradicted_micro,
+        "one conviction per crossing (the blame alone, at its cap)"
+    );
+    // The snapshot and the state root carry it: a replica from the snapshot is equal.
+    let again = State::from_snapshot(
+        &genesis_with_stakes(&stakes, 10),
+        &config,
+        &s.snapshot_bytes(),
+    )
+    .unwrap();
+    assert_eq!(again, s);
+}
+
 // A farming pair: robots 1 and 2 claim landmarks 3 and 4 and, for 50 blocks, each reports 20
 // made-up successful navigations a block along the other. Rewards are paid by the navigator,
 // so the pair's stake, and the team's, is exactly what it was: nothing is minted. A real
