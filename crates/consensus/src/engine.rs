@@ -100,6 +100,14 @@ pub struct ConsensusConfig {
     pub block_txs_max: usize,
     /// T: ...or once this many ticks passed since the last block, whichever is first.
     pub block_interval_ticks: u64,
+    /// Eager proposals: the leader of round 0 proposes as soon as a transaction waits (at the
+    /// height's start, at a tick, or on a submit), instead of waiting out T. A host that
+    /// receives transactions in bursts hands the engine a `Tick` after each burst, so the
+    /// burst goes into one block. A node's choice, not a
+    /// ledger rule: blocks are valid either way. Under load the block in flight batches what
+    /// arrives meanwhile, so blocks grow with the rate; with few transactions there are more,
+    /// smaller blocks. Off by default (the paper's cadence).
+    pub propose_eagerly: bool,
 }
 
 impl Default for ConsensusConfig {
@@ -115,6 +123,7 @@ impl Default for ConsensusConfig {
             sync_retry_ticks: 4,
             block_txs_max: 1_000,
             block_interval_ticks: 10,
+            propose_eagerly: false,
         }
     }
 }
@@ -721,7 +730,8 @@ impl<A: App> Engine<A> {
 
     /// Ticks the leader of round 0 still waits for the block cadence (0 when it may propose).
     fn cadence_wait(&self) -> u64 {
-        if self.app.pending_txs() >= self.config.block_txs_max {
+        let pending = self.app.pending_txs();
+        if pending >= self.config.block_txs_max || (self.config.propose_eagerly && pending > 0) {
             return 0;
         }
         let since = self.now.saturating_sub(self.last_commit_tick);

@@ -813,3 +813,55 @@ fn a_polka_seen_late_makes_the_block_valid_and_the_leader_re_proposes_it() {
     assert_eq!(proposals[0].block.hash(), b.hash());
     assert_eq!(proposals[0].pol_round, Some(0));
 }
+
+/// A leader whose cadence has not come (T far away) and one transaction waiting: with
+/// `propose_eagerly` it proposes at once; without, it waits for T (or B).
+#[test]
+fn an_eager_leader_proposes_as_soon_as_a_transaction_waits() {
+    use navchain_core::{LandmarkId, Quality, Recognition};
+    use navchain_ledger::mempool::Pooled;
+    use navchain_ledger::tx::{Observe, Transaction, TxBody};
+    let proposals = |eager: bool| {
+        let me = leader(0);
+        let config = ConsensusConfig {
+            block_interval_ticks: 1_000_000,
+            propose_eagerly: eager,
+            ..ConsensusConfig::default()
+        };
+        let mut engine = Engine::new(LedgerApp::new(genesis_state()), key(me), me, config);
+        let mut effects = engine.start(100, None);
+        let tx = Transaction {
+            nonce: 0,
+            body: TxBody::Observe(Observe {
+                robot: me,
+                tick: 1,
+                recognitions: vec![Recognition {
+                    landmark: LandmarkId(3),
+                    quality: Quality(9_000),
+                }],
+            }),
+        }
+        .sign(&key(me), None);
+        let mut verifier = Verifier::new(genesis_state().keys().clone(), 64);
+        let tx = verifier.verify(tx).unwrap();
+        effects.extend(engine.handle(Input::SubmitTx(Pooled::new(tx))));
+        effects.extend(engine.handle(Input::Tick(101)));
+        effects
+            .iter()
+            .filter_map(|e| match e {
+                Effect::Broadcast(Message::Proposal(p)) => Some(p.proposal.block.txs.len()),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        proposals(true),
+        vec![1],
+        "eager: one block, with the transaction"
+    );
+    assert_eq!(
+        proposals(false),
+        Vec::<usize>::new(),
+        "cadence: it waits for T"
+    );
+}

@@ -2,26 +2,28 @@
 //! `foxglove.Log` messages (JSON encoding, Foxglove's published JSON schemas), plus three
 //! plot-friendly `navchain.*` channels, built tick by tick from what a run sees.
 //!
-//! One [`Scene`] makes the messages of one run. run.mcap (crates/sim/src/mcap_out.rs) feeds it
-//! from a finished run; `navchain sim --live` (crates/sim/src/foxglove_live.rs) feeds it while
-//! the run goes and sends the messages over the Foxglove WebSocket protocol. Both give the
-//! same channels ([`Topic`]), listed in docs/SIMULATION.md ("Foxglove channels").
+//! One [`Scene`] makes the messages of one run or one node. run.mcap (crates/sim/src/mcap_out.rs)
+//! feeds it from a finished run; `navchain sim --live` (crates/sim/src/foxglove_live.rs) feeds
+//! it while the run goes; `navchain node` (crates/node/src/foxglove.rs) feeds it from its chain
+//! and its teammates' telemetry. All give the same channels ([`Topic`]), listed in
+//! docs/SIMULATION.md ("Foxglove channels"), and send them over the Foxglove WebSocket protocol
+//! ([`crate::ws`]) when live.
+//!
+//! What a scene is told is all it knows: a simulator knows every landmark, wall and robot
+//! position; a node knows only where its teammates said they are, so a robot or a landmark it
+//! has no position for is left out ([`Option`] positions) until one arrives.
 //!
 //! Frames: `world` is the map (x east, y north, z up, world units); each robot has the frame
 //! `robot/<id>`, placed in `world` by `/tf` every tick (translation = position, rotation = a
 //! yaw toward where it last moved). Robot shapes are drawn in their own frame, so they follow
 //! the transforms; everything else is drawn in `world`.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use navchain_core::Point;
 use navchain_ledger::block::Block;
 use navchain_ledger::tx::{MemberOp, NavResult, TxBody};
 use serde_json::{Value, json};
-
-use crate::run::SharedPair;
-use crate::team::Team;
-use crate::world::SimWorld;
 
 /// Foxglove's `foxglove.SceneUpdate` JSON schema (tests/foxglove_schemas/SOURCE.md).
 pub const SCENE_UPDATE_SCHEMA: &str =
@@ -153,6 +155,17 @@ pub fn unix_ns() -> u64 {
         .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
 }
 
+/// The mean of the navigability matrix's off-diagonal entries (`navigability` holds
+/// `N(r_i)` per robot, each a sum over its n - 1 teammates): what `/plot/navigability` plots.
+pub fn mean_navigability(navigability: &[f64]) -> f64 {
+    let n = navigability.len() as f64;
+    if n > 1.0 {
+        navigability.iter().sum::<f64>() / (n * (n - 1.0))
+    } else {
+        0.0
+    }
+}
+
 /// `{sec, nsec}` of a time in nanoseconds.
 pub fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
@@ -212,6 +225,25 @@ const TYPE_COLORS: [(f64, f64, f64); 6] = [
     (0.85, 0.85, 0.25),
 ];
 
+/// What a [`Scene`] starts from.
+#[derive(Clone, Debug, Default)]
+pub struct SceneSetup {
+    /// Each landmark's position, where known (index = landmark id).
+    pub landmarks: Vec<Option<Point>>,
+    /// Per robot: its type index (the shape and color) and type name.
+    pub kinds: Vec<(usize, String)>,
+    /// Size of a robot's shape, world units.
+    pub size: f64,
+}
+
+/// The map around the landmarks: walls, and the world's bounds where known.
+#[derive(Clone, Debug, Default)]
+pub struct Outline {
+    pub walls: Vec<(Point, Point)>,
+    /// Width and height of the world (x from 0 to width, y from 0 to height).
+    pub bounds: Option<(f64, f64)>,
+}
+
 /// The messages of one run, tick by tick.
 pub struct Scene {
     /// Time of tick 0, ns.
@@ -220,15 +252,14 @@ pub struct Scene {
     tick_ns: u64,
     /// Size of a robot's shape, world units.
     size: f64,
-    landmarks: Vec<Point>,
+    landmarks: Vec<Option<Point>>,
     /// Per robot: its type index and name.
     kinds: Vec<(usize, String)>,
-    /// Where each robot stood at each tick seen (for the start of a route and the heading).
-    history: Vec<Vec<Point>>,
+    /// Where each robot stood at each tick seen, oldest first (for the start of a route and
+    /// the heading).
+    history: VecDeque<(u64, Vec<Option<Point>>)>,
     /// Robots the ledger found out, and how.
     found_out: BTreeMap<u32, String>,
-    /// The tick of the last `history` row.
-    latest_tick: Option<u64>,
     /// Whether the robots' shapes went out (at the first `poses`).
     robots_sent: bool,
     reached: u64,
@@ -250,28 +281,21 @@ pub fn tf_stride(robots: u64, ticks: u64) -> u64 {
     robots.saturating_mul(ticks).div_ceil(TRANSFORMS_MAX).max(1)
 }
 
-/// Ticks of positions kept for routes (older route starts use the oldest kept).
+/// Rows of positions kept for routes (older route starts use the oldest kept).
 const HISTORY_TICKS: usize = 4096;
+/// Most robots a scene draws (ids past it are left out).
+pub const ROBOTS_MAX: usize = 100_000;
 
 impl Scene {
-    pub fn new(world: &SimWorld, team: &Team, base_ns: u64, tick_ns: u64) -> Scene {
-        let kinds = team
-            .robots
-            .iter()
-            .map(|r| {
-                let name = team.types.get(r.kind).map_or("", |k| k.name.as_str());
-                (r.kind, name.to_string())
-            })
-            .collect();
+    pub fn new(setup: SceneSetup, base_ns: u64, tick_ns: u64) -> Scene {
         Scene {
             base_ns,
             tick_ns,
-            size: (world.width.max(world.height) / 60.0).max(0.5),
-            landmarks: world.landmarks.clone(),
-            kinds,
-            history: Vec::new(),
+            size: setup.size,
+            landmarks: setup.landmarks,
+            kinds: setup.kinds,
+            history: VecDeque::new(),
             found_out: BTreeMap::new(),
-            latest_tick: None,
             robots_sent: false,
             reached: 0,
             failed: 0,
@@ -289,18 +313,31 @@ impl Scene {
         &self.found_out
     }
 
+    /// Robots the scene knows (their shapes are drawn once they have a position).
+    pub fn robots_known(&self) -> usize {
+        self.kinds.len()
+    }
+
+    /// New landmark positions (a node's estimates move as teammates report); the next
+    /// [`Scene::world`] draws them.
+    pub fn set_landmarks(&mut self, landmarks: Vec<Option<Point>>) {
+        self.landmarks = landmarks;
+    }
+
     /// Landmarks (spheres with their ids) and walls (one line list), in `world`.
-    pub fn world(&self, world: &SimWorld, tick: u64) -> Message {
+    pub fn world(&self, outline: &Outline, tick: u64) -> Message {
         let ns = self.time(tick);
         let s = self.size;
         let mut landmarks = entity(ns, WORLD_FRAME, "landmarks", 0, self.tick_ns);
-        for (id, p) in world.landmarks.iter().enumerate() {
+        let known = self.landmarks.iter().flatten().count();
+        for (id, p) in self.landmarks.iter().enumerate() {
+            let Some(p) = p else { continue };
             push(
                 &mut landmarks,
                 "spheres",
                 json!({"pose": pose(p.x, p.y, 0.0), "size": {"x": s * 0.6, "y": s * 0.6, "z": s * 0.6}, "color": color(0.55, 0.55, 0.6, 1.0)}),
             );
-            if world.landmarks.len() > LANDMARK_LABELS_MAX {
+            if known > LANDMARK_LABELS_MAX {
                 continue;
             }
             push(
@@ -315,10 +352,10 @@ impl Scene {
             );
         }
         let mut walls = entity(ns, WORLD_FRAME, "walls", 0, self.tick_ns);
-        let points: Vec<Value> = world
+        let points: Vec<Value> = outline
             .walls
             .iter()
-            .flat_map(|w| [point(w.a, 0.0), point(w.b, 0.0)])
+            .flat_map(|(a, b)| [point(*a, 0.0), point(*b, 0.0)])
             .collect();
         if !points.is_empty() {
             push(
@@ -329,21 +366,23 @@ impl Scene {
         }
         let mut bounds = entity(ns, WORLD_FRAME, "bounds", 0, self.tick_ns);
         let corner = |x: f64, y: f64| point(Point { x, y }, 0.0);
-        push(
-            &mut bounds,
-            "lines",
-            line(
-                1,
-                vec![
-                    corner(0.0, 0.0),
-                    corner(world.width, 0.0),
-                    corner(world.width, world.height),
-                    corner(0.0, world.height),
-                ],
-                s * 0.15,
-                color(0.5, 0.5, 0.5, 0.6),
-            ),
-        );
+        if let Some((width, height)) = outline.bounds {
+            push(
+                &mut bounds,
+                "lines",
+                line(
+                    1,
+                    vec![
+                        corner(0.0, 0.0),
+                        corner(width, 0.0),
+                        corner(width, height),
+                        corner(0.0, height),
+                    ],
+                    s * 0.15,
+                    color(0.5, 0.5, 0.5, 0.6),
+                ),
+            );
+        }
         Message {
             topic: Topic::SceneWorld,
             time_ns: ns,
@@ -351,23 +390,31 @@ impl Scene {
         }
     }
 
-    /// The robots at `tick`: their transforms, and at the first call their shapes (which
-    /// follow the transforms, so they are sent again only when a robot is found out).
-    pub fn poses(&mut self, tick: u64, positions: &[Point]) -> Vec<Message> {
+    /// The robots at `tick`: the transforms of those with a position, and at the first call
+    /// their shapes (which follow the transforms, so they are sent again only when a robot is
+    /// found out). A robot past those the scene knows (one that joined) is added as type 0 and
+    /// its shape sent then. Ticks must not go back.
+    pub fn poses(&mut self, tick: u64, positions: &[Option<Point>]) -> Vec<Message> {
         let ns = self.time(tick);
-        let previous = self.history.last().cloned();
-        self.history.push(positions.to_vec());
-        self.latest_tick = Some(tick);
+        let positions = positions.get(..ROBOTS_MAX).unwrap_or(positions);
+        let joined: Vec<u32> = (self.kinds.len()..positions.len())
+            .map(|r| r as u32)
+            .collect();
+        self.kinds
+            .resize(positions.len().max(self.kinds.len()), (0, "robot".into()));
+        let previous = self.history.back().map(|(_, row)| row.clone());
+        self.history.push_back((tick, positions.to_vec()));
         if self.history.len() > HISTORY_TICKS {
-            self.history.remove(0);
+            self.history.pop_front();
         }
         let transforms: Vec<Value> = positions
             .iter()
             .enumerate()
+            .filter_map(|(id, p)| Some((id, (*p)?)))
             .map(|(id, p)| {
                 let yaw = previous
                     .as_ref()
-                    .and_then(|prev| prev.get(id))
+                    .and_then(|prev| prev.get(id).copied().flatten())
                     .filter(|q| (q.x - p.x).abs() + (q.y - p.y).abs() > 1e-9)
                     .map_or(0.0, |q| (p.y - q.y).atan2(p.x - q.x));
                 json!({
@@ -387,6 +434,8 @@ impl Scene {
         if !self.robots_sent {
             self.robots_sent = true;
             out.push(self.robots(ns, None));
+        } else if !joined.is_empty() {
+            out.push(self.robots(ns, Some(&joined)));
         }
         out
     }
@@ -470,23 +519,22 @@ impl Scene {
         }
     }
 
-    /// Lines from each robot to every landmark it shares with a teammate this loop.
-    pub fn links(&self, tick: u64, positions: &[Point], pairs: &[SharedPair]) -> Message {
+    /// Lines from each robot to every landmark it shares with a teammate: `shared` holds the
+    /// (robot, landmark) pairs. Those without both positions are left out.
+    pub fn links(
+        &self,
+        tick: u64,
+        positions: &[Option<Point>],
+        shared: &BTreeSet<(u32, u32)>,
+    ) -> Message {
         let ns = self.time(tick);
-        let mut shared: BTreeSet<(u32, u32)> = BTreeSet::new();
-        for pair in pairs {
-            for &l in &pair.landmarks {
-                shared.insert((pair.a, l));
-                shared.insert((pair.b, l));
-            }
-        }
         let points: Vec<Value> = shared
             .iter()
             .take(LINKS_MAX)
             .filter_map(|&(robot, l)| {
-                let from = positions.get(robot as usize)?;
-                let to = self.landmarks.get(l as usize)?;
-                Some([point(*from, self.size * 0.5), point(*to, 0.0)])
+                let from = (*positions.get(robot as usize)?)?;
+                let to = (*self.landmarks.get(l as usize)?)?;
+                Some([point(from, self.size * 0.5), point(to, 0.0)])
             })
             .flatten()
             .collect();
@@ -672,10 +720,10 @@ impl Scene {
         stops.extend(
             o.landmarks
                 .iter()
-                .filter_map(|l| self.landmarks.get(l.0 as usize).copied()),
+                .filter_map(|l| self.landmarks.get(l.0 as usize).copied().flatten()),
         );
-        if let Some(goal) = self.landmarks.get(o.goal.0 as usize) {
-            stops.push(*goal);
+        if let Some(goal) = self.landmarks.get(o.goal.0 as usize).copied().flatten() {
+            stops.push(goal);
         }
         let reached = o.result == NavResult::Reached;
         let rgba = if reached {
@@ -726,16 +774,17 @@ impl Scene {
         e
     }
 
+    /// Where `robot` stood at `tick`: the last row at or before it (the oldest kept for an
+    /// older tick), else the robot's latest known position.
     fn position_at(&self, robot: u32, tick: u64) -> Option<Point> {
-        let seen = self.history.len() as u64;
-        // `history` holds the last HISTORY_TICKS ticks up to the latest seen.
-        let latest = self.latest_tick?;
-        let oldest = latest.saturating_sub(seen.saturating_sub(1));
-        let at = tick.clamp(oldest, latest) - oldest;
-        self.history
-            .get(at as usize)
-            .and_then(|row| row.get(robot as usize))
-            .copied()
+        let after = self.history.partition_point(|(t, _)| *t <= tick);
+        let at = self.history.get(after.saturating_sub(1))?;
+        at.1.get(robot as usize).copied().flatten().or_else(|| {
+            self.history
+                .iter()
+                .rev()
+                .find_map(|(_, row)| row.get(robot as usize).copied().flatten())
+        })
     }
 }
 

@@ -1,5 +1,6 @@
 //! A Foxglove WebSocket server (ws-protocol v1, subprotocol `foxglove.websocket.v1`): what
-//! `navchain sim --live` serves so that Foxglove connects to a running simulation.
+//! `navchain sim --live` and `navchain node` serve so that Foxglove connects to a running
+//! simulation or team.
 //!
 //! The part of the protocol served (docs/VIEWING.md, "The live protocol"):
 //! - the handshake must offer the subprotocol `foxglove.websocket.v1`; the server selects it
@@ -32,8 +33,8 @@ use tungstenite::handshake::server::{ErrorResponse, Request, Response};
 use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message as WsMessage, WebSocket};
 
-use crate::error::SimError;
-use crate::foxglove::{Message, Topic};
+use crate::FoxgloveError;
+use crate::scene::{Message, Topic};
 
 /// The WebSocket subprotocol of Foxglove's protocol v1.
 pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
@@ -90,8 +91,8 @@ pub struct Server {
 
 impl Server {
     /// Listens on `addr` (e.g. `127.0.0.1:8765`; port 0 picks one) and serves in threads.
-    pub fn start(addr: &str, name: &str) -> Result<Server, SimError> {
-        let fail = |e: std::io::Error| SimError::Listen {
+    pub fn start(addr: &str, name: &str) -> Result<Server, FoxgloveError> {
+        let fail = |e: std::io::Error| FoxgloveError::Listen {
             addr: addr.to_string(),
             reason: e.to_string(),
         };
@@ -105,7 +106,7 @@ impl Server {
         let server_info = json!({
             "op": "serverInfo", "name": name, "capabilities": [], "supportedEncodings": [],
             "metadata": {"navchain": env!("CARGO_PKG_VERSION")},
-            "sessionId": crate::foxglove::unix_ns().to_string(),
+            "sessionId": crate::scene::unix_ns().to_string(),
         })
         .to_string();
         let (accept_shared, accept_stop) = (shared.clone(), stop.clone());

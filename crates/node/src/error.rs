@@ -64,6 +64,9 @@ pub enum NodeError {
     /// The async runtime could not be built.
     #[error("runtime: {0}")]
     Runtime(String),
+    /// The live Foxglove view cannot listen where `[foxglove] listen` or `--live` says.
+    #[error("foxglove.listen {listen}: cannot listen: {reason}")]
+    Foxglove { listen: String, reason: String },
 }
 
 impl NodeError {
@@ -77,6 +80,7 @@ impl NodeError {
                 | NodeError::KeyFile { .. }
                 | NodeError::GenesisFile { .. }
                 | NodeError::NotInGenesis { .. }
+                | NodeError::Foxglove { .. }
         ) || matches!(self, NodeError::Store(e) if e.is_input())
     }
 }

@@ -260,6 +260,10 @@ pub struct TimingSection {
     pub tick_ms: u64,
     /// Telemetry and liveliness period, milliseconds.
     pub telemetry_ms: u64,
+    /// As this robot's leader turn comes, propose as soon as a transaction waits instead of
+    /// waiting out the ledger's `block_interval_ticks` (lower latency, more and smaller blocks
+    /// at low rates). Off by default.
+    pub propose_eagerly: bool,
 }
 
 impl Default for TimingSection {
@@ -267,6 +271,7 @@ impl Default for TimingSection {
         TimingSection {
             tick_ms: 10,
             telemetry_ms: 1_000,
+            propose_eagerly: false,
         }
     }
 }
@@ -295,6 +300,15 @@ pub struct Ros2Section {
     pub connect: Vec<String>,
     /// Local endpoints the face listens on (ROS nodes of this host connect to it directly).
     pub listen: Vec<String>,
+}
+
+/// The `[foxglove]` table: the node's live Foxglove view of its team (docs/VIEWING.md).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FoxgloveSection {
+    /// `HOST:PORT` the Foxglove WebSocket server listens on (port 0 picks one); loopback
+    /// unless the team is meant to be watched from elsewhere.
+    pub listen: String,
 }
 
 /// rmw_zenoh's router listens here by default (`ros2 run rmw_zenoh_cpp rmw_zenohd`).
@@ -438,6 +452,9 @@ pub struct NodeConfig {
     /// The ROS 2 face (docs/ROS2.md); off unless `enabled`.
     #[serde(default)]
     pub ros2: Ros2Section,
+    /// The live Foxglove view (docs/VIEWING.md); absent: none.
+    #[serde(default)]
+    pub foxglove: Option<FoxgloveSection>,
 }
 
 /// The key a toml error is about: the field named in "unknown field `x`" / "missing field `x`"
@@ -545,6 +562,32 @@ impl NodeConfig {
             self.ros2
                 .check()
                 .map_err(|(key, reason)| bad(key, reason))?;
+        }
+        if let Some(foxglove) = &self.foxglove {
+            use std::net::ToSocketAddrs;
+            let resolves = foxglove
+                .listen
+                .to_socket_addrs()
+                .is_ok_and(|mut addrs| addrs.next().is_some());
+            if !resolves {
+                // The `listen` line of the `[foxglove]` table (`[net]` has one too).
+                let table = text.lines().position(|l| l.trim() == "[foxglove]");
+                let line = table.and_then(|t| {
+                    text.lines()
+                        .skip(t)
+                        .position(|l| l.trim_start().starts_with("listen"))
+                        .map(|i| t + i + 1)
+                });
+                return Err(NodeError::Config {
+                    path: path.to_path_buf(),
+                    line,
+                    key: "foxglove.listen".to_string(),
+                    reason: format!(
+                        "{:?} is not HOST:PORT (e.g. 127.0.0.1:8765)",
+                        foxglove.listen
+                    ),
+                });
+            }
         }
         let a = &self.assist;
         for (key, value) in [

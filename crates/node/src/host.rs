@@ -58,6 +58,7 @@ use tokio::sync::mpsc;
 use crate::chain;
 use crate::error::NodeError;
 use crate::files::{NodeConfig, TeamGenesis, read_key_file};
+use crate::foxglove::FoxgloveSide;
 use crate::log::{finalized_line, log_line, stats_line, unix_ms};
 use crate::robot::{Reply, RobotSide};
 use crate::ros2::Ros2Side;
@@ -77,9 +78,17 @@ pub const BLOCK_WORK_MS_PER_1000_TXS: u64 = if cfg!(debug_assertions) { 600 } el
 const ASK_RESULTS_CAPACITY: usize = 256;
 
 /// Reads the config, key, genesis and store, and runs the node until Ctrl-C or SIGTERM.
-/// `rewrite` makes the robot Byzantine (a testnet facility; see `EffectRewrite`).
-pub fn run(config_path: &Path, rewrite: Option<Box<dyn EffectRewrite>>) -> Result<(), NodeError> {
-    let config = NodeConfig::read(config_path)?;
+/// `rewrite` makes the robot Byzantine (a testnet facility; see `EffectRewrite`). `live`, when
+/// given, is where the live Foxglove view listens (over the config's `[foxglove] listen`).
+pub fn run(
+    config_path: &Path,
+    rewrite: Option<Box<dyn EffectRewrite>>,
+    live: Option<String>,
+) -> Result<(), NodeError> {
+    let mut config = NodeConfig::read(config_path)?;
+    if let Some(listen) = live {
+        config.foxglove = Some(crate::files::FoxgloveSection { listen });
+    }
     check_store_path(config_path, &config.store_path)?;
     let keypair = read_key_file(&config.key_file)?;
     let team = TeamGenesis::read(&config.genesis_file)?;
@@ -246,6 +255,7 @@ struct Host {
     team_hash: Hash,
     me: RobotId,
     tick_ms: u64,
+    propose_eagerly: bool,
     engine: Engine<LedgerApp>,
     store: Store,
     transport: Arc<Transport>,
@@ -255,6 +265,7 @@ struct Host {
     robot: RobotSide,
     api: Option<ApiServer>,
     ros2: Option<Ros2Side>,
+    foxglove: Option<FoxgloveSide>,
     rewrite: Option<Box<dyn EffectRewrite>>,
     ask_results: mpsc::Sender<(RobotId, Result<ApiAnswer, NetError>)>,
 }
@@ -263,6 +274,16 @@ struct Host {
 async fn next_request(inbound: &mut Option<mpsc::Receiver<ApiRequest>>) -> Option<ApiRequest> {
     match inbound {
         Some(inbound) => inbound.recv().await,
+        None => std::future::pending().await,
+    }
+}
+
+/// The next teammate telemetry sample for the live view, or never when the node has none.
+async fn next_telemetry(
+    inbound: &mut Option<navchain_net::Inbound<Telemetry>>,
+) -> Option<Telemetry> {
+    match inbound {
+        Some(inbound) => inbound.recv().await.map(|received| received.message),
         None => std::future::pending().await,
     }
 }
@@ -323,6 +344,15 @@ async fn serve(
     } else {
         (None, None)
     };
+    let tick_ms = config.timing.tick_ms;
+    let foxglove = match &config.foxglove {
+        Some(section) => Some(FoxgloveSide::open(&section.listen, &team, me, tick_ms)?),
+        None => None,
+    };
+    let mut telemetry_in = match foxglove {
+        Some(_) => Some(transport.subscribe_telemetry().await?),
+        None => None,
+    };
     let tip = store.tip().height;
     let restored = restart_record(store.consensus()?, &verifier).map_err(|reason| {
         NodeError::Store(navchain_store::StoreError::Corrupt {
@@ -334,9 +364,9 @@ async fn serve(
     })?;
     transport.declare_alive().await?;
 
-    let tick_ms = config.timing.tick_ms;
     let consensus_config = ConsensusConfig {
         timeout_ticks_per_1000_txs: BLOCK_WORK_MS_PER_1000_TXS.div_ceil(tick_ms.max(1)),
+        propose_eagerly: config.timing.propose_eagerly,
         ..ConsensusConfig::default()
     }
     .with_cadence(&team.ledger);
@@ -354,6 +384,7 @@ async fn serve(
         team_hash,
         me,
         tick_ms,
+        propose_eagerly: config.timing.propose_eagerly,
         engine,
         store,
         transport: Arc::clone(&transport),
@@ -363,6 +394,7 @@ async fn serve(
         robot: robot_side,
         api,
         ros2,
+        foxglove,
         rewrite,
         ask_results,
     };
@@ -422,6 +454,10 @@ async fn serve(
             }
             Some(request) = next_request(&mut api_in) => host.api_request(request).await,
             Some(input) = next_ros2(&mut ros2_in) => host.ros2_input(input).await,
+            Some(sample) = next_telemetry(&mut telemetry_in) => {
+                host.teammate_telemetry(&sample);
+                Ok(())
+            }
             Some(ask) = asks_in.recv() => host.assist_ask(ask).await,
             Some((helper, answer)) = ask_results_in.recv() => host.assist_answer(helper, answer).await,
             () = timer_sleep => host.fire_timers().await,
@@ -449,6 +485,7 @@ async fn serve(
         ros2.close().await;
     }
     drop(host);
+    drop(telemetry_in);
     drop(asks_in);
     drop(consensus_in);
     drop(tx_in);
@@ -559,6 +596,16 @@ impl Host {
     }
 
     /// One input of the ROS 2 face: handled as the robot API's requests are.
+    /// A teammate's telemetry, for the live view (this node's own goes in as it is published).
+    fn teammate_telemetry(&mut self, sample: &Telemetry) {
+        if sample.robot == TeamGenesis::robot_name(self.me) {
+            return;
+        }
+        if let Some(view) = self.foxglove.as_mut() {
+            view.telemetry(sample, self.engine.app().state());
+        }
+    }
+
     async fn ros2_input(&mut self, input: navchain_net::ros2::Ros2Input) -> Result<(), NodeError> {
         let Some(ros2) = self.ros2.as_mut() else {
             return Ok(());
@@ -696,6 +743,11 @@ impl Host {
             // A teammate observed: it may now share landmarks with this robot.
             self.send_asks().await;
         }
+        if self.propose_eagerly {
+            // The whole burst is in the pool: a leader waiting for transactions proposes now.
+            self.input(Input::Tick(unix_ms() / self.tick_ms.max(1)))
+                .await?;
+        }
         Ok(())
     }
 
@@ -820,6 +872,16 @@ impl Host {
         self.robot
             .agent_mut()
             .on_block(self.engine.app().state(), &certified.block);
+        if let Some(view) = self.foxglove.as_mut() {
+            let state = self.engine.app().state();
+            let navigability = self.robot.navigability(state);
+            view.block(
+                at_ms / self.tick_ms.max(1),
+                &certified.block,
+                state,
+                navigability,
+            );
+        }
         if self.api.is_some() || self.ros2.is_some() {
             let event = crate::robot::finalized_event(&certified.block, at_ms);
             if let Some(ros2) = &self.ros2 {
@@ -873,6 +935,10 @@ impl Host {
         };
         // Telemetry is best effort: a lost sample is replaced by the next one.
         let _ = self.transport.publish_telemetry(&sample).await;
+        if let Some(view) = self.foxglove.as_mut() {
+            view.telemetry(&sample, state);
+            view.refresh(unix_ms() / self.tick_ms.max(1), state);
+        }
         if let Some(ros2) = self.ros2.as_mut() {
             let now = unix_ms() / self.tick_ms.max(1);
             ros2.telemetry(&mut self.robot, self.engine.app().state(), now)

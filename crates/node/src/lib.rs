@@ -7,7 +7,8 @@
 //! - [`log`]: its log lines (`started`, `finalized`, `net`, `stopped`), printed and parsed;
 //! - [`testnet`]: a local multi-process testnet on loopback;
 //! - [`faults`]: malformed and hostile messages, to check that a node drops them;
-//! - [`ros2`]: the optional ROS 2 face (`[ros2]`, docs/ROS2.md).
+//! - [`ros2`]: the optional ROS 2 face (`[ros2]`, docs/ROS2.md);
+//! - [`foxglove`]: the optional live Foxglove view of the team (`[foxglove]`, docs/VIEWING.md).
 
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
@@ -15,6 +16,7 @@ pub mod chain;
 pub mod error;
 pub mod faults;
 pub mod files;
+pub mod foxglove;
 pub mod host;
 pub mod log;
 pub mod robot;

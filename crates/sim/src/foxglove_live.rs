@@ -18,11 +18,11 @@ use navchain_ledger::verify::Verified;
 use navchain_plan::{Chain, PlannerKind, RscParams};
 
 use crate::error::SimError;
-use crate::foxglove::{FinalBlock, Scene, unix_ns};
-use crate::foxglove_ws::Server;
+use crate::foxglove::{FinalBlock, Scene, known, outline_of, scene_of, shared_of, unix_ns};
 use crate::hooks::{LoopContext, LoopHook};
 use crate::run::shared_pairs;
 use crate::team_ledger::{FinalStat, LedgerRecord, TeamLedger};
+use navchain_foxglove::Server;
 
 /// Blocks the tap copied and the view has not drawn yet.
 pub type Tapped = Rc<RefCell<Vec<Verified<CertifiedBlock>>>>;
@@ -144,16 +144,16 @@ impl LoopHook for LiveView {
             let tick_ns = u64::try_from(self.tick.as_nanos()).unwrap_or(u64::MAX);
             self.base_ns = unix_ns();
             self.started = Instant::now();
-            let mut scene = Scene::new(ctx.world, ctx.team, self.base_ns, tick_ns);
-            self.publish([scene.world(ctx.world, ctx.tick)]);
-            let poses = scene.poses(ctx.tick, &ctx.team.positions());
+            let mut scene = scene_of(ctx.world, ctx.team, self.base_ns, tick_ns);
+            self.publish([scene.world(&outline_of(ctx.world), ctx.tick)]);
+            let poses = scene.poses(ctx.tick, &known(&ctx.team.positions()));
             self.publish(poses);
             self.scene = Some(scene);
             self.replica = Some(ctx.state().clone());
         }
         let pairs = shared_pairs(&ctx.view.claimed, 1);
         if let Some(scene) = &self.scene {
-            let links = scene.links(ctx.tick, &ctx.team.positions(), &pairs);
+            let links = scene.links(ctx.tick, &known(&ctx.team.positions()), &shared_of(&pairs));
             self.publish([links]);
         }
         Ok(())
@@ -165,7 +165,7 @@ impl LoopHook for LiveView {
         };
         // The robots stepped: their pose is that of the next tick.
         let tick = ctx.tick + 1;
-        let poses = scene.poses(tick, &ctx.team.positions());
+        let poses = scene.poses(tick, &known(&ctx.team.positions()));
         self.publish(poses);
         let blocks: Vec<_> = self.tapped.borrow_mut().drain(..).collect();
         for certified in blocks {
@@ -181,13 +181,7 @@ impl LoopHook for LiveView {
             let stakes: Vec<f64> = (0..state.robot_count())
                 .map(|r| state.stake_of(navchain_core::RobotId(r)).to_f64())
                 .collect();
-            let navigability = state.navigability();
-            let n = navigability.len() as f64;
-            let mean = if n > 1.0 {
-                navigability.iter().sum::<f64>() / (n * (n - 1.0))
-            } else {
-                0.0
-            };
+            let mean = crate::foxglove::mean_navigability(&state.navigability());
             let messages = scene.block(
                 tick,
                 &FinalBlock {

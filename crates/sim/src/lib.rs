@@ -13,7 +13,6 @@ pub mod experiment;
 pub mod figures;
 pub mod foxglove;
 pub mod foxglove_live;
-pub mod foxglove_ws;
 pub mod hooks;
 pub mod ledger_host;
 pub mod live;

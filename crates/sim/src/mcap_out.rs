@@ -26,7 +26,7 @@ use serde::Serialize;
 use serde::ser::SerializeSeq;
 
 use crate::error::SimError;
-use crate::foxglove::{FinalBlock, Scene, Topic};
+use crate::foxglove::{FinalBlock, Topic, known, outline_of, scene_of, shared_of};
 use crate::run::{BlockRecord, LoopRecord, RunResult};
 
 /// Nanoseconds of log time per simulation tick (a tick is shown as 0.1 s).
@@ -84,7 +84,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
         )?;
         foxglove_ch.insert(topic, id);
     }
-    let mut scene = Scene::new(&run.world, &run.team, 0, TICK_NS);
+    let mut scene = scene_of(&run.world, &run.team, 0, TICK_NS);
     let chain: BTreeMap<u64, &navchain_ledger::block::Block> = run
         .ledger
         .chain
@@ -135,7 +135,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         width: world.width,
                     },
                 )?;
-                out.scene(&foxglove_ch, &[scene.world(world, tick)])
+                out.scene(&foxglove_ch, &[scene.world(&outline_of(world), tick)])
             }
             Item::Poses => {
                 robots.clear();
@@ -155,16 +155,18 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         tick,
                     },
                 )?;
-                let positions: Vec<Point> = run
+                let positions: Vec<Option<Point>> = run
                     .team
                     .robots
                     .iter()
                     .map(|r| {
-                        r.trajectory
-                            .get(tick as usize)
-                            .or(r.trajectory.last())
-                            .copied()
-                            .unwrap_or(r.position)
+                        Some(
+                            r.trajectory
+                                .get(tick as usize)
+                                .or(r.trajectory.last())
+                                .copied()
+                                .unwrap_or(r.position),
+                        )
                     })
                     .collect();
                 let mut poses = scene.poses(tick, &positions);
@@ -191,7 +193,7 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                 )
             }
             Item::LoopEnd(record) => {
-                let links = scene.links(tick, &record.positions, &record.pairs);
+                let links = scene.links(tick, &known(&record.positions), &shared_of(&record.pairs));
                 out.scene(&foxglove_ch, &[links])
             }
             Item::Block(b) => {

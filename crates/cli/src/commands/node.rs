@@ -17,6 +17,10 @@ pub struct NodeArgs {
     /// bad-signature). The node is then not honest.
     #[arg(long, value_name = "BEHAVIOUR")]
     pub byzantine: Option<String>,
+    /// Serve a live Foxglove view of the team over the Foxglove WebSocket protocol (overrides
+    /// the config's `[foxglove] listen`) [default address: 127.0.0.1:8765].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
 }
 
 pub fn run(args: NodeArgs) -> Result<(), CliError> {
@@ -29,5 +33,5 @@ pub fn run(args: NodeArgs) -> Result<(), CliError> {
             ))
         })?),
     };
-    host::run(&args.config, rewrite).map_err(CliError::node)
+    host::run(&args.config, rewrite, args.live).map_err(CliError::node)
 }

@@ -5,8 +5,8 @@ use std::cell::RefCell;
 use std::rc::Rc;
 use std::time::Duration;
 
+use navchain_foxglove::Server;
 use navchain_sim::foxglove_live::{LiveView, Tap};
-use navchain_sim::foxglove_ws::Server;
 use navchain_sim::ledger_host::LedgerHost;
 use navchain_sim::run::{Progress, RunResult, run_with};
 use navchain_sim::scenario::{Scenario, ScenarioSource};
@@ -23,8 +23,11 @@ pub fn run_live(
     quiet: bool,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<RunResult, CliError> {
-    let server =
-        Server::start(addr, &format!("navchain sim {}", scenario.name)).map_err(cli_error)?;
+    let server = Server::start(addr, &format!("navchain sim {}", scenario.name)).map_err(
+        |navchain_foxglove::FoxgloveError::Listen { addr, reason }| {
+            cli_error(navchain_sim::SimError::Listen { addr, reason })
+        },
+    )?;
     let local = server.addr();
     // The line a test or a user waits for: where to point Foxglove.
     eprintln!(

@@ -103,6 +103,10 @@ pub struct TestnetArgs {
     /// Only write keys, genesis and configs; start nothing (load test layout).
     #[arg(long)]
     pub setup_only: bool,
+    /// Load test: every node proposes as soon as transactions wait, instead of waiting out T
+    /// (`[timing] propose_eagerly`, docs/NODE.md).
+    #[arg(long)]
+    pub propose_eagerly: bool,
     /// Scenario: no progress bar and no closing table; errors only.
     #[arg(long)]
     pub quiet: bool,
@@ -311,6 +315,7 @@ fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
         landmarks,
         ledger,
         tick_ms,
+        propose_eagerly: args.propose_eagerly,
         assist_common_min: 1,
         links: if faults.is_empty() {
             Links::Direct
@@ -346,6 +351,11 @@ fn run_scenario(name: &str, args: &TestnetArgs, tick_ms: u64) -> Result<(), CliE
     if args.setup_only {
         return Err(CliError::input(
             "--setup-only: only for a load test (a scenario run sets up and runs its team)",
+        ));
+    }
+    if args.propose_eagerly {
+        return Err(CliError::input(
+            "--propose-eagerly: only for a load test (a scenario keeps the ledger's cadence)",
         ));
     }
     let started = Instant::now();

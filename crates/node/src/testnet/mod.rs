@@ -94,6 +94,8 @@ pub struct Setup {
     pub landmarks: u32,
     pub ledger: LedgerConfig,
     pub tick_ms: u64,
+    /// `[timing] propose_eagerly` of every node.
+    pub propose_eagerly: bool,
     /// `[assist] common_min` of every node.
     pub assist_common_min: u32,
     pub links: Links,
@@ -185,15 +187,12 @@ pub fn setup(dir: &Path, setup: &Setup) -> Result<Layout, NodeError> {
         common_min: setup.assist_common_min.max(1),
         ..crate::files::AssistSection::default()
     };
-    setup_team_linked(
-        dir,
-        &team,
-        &keys,
-        &nodes,
-        setup.tick_ms,
-        &assist,
-        setup.links,
-    )
+    let timing = crate::files::TimingSection {
+        tick_ms: setup.tick_ms,
+        telemetry_ms: TELEMETRY_MS,
+        propose_eagerly: setup.propose_eagerly,
+    };
+    setup_team_linked(dir, &team, &keys, &nodes, &timing, &assist, setup.links)
 }
 
 /// Writes a team into `dir` (which must be empty or absent): a key file for every robot of
@@ -208,8 +207,16 @@ pub fn setup_team(
     tick_ms: u64,
     assist: &crate::files::AssistSection,
 ) -> Result<Layout, NodeError> {
-    setup_team_linked(dir, team, keys, nodes, tick_ms, assist, Links::Direct)
+    let timing = crate::files::TimingSection {
+        tick_ms,
+        telemetry_ms: TELEMETRY_MS,
+        propose_eagerly: false,
+    };
+    setup_team_linked(dir, team, keys, nodes, &timing, assist, Links::Direct)
 }
+
+/// `[timing] telemetry_ms` of a testnet's nodes.
+pub const TELEMETRY_MS: u64 = 500;
 
 /// [`setup_team`] with the nodes linked as `links` says.
 pub fn setup_team_linked(
@@ -217,7 +224,7 @@ pub fn setup_team_linked(
     team: &TeamGenesis,
     keys: &[Keypair],
     nodes: &[usize],
-    tick_ms: u64,
+    timing: &crate::files::TimingSection,
     assist: &crate::files::AssistSection,
     links: Links,
 ) -> Result<Layout, NodeError> {
@@ -281,7 +288,7 @@ pub fn setup_team_linked(
                 .collect()
         };
         let text = format!(
-            "# navchain testnet node of robot {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\ngossip_scouting = {gossip}\n\n[timing]\ntick_ms = {tick_ms}\ntelemetry_ms = 500\n\n[robot_api]\nlisten = \"unixsock-stream/r{node}.api.sock\"\n\n[assist]\ncommon_min = {}\nfresh_ticks = {}\noffer_wait_ticks = {}\nask_wait_ticks = {}\n",
+            "# navchain testnet node of robot {node}\nkey_file = \"r{node}.key\"\ngenesis_file = \"genesis.json\"\nstore_path = \"r{node}.redb\"\n\n[net]\nmode = \"peer\"\nlisten = [{listen:?}]\nconnect = [{connect}]\nmulticast_scouting = false\ngossip_scouting = {gossip}\n\n[timing]\ntick_ms = {tick_ms}\ntelemetry_ms = {telemetry_ms}\npropose_eagerly = {eager}\n\n[robot_api]\nlisten = \"unixsock-stream/r{node}.api.sock\"\n\n[assist]\ncommon_min = {}\nfresh_ticks = {}\noffer_wait_ticks = {}\nask_wait_ticks = {}\n",
             assist.common_min,
             assist.fresh_ticks,
             assist.offer_wait_ticks,
@@ -289,6 +296,9 @@ pub fn setup_team_linked(
             listen = endpoints[slot],
             connect = connect.join(", "),
             gossip = !proxied,
+            tick_ms = timing.tick_ms,
+            telemetry_ms = timing.telemetry_ms,
+            eager = timing.propose_eagerly,
         );
         let path = dir.join(format!("r{node}.toml"));
         files::write_new(&path, text.as_bytes(), 0o644)?;
