@@ -30,6 +30,7 @@
 
 use std::time::{Duration, Instant};
 
+use navchain_core::scoring::exact::{PairSums, distinctiveness_units};
 use navchain_core::scoring::fast::{self, Strategy};
 use navchain_core::scoring::reference;
 use navchain_core::{
@@ -240,6 +241,89 @@ fn record(table: &mut Vec<Row>, row: Row) {
     table.push(row);
 }
 
+/// Medians (seconds) of the numpy / scipy baseline on one world.
+struct Baseline {
+    numpy: Option<f64>,
+    numpy_gflops: f64,
+    scipy: f64,
+    blas: String,
+    versions: String,
+}
+
+/// The Python of scripts/bench_env.sh: `NAVCHAIN_BENCH_PYTHON`, else `.venv-bench` at the
+/// repository root.
+fn bench_python() -> std::path::PathBuf {
+    std::env::var_os("NAVCHAIN_BENCH_PYTHON").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-bench/bin/python"),
+        std::path::PathBuf::from,
+    )
+}
+
+/// Writes Q and D as raw arrays (the layout scoring_baseline.py reads) and times numpy's dense
+/// and scipy's sparse `Q D Q^T` on them.
+fn baseline(q: &Recognitions, d: &[f64], reps: usize, dense: bool) -> Result<Baseline, String> {
+    let python = bench_python();
+    if !python.exists() {
+        return Err(format!(
+            "{} is absent (run scripts/bench_env.sh); only navchain's figures are printed",
+            python.display()
+        ));
+    }
+    let d_units = distinctiveness_units(d).ok_or("d is not in 1/10000 units")?;
+    let dir = std::env::temp_dir().join(format!("navchain-scoring-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let mut rows = Vec::with_capacity(q.nnz() * 4);
+    let mut cols = Vec::with_capacity(q.nnz() * 4);
+    let mut qs = Vec::with_capacity(q.nnz() * 2);
+    for (i, row) in q.rows().iter().enumerate() {
+        for r in row {
+            rows.extend_from_slice(&(i as u32).to_le_bytes());
+            cols.extend_from_slice(&r.landmark.0.to_le_bytes());
+            qs.extend_from_slice(&r.quality.0.to_le_bytes());
+        }
+    }
+    let shape: Vec<u8> = [q.robots() as u64, q.landmarks() as u64, q.nnz() as u64]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    let ds: Vec<u8> = d_units.iter().flat_map(|x| x.to_le_bytes()).collect();
+    for (name, bytes) in [
+        ("shape", &shape),
+        ("rows", &rows),
+        ("cols", &cols),
+        ("q", &qs),
+        ("d", &ds),
+    ] {
+        std::fs::write(dir.join(name), bytes).map_err(|e| e.to_string())?;
+    }
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/scoring_baseline.py");
+    let mut cmd = std::process::Command::new(&python);
+    cmd.arg(&script).arg(&dir).arg(reps.to_string());
+    if dense {
+        cmd.arg("--dense");
+    }
+    let out = cmd.output().map_err(|e| e.to_string());
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = out?;
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).trim().to_string());
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("baseline output: {e}"))?;
+    Ok(Baseline {
+        numpy: v["numpy_dense_s"].as_f64(),
+        numpy_gflops: v["numpy_gflops"].as_f64().unwrap_or(0.0),
+        scipy: v["scipy_sparse_s"].as_f64().ok_or("no scipy time")?,
+        blas: format!(
+            "numpy {} {}",
+            v["numpy"].as_str().unwrap_or("?"),
+            v["blas"].as_str().unwrap_or("?")
+        ),
+        versions: v["scipy"].as_str().unwrap_or("?").to_string(),
+    })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
@@ -371,14 +455,34 @@ fn main() {
             );
             t
         });
+        let mut ours_pairs: Option<Timing> = None;
         if n <= 2000 && want("fast all pairs (sparse)") {
             let t = time(&single, reps(big), || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Sparse)
             });
+            let exact = PairSums::new(&input_ones).is_some();
             push(
                 "fast all pairs (sparse)",
                 t,
-                "n x n common + consensus".to_string(),
+                format!(
+                    "n x n common + consensus, {}",
+                    if exact {
+                        "exact integers"
+                    } else {
+                        "float (not exact)"
+                    }
+                ),
+            );
+            ours_pairs = Some(t);
+        }
+        if n <= 2000 && want("fast all pairs (sparse float)") {
+            let t = time(&single, reps(big), || {
+                fast::score_with(&input_ones, Outputs::ALL, Strategy::SparseFloat)
+            });
+            push(
+                "fast all pairs (sparse float)",
+                t,
+                "the float path before the exact kernel".to_string(),
             );
         }
         if n <= 1000 && want("fast all pairs (dense)") {
@@ -399,6 +503,46 @@ fn main() {
                 t,
                 format!("{pairs} ordered pairs, sparse list"),
             );
+            ours_pairs = Some(t);
+        }
+        // numpy / scipy on the same matrices, right after ours (same load).
+        if let Some(ours) = ours_pairs
+            && want("all pairs (baseline)")
+        {
+            let dense = n * m <= 50_000_000;
+            match baseline(&q, &d, if quick { 3 } else { 5 }, dense) {
+                Err(why) => println!("{size}: numpy/scipy baseline not run: {why}"),
+                Ok(b) => {
+                    let ratio = |t: f64| t / ours.wall.as_secs_f64();
+                    if let Some(t) = b.numpy {
+                        push(
+                            "all pairs: numpy dense",
+                            Timing {
+                                wall: Duration::from_secs_f64(t),
+                                cpu: Duration::ZERO,
+                            },
+                            format!(
+                                "(Q*D) @ Q.T f64, {:.0} GFLOP/s, {}; ours {:.2}x faster (wall)",
+                                b.numpy_gflops,
+                                b.blas,
+                                ratio(t)
+                            ),
+                        );
+                    }
+                    push(
+                        "all pairs: scipy sparse",
+                        Timing {
+                            wall: Duration::from_secs_f64(b.scipy),
+                            cpu: Duration::ZERO,
+                        },
+                        format!(
+                            "Q @ diags(D) @ Q.T CSR, scipy {}; ours {:.2}x faster (wall)",
+                            b.versions,
+                            ratio(b.scipy)
+                        ),
+                    );
+                }
+            }
         }
 
         // Incremental: 1% of robots change. Batches are made first, then applied back to

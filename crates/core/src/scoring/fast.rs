@@ -41,7 +41,12 @@ pub const DENSE_ROBOTS_MAX: usize = 8192;
 pub enum Strategy {
     Auto,
     ColumnSums,
+    /// The sparse path; the pair matrices in exact integers ([`super::exact`]) when the input
+    /// allows it, else in floating point.
     Sparse,
+    /// The sparse path in floating point only (the path before the exact kernels; the fallback
+    /// of [`Strategy::Sparse`]).
+    SparseFloat,
     Dense,
 }
 
@@ -87,7 +92,14 @@ pub fn score_with(input: &ScoreInput<'_>, outputs: Outputs, strategy: Strategy) 
             navigability: column_sums_navigability(input),
         },
         Strategy::Dense => dense::score(input, outputs),
-        Strategy::Sparse | Strategy::Auto => sparse_score(input, outputs),
+        Strategy::Sparse | Strategy::Auto => {
+            let pairs = outputs.common_landmarks || outputs.consensus;
+            pairs
+                .then(|| super::exact::score(input, outputs))
+                .flatten()
+                .unwrap_or_else(|| sparse_score(input, outputs))
+        }
+        Strategy::SparseFloat => sparse_score(input, outputs),
     }
 }
 
@@ -343,7 +355,7 @@ fn locality_order(input: &ScoreInput<'_>, viewers: &Viewers) -> Vec<usize> {
 /// `sum_{j != i} alpha_ij S_ij` over a full row of `S`, in ascending j. Entries with
 /// `alpha_ij = 0` or `S_ij = 0` add nothing, so they are skipped (a sparse alpha visits only
 /// its listed partners); skipping a `+0.0` leaves the sum bit-identical.
-fn alpha_row_sum(alpha: &Alpha, i: usize, row: &[f64]) -> f64 {
+pub(super) fn alpha_row_sum(alpha: &Alpha, i: usize, row: &[f64]) -> f64 {
     let mut total = 0.0;
     match alpha {
         Alpha::OffDiagonalOnes => {
@@ -377,7 +389,7 @@ fn alpha_row_sum(alpha: &Alpha, i: usize, row: &[f64]) -> f64 {
 /// (`a_ij = a_ji` for i > j), in place. Rows go a block of [`MIRROR_ROWS`] at a time, so each
 /// source row gives one contiguous slice for the whole block instead of one cache miss per
 /// entry. Copies only: the values are exact.
-fn mirror<T: Copy>(a: &mut [T], n: usize) {
+pub(super) fn mirror<T: Copy>(a: &mut [T], n: usize) {
     const MIRROR_ROWS: usize = 8;
     if n == 0 || a.len() < n * n {
         return;

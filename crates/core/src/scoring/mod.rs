@@ -17,6 +17,7 @@
 //! is always taken by one thread in a fixed order, and no `mul_add` is used (FMA would change
 //! rounding between machines). The ledger relies on this for leader election.
 
+pub mod exact;
 pub mod fast;
 pub mod incremental;
 pub mod reference;

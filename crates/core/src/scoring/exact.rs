@@ -1,0 +1,311 @@
+//! `S = Q D Q^T` in exact integer arithmetic, for the pair matrices.
+//!
+//! Qualities are fixed point ([`crate::Quality`], 1/10000 units), and so is a distinctiveness
+//! that came from the ledger (`Quality::to_f64`). In those units every term `d_k q_ik q_jk` is
+//! an integer below 10^12 and `S_ij = sum_k d_k q_ik q_jk` is an integer ("units of 10^-12").
+//! Integer sums are exact, so they come out the same in any order: the kernels here are free
+//! to block, reorder and split the work across threads, and the result is still bit-identical
+//! for every thread count and on every machine. The one rounding is the final conversion
+//! `S_ij = S_int / 10^12` to a float (IEEE, correctly rounded division of an integer that
+//! converts exactly below 2^53, so the same bits everywhere).
+//!
+//! The sparse kernel packs the sum and the common count of a pair into one `u64`:
+//! `S_int << shift | count`, with `shift` the bits of the longest row (a count never exceeds
+//! it). Each term then costs one multiply, one add and one 8-byte read-modify-write (the float
+//! path moves 16 bytes per term), and the accumulators of a block of rows take half the cache.
+//!
+//! **Bounds** (checked before any arithmetic, by [`PairSums::new`]): with `L` the longest row,
+//! `shift = bits(L)`, and `T_i = sum_{k in row i} d_k q_ik max_j q_jk` (a bound on every
+//! `S_ij` of row i), the packing is exact when `max_i T_i < 2^(64 - shift)`. With every value
+//! at most 10000, that holds whenever each robot recognizes at most 4096 landmarks
+//! (`T_i <= 4096 * 10^12 < 2^52`) and for much longer rows when qualities are lower; the
+//! check uses the actual values. An input past the bound, or a distinctiveness that is not a
+//! whole number of 1/10000 units, gets `None`, and [`super::fast`] then takes its
+//! floating-point path (fixed summation order, also deterministic): never a silent wrap. The
+//! wrapping operations in the kernels cannot wrap once the bound holds; they only keep the
+//! overflow checks of the release profile out of the inner loop.
+
+use rayon::prelude::*;
+
+use super::{Alpha, Outputs, ScoreInput, Scores};
+use crate::fixed::{QUALITY_ONE, Quality};
+use crate::recognition::{Recognition, Recognitions};
+
+/// `S_ij = S_int / SUM_SCALE`: three factors of 1/10000.
+pub const SUM_SCALE: f64 = 1e12;
+
+/// Bytes of packed accumulators per scatter task (a block of rows, 8 bytes per robot each):
+/// half of this machine's 1 MiB L2 per core, so the block and the viewer lists it reads stay
+/// there. Measured at 1000 x 10000 (see docs/benchmarks/scoring.md).
+const SCATTER_BLOCK_BYTES: usize = 1 << 19;
+
+/// Landmarks per task of the parallel index build.
+const INDEX_CHUNK: usize = 512;
+
+/// `d_k` in 1/10000 units when every value is exactly `Quality(units).to_f64()` (as the
+/// ledger's are), else `None`.
+pub fn distinctiveness_units(d: &[f64]) -> Option<Vec<u16>> {
+    d.iter()
+        .map(|&v| {
+            let units = (v * f64::from(QUALITY_ONE)).round();
+            if !(0.0..=f64::from(QUALITY_ONE)).contains(&units) {
+                return None;
+            }
+            // In range, so the cast is exact.
+            let units = units as u16;
+            (Quality(units).to_f64().to_bits() == v.to_bits()).then_some(units)
+        })
+        .collect()
+}
+
+/// The inverted index landmark -> robots in integer form (CSR of `Q^T`): the viewers of
+/// landmark k are `robot[start[k]..start[k + 1]]`, sorted by robot, with their qualities in
+/// 1/10000 units at the same positions (6 bytes per entry instead of 12).
+struct Index {
+    start: Vec<usize>,
+    robot: Vec<u32>,
+    quality: Vec<u16>,
+}
+
+impl Index {
+    /// Built in parallel over chunks of landmarks: each task finds its landmarks' entries in
+    /// every (sorted) row by binary search, so the lists come out sorted by robot and the
+    /// result does not depend on how the work is split.
+    fn new(rec: &Recognitions) -> Index {
+        let m = rec.landmarks();
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<u16>)> = (0..m.div_ceil(INDEX_CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let k0 = c * INDEX_CHUNK;
+                let k1 = (k0 + INDEX_CHUNK).min(m);
+                let slice = |row| landmarks_in(row, k0, k1);
+                let mut start = vec![0usize; k1 - k0 + 1];
+                for row in rec.rows() {
+                    for r in slice(row.as_slice()) {
+                        if let Some(x) = start.get_mut(r.landmark.index() - k0 + 1) {
+                            *x += 1;
+                        }
+                    }
+                }
+                let mut total = 0;
+                for x in &mut start {
+                    total += *x;
+                    *x = total;
+                }
+                let mut next = start.clone();
+                let mut robot = vec![0u32; total];
+                let mut quality = vec![0u16; total];
+                for (i, row) in rec.rows().iter().enumerate() {
+                    for r in slice(row.as_slice()) {
+                        if let Some(p) = next.get_mut(r.landmark.index() - k0) {
+                            if let (Some(x), Some(y)) = (robot.get_mut(*p), quality.get_mut(*p)) {
+                                *x = i as u32;
+                                *y = r.quality.0;
+                            }
+                            *p += 1;
+                        }
+                    }
+                }
+                (start, robot, quality)
+            })
+            .collect();
+        let total: usize = parts.iter().map(|p| p.1.len()).sum();
+        let mut start = Vec::with_capacity(m + 1);
+        let mut robot = Vec::with_capacity(total);
+        let mut quality = Vec::with_capacity(total);
+        start.push(0);
+        for (s, r, q) in parts {
+            let base = robot.len();
+            start.extend(s.iter().skip(1).map(|x| base + x));
+            robot.extend(r);
+            quality.extend(q);
+        }
+        Index {
+            start,
+            robot,
+            quality,
+        }
+    }
+
+    /// The viewers of landmark k and their qualities.
+    fn of(&self, k: usize) -> (&[u32], &[u16]) {
+        let lo = self.start.get(k).copied().unwrap_or(0);
+        let hi = self.start.get(k + 1).copied().unwrap_or(lo);
+        (
+            self.robot.get(lo..hi).unwrap_or(&[]),
+            self.quality.get(lo..hi).unwrap_or(&[]),
+        )
+    }
+
+    /// Rows `lo..lo + block.len() / n` of the strict upper triangle of the packed sums, added
+    /// into `block`. Landmark-major, as the float path does: each viewer list is read once
+    /// for the whole block, and each robot i of the block that sees landmark k scatters the
+    /// viewers after i. Integer adds, so the order is free; the loop is one multiply, one add
+    /// and one read-modify-write of 8 bytes per term.
+    fn scatter_upper_block(&self, d: &[u16], n: usize, lo: usize, block: &mut [u64], shift: u32) {
+        let hi = lo + block.len() / n.max(1);
+        for (k, &d_k) in d.iter().enumerate() {
+            let (robots, qualities) = self.of(k);
+            let first = robots.partition_point(|&r| (r as usize) < lo);
+            let last = robots.partition_point(|&r| (r as usize) < hi);
+            let d_k = u64::from(d_k);
+            for p in first..last {
+                let (Some(&i), Some(&qi)) = (robots.get(p), qualities.get(p)) else {
+                    continue;
+                };
+                let r = i as usize - lo;
+                // d_k q_ik <= 10^8, shifted into the sum's bits: below 2^64 by the bound.
+                let dq = (d_k * u64::from(qi)) << shift;
+                let rest = robots.get(p + 1..).unwrap_or(&[]);
+                let rest_q = qualities.get(p + 1..).unwrap_or(&[]);
+                let acc = block.get_mut(r * n..(r + 1) * n).unwrap_or(&mut []);
+                for (&j, &qj) in rest.iter().zip(rest_q) {
+                    if let Some(a) = acc.get_mut(j as usize) {
+                        *a = a.wrapping_add(dq.wrapping_mul(u64::from(qj)) | 1);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The entries of a sorted row with a landmark in `k0..k1`.
+fn landmarks_in(row: &[Recognition], k0: usize, k1: usize) -> &[Recognition] {
+    let a = row.partition_point(|r| r.landmark.index() < k0);
+    let b = row.partition_point(|r| r.landmark.index() < k1);
+    row.get(a..b).unwrap_or(&[])
+}
+
+/// The exact pair sums of an input: `S_int` (units of 10^-12) and the common-landmark counts
+/// for every pair, packed as `S_int << shift | count`, row-major n x n, symmetric, zero
+/// diagonal.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairSums {
+    n: usize,
+    shift: u32,
+    packed: Vec<u64>,
+}
+
+impl PairSums {
+    /// Computes the sums when the input is exact in integers (see the module docs for the
+    /// bound); `None` otherwise. Parallel over blocks of rows; the result does not depend on
+    /// the number of threads.
+    pub fn new(input: &ScoreInput<'_>) -> Option<PairSums> {
+        let d = distinctiveness_units(input.distinctiveness())?;
+        let rec = input.recognitions();
+        let n = rec.robots();
+        let longest = rec.rows().iter().map(Vec::len).max().unwrap_or(0);
+        let shift = usize::BITS - longest.leading_zeros();
+        if shift >= 64 {
+            return None;
+        }
+        let index = Index::new(rec);
+        // max_j q_jk per landmark, then T_i per robot, in u128 (no overflow while bounding).
+        let qmax: Vec<u128> = (0..rec.landmarks())
+            .map(|k| u128::from(index.of(k).1.iter().copied().max().unwrap_or(0)))
+            .collect();
+        let limit = u128::from(u64::MAX >> shift);
+        let fits = rec.rows().par_iter().all(|row| {
+            let bound: u128 = row
+                .iter()
+                .map(|r| {
+                    let k = r.landmark.index();
+                    u128::from(d.get(k).copied().unwrap_or(0))
+                        * u128::from(r.quality.0)
+                        * qmax.get(k).copied().unwrap_or(0)
+                })
+                .sum();
+            bound <= limit
+        });
+        if !fits {
+            return None;
+        }
+        let mut packed = vec![0u64; n * n];
+        if n > 0 {
+            let rows = (SCATTER_BLOCK_BYTES / (8 * n)).max(8);
+            packed
+                .par_chunks_mut(rows * n)
+                .enumerate()
+                .for_each(|(b, block)| index.scatter_upper_block(&d, n, b * rows, block, shift));
+        }
+        super::fast::mirror(&mut packed, n);
+        Some(PairSums { n, shift, packed })
+    }
+
+    /// Number of robots.
+    pub fn robots(&self) -> usize {
+        self.n
+    }
+
+    /// `S_int` of pair (i, j): `sum_k d_k q_ik q_jk` in units of 10^-12; 0 out of range.
+    pub fn sum(&self, i: usize, j: usize) -> u64 {
+        self.entry(i, j) >> self.shift
+    }
+
+    /// Common landmarks of pair (i, j); 0 out of range.
+    pub fn count(&self, i: usize, j: usize) -> u32 {
+        // Below 2^shift <= the longest row, so it fits a u32.
+        (self.entry(i, j) & ((1u64 << self.shift) - 1)) as u32
+    }
+
+    fn entry(&self, i: usize, j: usize) -> u64 {
+        if i >= self.n || j >= self.n {
+            return 0;
+        }
+        self.packed.get(i * self.n + j).copied().unwrap_or(0)
+    }
+
+    /// Row i, packed.
+    fn row(&self, i: usize) -> &[u64] {
+        self.packed.get(i * self.n..(i + 1) * self.n).unwrap_or(&[])
+    }
+}
+
+/// The pair matrices (and N) from exact sums; `None` when the input is not exact in integers.
+pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs) -> Option<Scores> {
+    let sums = PairSums::new(input)?;
+    let n = sums.n;
+    let shift = sums.shift;
+    let mask = (1u64 << shift) - 1;
+    let w = input.stake_weight();
+    let alpha: &Alpha = input.alpha();
+    type Row = (f64, Option<Vec<f64>>, Option<Vec<u32>>);
+    let rows: Vec<Row> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let wi = w.get(i).copied().unwrap_or(0.0);
+            let packed = sums.row(i);
+            // S_int < 2^(64 - shift); exact as a float below 2^53, correctly rounded above.
+            let s: Vec<f64> = packed
+                .iter()
+                .map(|&p| (p >> shift) as f64 / SUM_SCALE)
+                .collect();
+            let total = super::fast::alpha_row_sum(alpha, i, &s);
+            let common = outputs
+                .common_landmarks
+                .then(|| packed.iter().map(|&p| (p & mask) as u32).collect());
+            let consensus = outputs
+                .consensus
+                .then(|| s.iter().map(|v| wi * v).collect());
+            (wi * total, consensus, common)
+        })
+        .collect();
+    let mut navigability = Vec::with_capacity(n);
+    let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
+    let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
+    for (nav, c, k) in rows {
+        navigability.push(nav);
+        if let (Some(all), Some(row)) = (consensus.as_mut(), c) {
+            all.push(row);
+        }
+        if let (Some(all), Some(row)) = (common.as_mut(), k) {
+            all.push(row);
+        }
+    }
+    Some(Scores {
+        stake_weight: w.to_vec(),
+        common_landmarks: common,
+        consensus,
+        navigability,
+    })
+}
