@@ -17,8 +17,8 @@
 //! **Bounds** (checked before any arithmetic, by [`PairSums::new`]): with `L` the longest row,
 //! `shift = bits(L)`, and `T_i = sum_{k in row i} d_k q_ik max_j q_jk` (a bound on every
 //! `S_ij` of row i), the packing is exact when `max_i T_i < 2^(64 - shift)`. With every value
-//! at most 10000, that holds whenever each robot recognizes at most 4096 landmarks
-//! (`T_i <= 4096 * 10^12 < 2^52`) and for much longer rows when qualities are lower; the
+//! at most 10000, that holds whenever each robot recognizes at most 4095 landmarks
+//! (`T_i <= 4095 * 10^12 < 2^52`, 12 bits of count) and for much longer rows when qualities are lower; the
 //! check uses the actual values. An input past the bound, or a distinctiveness that is not a
 //! whole number of 1/10000 units, gets `None`, and [`super::fast`] then takes its
 //! floating-point path (fixed summation order, also deterministic): never a silent wrap. The

@@ -1,0 +1,218 @@
+//! The exact integer pair sums (`scoring::exact`): equal to a literal integer triple loop,
+//! bit-identical across thread counts, equal to the reference within float rounding, and
+//! refused (so the float path runs) past their documented bound or for a distinctiveness that
+//! is not in 1/10000 units.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use navchain_core::scoring::exact::{PairSums, distinctiveness_units};
+use navchain_core::scoring::fast::{self, Strategy};
+use navchain_core::scoring::reference;
+use navchain_core::{
+    Alpha, LandmarkId, Outputs, Quality, Recognition, Recognitions, RobotId, ScoreInput, Scores,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+struct World {
+    stakes: Vec<f64>,
+    d: Vec<f64>,
+    q: Recognitions,
+    alpha: Alpha,
+}
+
+/// n robots, m landmarks, each entry present with probability p, qualities and d in whole
+/// 1/10000 units (as the ledger's are); alpha sparse with a few partners, or 1 off the diagonal.
+fn world(seed: u64, n: usize, m: usize, p: f64, sparse_alpha: bool) -> World {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let rows = (0..n)
+        .map(|_| {
+            let mut row = Vec::new();
+            for k in 0..m {
+                if rng.gen_bool(p) {
+                    let quality = Quality(rng.gen_range(1..=10_000));
+                    row.push(Recognition::new(LandmarkId(k as u32), quality));
+                }
+            }
+            row
+        })
+        .collect();
+    let q = Recognitions::new(n, m, rows).unwrap();
+    let stakes = (0..n).map(|_| rng.gen_range(0.5..5.0)).collect();
+    let d = (0..m)
+        .map(|_| Quality(rng.gen_range(1..=10_000)).to_f64())
+        .collect();
+    let alpha = if sparse_alpha {
+        let rows = (0..n)
+            .map(|i| {
+                let mut js: Vec<u32> = (0..6)
+                    .map(|_| rng.gen_range(0..n as u32))
+                    .filter(|&j| j as usize != i)
+                    .collect();
+                js.sort_unstable();
+                js.dedup();
+                js.into_iter()
+                    .map(|j| (RobotId(j), f64::from(rng.gen_range(1u32..=10)) / 10.0))
+                    .collect()
+            })
+            .collect();
+        Alpha::sparse(rows, n).unwrap()
+    } else {
+        Alpha::OffDiagonalOnes
+    };
+    World {
+        stakes,
+        d,
+        q,
+        alpha,
+    }
+}
+
+/// `sum_k d_k q_ik q_jk` and the common count by the literal loop over landmarks, in u128.
+fn literal(q: &Recognitions, d: &[u16], i: usize, j: usize) -> (u128, u32) {
+    let (mut sum, mut count) = (0u128, 0u32);
+    for a in q.row(i) {
+        if let Some(b) = q.row(j).iter().find(|b| b.landmark == a.landmark) {
+            let k = a.landmark.index();
+            sum += u128::from(d[k]) * u128::from(a.quality.0) * u128::from(b.quality.0);
+            count += 1;
+        }
+    }
+    (sum, count)
+}
+
+fn bits(scores: &Scores) -> (Vec<u64>, Vec<Vec<u64>>, Option<Vec<Vec<u32>>>) {
+    (
+        scores.navigability.iter().map(|v| v.to_bits()).collect(),
+        scores
+            .consensus
+            .as_ref()
+            .unwrap()
+            .iter()
+            .map(|r| r.iter().map(|v| v.to_bits()).collect())
+            .collect(),
+        scores.common_landmarks.clone(),
+    )
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+// The packed sums equal the literal integer loop for every pair, at a size that spans several
+// scatter blocks (400 robots: 163 rows per block).
+#[test]
+fn pair_sums_equal_literal_integer_loop() {
+    let w = world(7, 400, 90, 0.2, false);
+    let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+    let d = distinctiveness_units(&w.d).unwrap();
+    let sums = PairSums::new(&input).expect("within the exact bound");
+    assert_eq!(sums.robots(), 400);
+    let mut nonzero = 0;
+    for i in 0..400 {
+        for j in 0..400 {
+            let (s, c) = if i == j {
+                (0, 0)
+            } else {
+                literal(&w.q, &d, i, j)
+            };
+            assert_eq!(u128::from(sums.sum(i, j)), s, "S_int[{i}][{j}]");
+            assert_eq!(sums.count(i, j), c, "count[{i}][{j}]");
+            nonzero += usize::from(c > 0);
+        }
+    }
+    assert!(nonzero > 10_000, "the world has pairs ({nonzero})");
+}
+
+// Sums and every output are bit-identical whatever the number of threads.
+#[test]
+fn exact_paths_are_bit_identical_across_thread_counts() {
+    for (seed, sparse_alpha) in [(1, false), (2, true)] {
+        let w = world(seed, 300, 120, 0.3, sparse_alpha);
+        let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                (
+                    PairSums::new(&input).unwrap(),
+                    bits(&fast::score_with(&input, Outputs::ALL, Strategy::Sparse)),
+                )
+            })
+        };
+        let one = run(1);
+        for threads in [2, 3, 4, 7] {
+            assert!(run(threads) == one, "{threads} threads differ from 1");
+        }
+    }
+}
+
+// The exact path agrees with the literal float loops of eqs. (2)-(3); counts exactly.
+#[test]
+fn exact_path_equals_reference() {
+    for (seed, sparse_alpha) in [(3, false), (4, true)] {
+        let w = world(seed, 150, 200, 0.25, sparse_alpha);
+        let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+        assert!(PairSums::new(&input).is_some());
+        let want = reference::score(&input);
+        for strategy in [Strategy::Auto, Strategy::Sparse] {
+            let got = fast::score_with(&input, Outputs::ALL, strategy);
+            assert_eq!(got.common_landmarks, want.common_landmarks);
+            let (gc, wc) = (got.consensus.unwrap(), want.consensus.clone().unwrap());
+            for (i, (a, b)) in gc.iter().zip(&wc).enumerate() {
+                for (j, (x, y)) in a.iter().zip(b).enumerate() {
+                    assert!(close(*x, *y), "C[{i}][{j}] {x} vs {y}");
+                }
+            }
+            for (i, (x, y)) in got.navigability.iter().zip(&want.navigability).enumerate() {
+                assert!(close(*x, *y), "N[{i}] {x} vs {y}");
+            }
+        }
+    }
+}
+
+// A distinctiveness off the 1/10000 grid is refused, and the pair matrices come from the float
+// path, still equal to the reference.
+#[test]
+fn off_grid_distinctiveness_falls_back_to_float() {
+    let mut w = world(5, 60, 40, 0.3, false);
+    w.d[3] = 0.123_456_7;
+    assert!(distinctiveness_units(&w.d).is_none());
+    let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+    assert!(PairSums::new(&input).is_none());
+    let got = fast::score_with(&input, Outputs::ALL, Strategy::Sparse);
+    let want = reference::score(&input);
+    assert_eq!(got.common_landmarks, want.common_landmarks);
+    assert!(close(got.navigability[0], want.navigability[0]));
+}
+
+/// Two robots that see the same `len` landmarks with quality 1, d = 1.
+fn two_full_rows(len: usize) -> (Vec<f64>, Vec<f64>, Recognitions) {
+    let row: Vec<Recognition> = (0..len)
+        .map(|k| Recognition::new(LandmarkId(k as u32), Quality::ONE))
+        .collect();
+    let q = Recognitions::new(2, len, vec![row.clone(), row]).unwrap();
+    (vec![1.0, 1.0], vec![1.0; len], q)
+}
+
+// The bound of the module docs, at its edge: 4095 landmarks of quality 1 fit the packing
+// (S_int = 4095 * 10^12 < 2^52, counts in 12 bits), 4096 do not (13 bits for the count leave
+// 2^51 < 4096 * 10^12), and then the float path answers, with the same value.
+#[test]
+fn bound_is_checked_at_its_edge() {
+    let ones = Alpha::OffDiagonalOnes;
+    let (stakes, d, q) = two_full_rows(4095);
+    let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
+    let sums = PairSums::new(&input).expect("4095 fits");
+    assert_eq!(sums.sum(0, 1), 4095 * 1_000_000_000_000);
+    assert_eq!(sums.count(1, 0), 4095);
+
+    let (stakes, d, q) = two_full_rows(4096);
+    let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
+    assert!(PairSums::new(&input).is_none(), "4096 is past the bound");
+    let got = fast::score_with(&input, Outputs::ALL, Strategy::Sparse);
+    assert_eq!(got.common_landmarks.unwrap()[0][1], 4096);
+    assert_eq!(got.consensus.unwrap()[0][1], 0.5 * 4096.0);
+}
