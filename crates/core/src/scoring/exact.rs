@@ -29,17 +29,17 @@ use rayon::prelude::*;
 
 use super::{Alpha, Outputs, ScoreInput, Scores};
 use crate::fixed::{QUALITY_ONE, Quality};
-use crate::recognition::{Recognition, Recognitions};
+use crate::recognition::Recognitions;
 
 /// `S_ij = S_int / SUM_SCALE`: three factors of 1/10000.
 pub const SUM_SCALE: f64 = 1e12;
 
 /// Bytes of packed accumulators per scatter task (a block of rows, 8 bytes per robot each):
 /// half of this machine's 1 MiB L2 per core, so the block and the viewer lists it reads stay
-/// there. Measured at 1000 x 10000 (see docs/benchmarks/scoring.md).
+/// there. Measured at 1000 x 10000 (load 6, CPU exact / float): 2^18 0.72, 2^19 0.71, 2^20 0.80.
 const SCATTER_BLOCK_BYTES: usize = 1 << 19;
 
-/// Landmarks per task of the parallel index build.
+/// Least landmarks per task of the parallel index build.
 const INDEX_CHUNK: usize = 512;
 
 /// `d_k` in 1/10000 units when every value is exactly `Quality(units).to_f64()` (as the
@@ -68,20 +68,38 @@ struct Index {
 }
 
 impl Index {
-    /// Built in parallel over chunks of landmarks: each task finds its landmarks' entries in
-    /// every (sorted) row by binary search, so the lists come out sorted by robot and the
-    /// result does not depend on how the work is split.
+    /// Built in parallel over ranges of landmarks. A first parallel pass over the rows finds
+    /// where each (sorted) row crosses each range boundary, so that each range's task reads its
+    /// part of every row from there, without a search; the lists come out sorted by robot and
+    /// the result does not depend on how the work is split.
     fn new(rec: &Recognitions) -> Index {
         let m = rec.landmarks();
-        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<u16>)> = (0..m.div_ceil(INDEX_CHUNK))
+        let ranges = (rayon::current_num_threads() * 4)
+            .min(m.div_ceil(INDEX_CHUNK))
+            .max(1);
+        let bound = |c: usize| c * m / ranges;
+        let cuts: Vec<Vec<u32>> = rec
+            .rows()
+            .par_iter()
+            .map(|row| {
+                (0..=ranges)
+                    .map(|c| row.partition_point(|r| r.landmark.index() < bound(c)) as u32)
+                    .collect()
+            })
+            .collect();
+        let parts: Vec<(Vec<usize>, Vec<u32>, Vec<u16>)> = (0..ranges)
             .into_par_iter()
             .map(|c| {
-                let k0 = c * INDEX_CHUNK;
-                let k1 = (k0 + INDEX_CHUNK).min(m);
-                let slice = |row| landmarks_in(row, k0, k1);
+                let (k0, k1) = (bound(c), bound(c + 1));
+                let part = |i: usize| {
+                    let cut = cuts.get(i).map_or(&[][..], Vec::as_slice);
+                    let a = cut.get(c).copied().unwrap_or(0) as usize;
+                    let b = cut.get(c + 1).copied().unwrap_or(0) as usize;
+                    rec.row(i).get(a..b).unwrap_or(&[])
+                };
                 let mut start = vec![0usize; k1 - k0 + 1];
-                for row in rec.rows() {
-                    for r in slice(row.as_slice()) {
+                for i in 0..rec.robots() {
+                    for r in part(i) {
                         if let Some(x) = start.get_mut(r.landmark.index() - k0 + 1) {
                             *x += 1;
                         }
@@ -95,8 +113,8 @@ impl Index {
                 let mut next = start.clone();
                 let mut robot = vec![0u32; total];
                 let mut quality = vec![0u16; total];
-                for (i, row) in rec.rows().iter().enumerate() {
-                    for r in slice(row.as_slice()) {
+                for i in 0..rec.robots() {
+                    for r in part(i) {
                         if let Some(p) = next.get_mut(r.landmark.index() - k0) {
                             if let (Some(x), Some(y)) = (robot.get_mut(*p), quality.get_mut(*p)) {
                                 *x = i as u32;
@@ -127,6 +145,27 @@ impl Index {
         }
     }
 
+    /// For each landmark k (landmark-major, `blocks + 1` entries each), the position in its
+    /// viewer list of the first robot of each block of `rows` robots: one streaming pass over
+    /// the lists, in parallel over landmarks, instead of two binary searches (cache misses)
+    /// per list and block in the scatter.
+    fn block_cuts(&self, rows: usize, blocks: usize) -> Vec<u32> {
+        let mut cuts = vec![0u32; self.start.len().saturating_sub(1) * (blocks + 1)];
+        cuts.par_chunks_mut(blocks + 1)
+            .enumerate()
+            .for_each(|(k, cut)| {
+                let robots = self.of(k).0;
+                let mut p = 0;
+                for (b, x) in cut.iter_mut().enumerate() {
+                    while robots.get(p).is_some_and(|&r| (r as usize) < b * rows) {
+                        p += 1;
+                    }
+                    *x = p as u32;
+                }
+            });
+        cuts
+    }
+
     /// The viewers of landmark k and their qualities.
     fn of(&self, k: usize) -> (&[u32], &[u16]) {
         let lo = self.start.get(k).copied().unwrap_or(0);
@@ -142,12 +181,24 @@ impl Index {
     /// for the whole block, and each robot i of the block that sees landmark k scatters the
     /// viewers after i. Integer adds, so the order is free; the loop is one multiply, one add
     /// and one read-modify-write of 8 bytes per term.
-    fn scatter_upper_block(&self, d: &[u16], n: usize, lo: usize, block: &mut [u64], shift: u32) {
-        let hi = lo + block.len() / n.max(1);
+    ///
+    /// `cuts` is [`Index::block_cuts`]: where each list enters and leaves this block (block `b`).
+    fn scatter_upper_block(
+        &self,
+        d: &[u16],
+        n: usize,
+        (b, blocks, cuts): (usize, usize, &[u32]),
+        lo: usize,
+        block: &mut [u64],
+        shift: u32,
+    ) {
         for (k, &d_k) in d.iter().enumerate() {
             let (robots, qualities) = self.of(k);
-            let first = robots.partition_point(|&r| (r as usize) < lo);
-            let last = robots.partition_point(|&r| (r as usize) < hi);
+            let cut = cuts
+                .get(k * (blocks + 1)..(k + 1) * (blocks + 1))
+                .unwrap_or(&[]);
+            let first = cut.get(b).copied().unwrap_or(0) as usize;
+            let last = cut.get(b + 1).copied().unwrap_or(0) as usize;
             let d_k = u64::from(d_k);
             for p in first..last {
                 let (Some(&i), Some(&qi)) = (robots.get(p), qualities.get(p)) else {
@@ -167,13 +218,6 @@ impl Index {
             }
         }
     }
-}
-
-/// The entries of a sorted row with a landmark in `k0..k1`.
-fn landmarks_in(row: &[Recognition], k0: usize, k1: usize) -> &[Recognition] {
-    let a = row.partition_point(|r| r.landmark.index() < k0);
-    let b = row.partition_point(|r| r.landmark.index() < k1);
-    row.get(a..b).unwrap_or(&[])
 }
 
 /// The exact pair sums of an input: `S_int` (units of 10^-12) and the common-landmark counts
@@ -223,10 +267,14 @@ impl PairSums {
         let mut packed = vec![0u64; n * n];
         if n > 0 {
             let rows = (SCATTER_BLOCK_BYTES / (8 * n)).max(8);
+            let blocks = n.div_ceil(rows);
+            let cuts = index.block_cuts(rows, blocks);
             packed
                 .par_chunks_mut(rows * n)
                 .enumerate()
-                .for_each(|(b, block)| index.scatter_upper_block(&d, n, b * rows, block, shift));
+                .for_each(|(b, block)| {
+                    index.scatter_upper_block(&d, n, (b, blocks, &cuts), b * rows, block, shift)
+                });
         }
         super::fast::mirror(&mut packed, n);
         Some(PairSums { n, shift, packed })
