@@ -23,8 +23,22 @@ use rayon::prelude::*;
 
 use super::{Alpha, ScoreInput, stake_weight};
 use crate::error::{CoreError, Result};
+use crate::fixed::Quality;
 use crate::ids::{LandmarkId, RobotId};
-use crate::recognition::{Recognition, normalize_row};
+use crate::recognition::{Recognition, Recognitions, normalize_row};
+
+/// The inverted index landmark -> (robot, quality), each list sorted by robot.
+fn by_landmark(rec: &Recognitions) -> Vec<Vec<(RobotId, Quality)>> {
+    let mut index: Vec<Vec<(RobotId, Quality)>> = vec![Vec::new(); rec.landmarks()];
+    for (i, row) in rec.rows().iter().enumerate() {
+        for r in row {
+            if let Some(list) = index.get_mut(r.landmark.index()) {
+                list.push((RobotId(i as u32), r.quality));
+            }
+        }
+    }
+    index
+}
 
 /// Fixed-point scale of one term: `term_fixed = floor(term * 2^62)`. Terms are in [0, 1], so a
 /// term fits an i64 and n m terms fit the i128 sums with a margin of 2^60.
@@ -37,8 +51,10 @@ pub struct IncrementalScorer {
     distinctiveness: Vec<f64>,
     alpha: Alpha,
     rows: Vec<Vec<Recognition>>,
-    /// For each landmark, the robots that see it with their quality, sorted by robot.
-    index: Vec<Vec<(RobotId, f64)>>,
+    /// For each landmark, the robots that see it with their quality, sorted by robot. The
+    /// quality stays fixed point (8 bytes an entry, half the float pair's): the scan of a list
+    /// is the inner loop of an update, and most of its entries are skipped.
+    index: Vec<Vec<(RobotId, Quality)>>,
     /// `U_i` in units of 2^-62.
     sums: Vec<i128>,
     navigability: Vec<f64>,
@@ -61,6 +77,9 @@ type AlphaEntry = (RobotId, f64);
 struct Scratch {
     alpha_out: Vec<f64>,
     alpha_in: Vec<f64>,
+    /// Bit j set when `alpha_cj` or `alpha_jc` is non-zero: one load from a bitset that stays
+    /// in L1 (n / 8 bytes) tells a viewer to skip, instead of two loads from the float arrays.
+    partner: Vec<u64>,
     q_old: Vec<f64>,
     q_new: Vec<f64>,
 }
@@ -84,7 +103,7 @@ impl IncrementalScorer {
             distinctiveness: input.distinctiveness().to_vec(),
             alpha: input.alpha().clone(),
             rows: input.recognitions().rows().to_vec(),
-            index: input.recognitions().by_landmark(),
+            index: by_landmark(input.recognitions()),
             sums: vec![0; n],
             navigability: vec![0.0; n],
             dirty: vec![false; n],
@@ -92,6 +111,7 @@ impl IncrementalScorer {
             scratch: Scratch {
                 alpha_out: vec![0.0; n],
                 alpha_in: vec![0.0; n],
+                partner: vec![0; n.div_ceil(64)],
                 q_old: vec![0.0; input.landmarks()],
                 q_new: vec![0.0; input.landmarks()],
             },
@@ -123,7 +143,7 @@ impl IncrementalScorer {
                     let d = scorer.distinctiveness.get(k).copied().unwrap_or(0.0);
                     for &(j, qj) in scorer.index.get(k).map_or(&[][..], Vec::as_slice) {
                         if j.index() != i {
-                            sum += term(scorer.alpha.get(i, j.index()), d, qi, qj);
+                            sum += term(scorer.alpha.get(i, j.index()), d, qi, qj.to_f64());
                         }
                     }
                 }
@@ -286,7 +306,8 @@ impl IncrementalScorer {
             if !gather {
                 self.change_entry(robot, k, q_old, q_new, touched);
             }
-            self.move_viewer(robot, k, q_new);
+            // q_new came from a Quality, so the rounding back is exact.
+            self.move_viewer(robot, k, Quality::from_f64(q_new).unwrap_or(Quality::ZERO));
         }
         if !gather {
             self.load_alpha(c, false);
@@ -341,8 +362,18 @@ impl IncrementalScorer {
         let Scratch {
             alpha_out,
             alpha_in,
+            partner,
             ..
         } = &mut self.scratch;
+        let mut flag = |j: usize| {
+            if let Some(word) = partner.get_mut(j / 64) {
+                if load && j != c {
+                    *word |= 1 << (j % 64);
+                } else {
+                    *word &= !(1 << (j % 64));
+                }
+            }
+        };
         match &self.alpha {
             Alpha::OffDiagonalOnes => {}
             Alpha::Dense(rows) => {
@@ -360,6 +391,9 @@ impl IncrementalScorer {
                         *x = a_cj;
                         *y = a_jc;
                     }
+                    if a_cj != 0.0 || a_jc != 0.0 || !load {
+                        flag(j);
+                    }
                 }
             }
             Alpha::Sparse(rows) => {
@@ -367,11 +401,13 @@ impl IncrementalScorer {
                     if let Some(x) = alpha_out.get_mut(j.index()) {
                         *x = if load && j.index() != c { a } else { 0.0 };
                     }
+                    flag(j.index());
                 }
                 for &(j, a) in self.alpha_in.get(c).map_or(&[][..], Vec::as_slice) {
                     if let Some(x) = alpha_in.get_mut(j.index()) {
                         *x = if load && j.index() != c { a } else { 0.0 };
                     }
+                    flag(j.index());
                 }
             }
         }
@@ -395,11 +431,18 @@ impl IncrementalScorer {
             return;
         };
         let mut delta_c: i128 = 0;
+        let ones = matches!(self.alpha, Alpha::OffDiagonalOnes);
         for &(j, qj) in viewers {
             let jx = j.index();
-            if jx == c {
+            let partner = self
+                .scratch
+                .partner
+                .get(jx / 64)
+                .is_some_and(|w| w & (1 << (jx % 64)) != 0);
+            if jx == c || !(ones || partner) {
                 continue;
             }
+            let qj = qj.to_f64();
             let (a_cj, a_jc) = match self.alpha {
                 Alpha::OffDiagonalOnes => (1.0, 1.0),
                 _ => (
@@ -435,12 +478,12 @@ impl IncrementalScorer {
     }
 
     /// Keeps the inverted index in step: robot c now sees landmark k with `q_new` (0 = not).
-    fn move_viewer(&mut self, robot: RobotId, landmark: LandmarkId, q_new: f64) {
+    fn move_viewer(&mut self, robot: RobotId, landmark: LandmarkId, q_new: Quality) {
         let Some(viewers) = self.index.get_mut(landmark.index()) else {
             return;
         };
         match viewers.binary_search_by_key(&robot, |(r, _)| *r) {
-            Ok(pos) if q_new > 0.0 => {
+            Ok(pos) if q_new.0 > 0 => {
                 if let Some(e) = viewers.get_mut(pos) {
                     e.1 = q_new;
                 }
@@ -448,7 +491,7 @@ impl IncrementalScorer {
             Ok(pos) => {
                 viewers.remove(pos);
             }
-            Err(pos) if q_new > 0.0 => viewers.insert(pos, (robot, q_new)),
+            Err(pos) if q_new.0 > 0 => viewers.insert(pos, (robot, q_new)),
             Err(_) => {}
         }
     }
