@@ -489,10 +489,39 @@ fn main() {
             let t = time(&single, if quick { 1 } else { 3 }, || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Dense)
             });
+            // Multiply-adds of the upper triangle, n (n - 1) / 2 pairs x m landmarks.
+            let macs = (n * (n - 1) / 2 * m) as f64;
             push(
                 "fast all pairs (dense)",
                 t,
-                "n x n, Q D Q^T blocked".to_string(),
+                format!(
+                    "exact Q D Q^T, {:.1} GMAC/s wall, {:.1} GMAC/s CPU (incl. counts)",
+                    macs / t.wall.as_secs_f64() / 1e9,
+                    macs / t.cpu.as_secs_f64() / 1e9
+                ),
+            );
+            let t = time(&single, if quick { 1 } else { 3 }, || {
+                PairSums::new_dense(&input_ones)
+            });
+            push(
+                "fast all pairs (dense kernel)",
+                t,
+                format!(
+                    "PairSums::new_dense: {:.1} GMAC/s wall ({:.1} GFLOP/s), {:.1} GMAC/s CPU",
+                    macs / t.wall.as_secs_f64() / 1e9,
+                    2.0 * macs / t.wall.as_secs_f64() / 1e9,
+                    macs / t.cpu.as_secs_f64() / 1e9
+                ),
+            );
+        }
+        if n <= 1000 && want("fast all pairs (dense float)") {
+            let t = time(&single, 1, || {
+                fast::score_with(&input_ones, Outputs::ALL, Strategy::DenseFloat)
+            });
+            push(
+                "fast all pairs (dense float)",
+                t,
+                "the float dense path before the exact kernel".to_string(),
             );
         }
         if n > 2000 && want("fast all pairs (shared_pairs)") {

@@ -108,6 +108,11 @@ fn pair_sums_equal_literal_integer_loop() {
     let d = distinctiveness_units(&w.d).unwrap();
     let sums = PairSums::new(&input).expect("within the exact bound");
     assert_eq!(sums.robots(), 400);
+    // The dense kernel gives the same integers.
+    assert!(
+        PairSums::new_dense(&input).unwrap() == sums,
+        "dense == sparse"
+    );
     let mut nonzero = 0;
     for i in 0..400 {
         for j in 0..400 {
@@ -138,11 +143,14 @@ fn exact_paths_are_bit_identical_across_thread_counts() {
             pool.install(|| {
                 (
                     PairSums::new(&input).unwrap(),
+                    PairSums::new_dense(&input).unwrap(),
                     bits(&fast::score_with(&input, Outputs::ALL, Strategy::Sparse)),
+                    bits(&fast::score_with(&input, Outputs::ALL, Strategy::Dense)),
                 )
             })
         };
         let one = run(1);
+        assert!(one.0 == one.1 && one.2 == one.3, "dense == sparse");
         for threads in [2, 3, 4, 7] {
             assert!(run(threads) == one, "{threads} threads differ from 1");
         }
@@ -157,7 +165,7 @@ fn exact_path_equals_reference() {
         let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
         assert!(PairSums::new(&input).is_some());
         let want = reference::score(&input);
-        for strategy in [Strategy::Auto, Strategy::Sparse] {
+        for strategy in [Strategy::Auto, Strategy::Sparse, Strategy::Dense] {
             let got = fast::score_with(&input, Outputs::ALL, strategy);
             assert_eq!(got.common_landmarks, want.common_landmarks);
             let (gc, wc) = (got.consensus.unwrap(), want.consensus.clone().unwrap());
@@ -206,13 +214,20 @@ fn bound_is_checked_at_its_edge() {
     let (stakes, d, q) = two_full_rows(4095);
     let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
     let sums = PairSums::new(&input).expect("4095 fits");
+    assert!(PairSums::new_dense(&input).unwrap() == sums);
     assert_eq!(sums.sum(0, 1), 4095 * 1_000_000_000_000);
     assert_eq!(sums.count(1, 0), 4095);
 
     let (stakes, d, q) = two_full_rows(4096);
     let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
     assert!(PairSums::new(&input).is_none(), "4096 is past the bound");
-    let got = fast::score_with(&input, Outputs::ALL, Strategy::Sparse);
-    assert_eq!(got.common_landmarks.unwrap()[0][1], 4096);
-    assert_eq!(got.consensus.unwrap()[0][1], 0.5 * 4096.0);
+    assert!(
+        PairSums::new_dense(&input).is_none(),
+        "4096 is past the bound"
+    );
+    for strategy in [Strategy::Sparse, Strategy::Dense] {
+        let got = fast::score_with(&input, Outputs::ALL, strategy);
+        assert_eq!(got.common_landmarks.unwrap()[0][1], 4096);
+        assert_eq!(got.consensus.unwrap()[0][1], 0.5 * 4096.0);
+    }
 }

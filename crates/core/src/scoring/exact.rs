@@ -238,32 +238,8 @@ impl PairSums {
         let d = distinctiveness_units(input.distinctiveness())?;
         let rec = input.recognitions();
         let n = rec.robots();
-        let longest = rec.rows().iter().map(Vec::len).max().unwrap_or(0);
-        let shift = usize::BITS - longest.leading_zeros();
-        if shift >= 64 {
-            return None;
-        }
+        let shift = packing_shift(rec, &d)?;
         let index = Index::new(rec);
-        // max_j q_jk per landmark, then T_i per robot, in u128 (no overflow while bounding).
-        let qmax: Vec<u128> = (0..rec.landmarks())
-            .map(|k| u128::from(index.of(k).1.iter().copied().max().unwrap_or(0)))
-            .collect();
-        let limit = u128::from(u64::MAX >> shift);
-        let fits = rec.rows().par_iter().all(|row| {
-            let bound: u128 = row
-                .iter()
-                .map(|r| {
-                    let k = r.landmark.index();
-                    u128::from(d.get(k).copied().unwrap_or(0))
-                        * u128::from(r.quality.0)
-                        * qmax.get(k).copied().unwrap_or(0)
-                })
-                .sum();
-            bound <= limit
-        });
-        if !fits {
-            return None;
-        }
         let mut packed = vec![0u64; n * n];
         if n > 0 {
             let rows = (SCATTER_BLOCK_BYTES / (8 * n)).max(8);
@@ -276,6 +252,20 @@ impl PairSums {
                     index.scatter_upper_block(&d, n, (b, blocks, &cuts), b * rows, block, shift)
                 });
         }
+        super::fast::mirror(&mut packed, n);
+        Some(PairSums { n, shift, packed })
+    }
+
+    /// The same sums by the dense kernel ([`dense`]): `(Q D) Q^T` over dense rows, then the
+    /// counts from row bitsets. Same bound, same result bit for bit as [`PairSums::new`]
+    /// (both are exact); it wins only when most entries of `Q` are non-zero.
+    pub fn new_dense(input: &ScoreInput<'_>) -> Option<PairSums> {
+        let d = distinctiveness_units(input.distinctiveness())?;
+        let rec = input.recognitions();
+        let shift = packing_shift(rec, &d)?;
+        let n = rec.robots();
+        let mut packed = dense::upper_sums(rec, &d);
+        dense::add_counts(rec, &mut packed, shift);
         super::fast::mirror(&mut packed, n);
         Some(PairSums { n, shift, packed })
     }
@@ -309,9 +299,45 @@ impl PairSums {
     }
 }
 
+/// The bits of the count in the packing, when every pair's `S_int << shift | count` fits a
+/// `u64` (the bound of the module docs, with the actual values); `None` otherwise.
+fn packing_shift(rec: &Recognitions, d: &[u16]) -> Option<u32> {
+    let longest = rec.rows().iter().map(Vec::len).max().unwrap_or(0);
+    let shift = usize::BITS - longest.leading_zeros();
+    if shift >= 64 {
+        return None;
+    }
+    // max_j q_jk per landmark, then T_i per robot, in u128 (no overflow while bounding).
+    let mut qmax = vec![0u128; rec.landmarks()];
+    for r in rec.rows().iter().flatten() {
+        if let Some(x) = qmax.get_mut(r.landmark.index()) {
+            *x = (*x).max(u128::from(r.quality.0));
+        }
+    }
+    let limit = u128::from(u64::MAX >> shift);
+    let fits = rec.rows().par_iter().all(|row| {
+        let bound: u128 = row
+            .iter()
+            .map(|r| {
+                let k = r.landmark.index();
+                u128::from(d.get(k).copied().unwrap_or(0))
+                    * u128::from(r.quality.0)
+                    * qmax.get(k).copied().unwrap_or(0)
+            })
+            .sum();
+        bound <= limit
+    });
+    fits.then_some(shift)
+}
+
 /// The pair matrices (and N) from exact sums; `None` when the input is not exact in integers.
-pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs) -> Option<Scores> {
-    let sums = PairSums::new(input)?;
+/// `dense` picks the dense kernel.
+pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs, dense: bool) -> Option<Scores> {
+    let sums = if dense {
+        PairSums::new_dense(input)?
+    } else {
+        PairSums::new(input)?
+    };
     let n = sums.n;
     let shift = sums.shift;
     let mask = (1u64 << shift) - 1;
@@ -356,4 +382,157 @@ pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs) -> Option<Scores> 
         consensus,
         navigability,
     })
+}
+
+pub mod dense {
+    //! The dense exact kernel: `S_int = (Q D) Q^T` with every entry an integer held in an
+    //! `f64`. A product `(d_k q_ik) q_jk <= 10^12 < 2^53` is exact, and so is any sum of up to
+    //! [`K_BLOCK`] of them (`512 * 10^12 < 2^53`) in any order: each k-block is summed in
+    //! floating point (SIMD lanes, a register tile of [`TILE_I`] x [`TILE_J`] pairs) and then
+    //! added into a `u64` as an exact integer. So the kernel is free to tile and to split the
+    //! work across threads, and it still gives the sparse kernel's sums bit for bit. No `unsafe`
+    //! and no target features: the loops are written for the autovectorizer over fixed-width
+    //! lanes, which on the baseline x86-64 target means SSE2 (2 f64 lanes, no FMA).
+
+    use rayon::prelude::*;
+
+    use crate::recognition::Recognitions;
+
+    /// Landmarks per k-block: the exact-sum bound above, and 4 KiB of a row (a tile's rows
+    /// stay in L1).
+    pub const K_BLOCK: usize = 512;
+    /// Rows of `Q D` per register tile.
+    pub const TILE_I: usize = 4;
+    /// Rows of `Q` per register tile.
+    pub const TILE_J: usize = 2;
+    /// Lanes per accumulator (one SSE2 register of f64).
+    const LANES: usize = 2;
+    /// Rows per parallel task: the task's rows of `Q D` for one k-block (128 KiB) stay in L2
+    /// while every row of `Q` streams past them once.
+    const I_BLOCK: usize = 32;
+
+    /// Dense rows, padded to a multiple of [`K_BLOCK`]: `Q D` (qualities times d, in units) and `Q`.
+    fn dense_rows(rec: &Recognitions, d: &[u16], stride: usize) -> (Vec<f64>, Vec<f64>) {
+        let n = rec.robots();
+        let mut qd = vec![0.0; n * stride];
+        let mut q = vec![0.0; n * stride];
+        qd.par_chunks_mut(stride.max(1))
+            .zip(q.par_chunks_mut(stride.max(1)))
+            .zip(rec.rows().par_iter())
+            .for_each(|((a, b), row)| {
+                for r in row {
+                    let k = r.landmark.index();
+                    let d_k = d.get(k).copied().unwrap_or(0);
+                    if let (Some(x), Some(y)) = (a.get_mut(k), b.get_mut(k)) {
+                        *x = f64::from(u32::from(d_k) * u32::from(r.quality.0));
+                        *y = f64::from(r.quality.0);
+                    }
+                }
+            });
+        (qd, q)
+    }
+
+    /// The strict upper triangle of `S_int` (row-major n x n, zero elsewhere), unpacked.
+    pub fn upper_sums(rec: &Recognitions, d: &[u16]) -> Vec<u64> {
+        let n = rec.robots();
+        let stride = rec.landmarks().div_ceil(K_BLOCK) * K_BLOCK;
+        let (qd, q) = dense_rows(rec, d, stride);
+        let mut out = vec![0u64; n * n];
+        if n == 0 {
+            return out;
+        }
+        out.par_chunks_mut(I_BLOCK * n)
+            .enumerate()
+            .for_each(|(b, block)| {
+                let i0 = b * I_BLOCK;
+                let i1 = (i0 + I_BLOCK).min(n);
+                let row = |m, i, k0| block_of(m, stride, i, k0);
+                for k0 in (0..stride).step_by(K_BLOCK) {
+                    // Tiles of TILE_J rows of Q from the block's first row on; tiles of TILE_I
+                    // rows of Q D inside the block. Pairs on or below the diagonal are
+                    // computed with their tile and dropped.
+                    for j0 in (i0..n).step_by(TILE_J) {
+                        let bj: [&[f64]; TILE_J] =
+                            std::array::from_fn(|c| row(&q, (j0 + c).min(n - 1), k0));
+                        for t0 in (i0..i1.min(j0 + TILE_J)).step_by(TILE_I) {
+                            let ai: [&[f64]; TILE_I] =
+                                std::array::from_fn(|r| row(&qd, (t0 + r).min(n - 1), k0));
+                            let sums = tile(ai, bj);
+                            for (r, sums_r) in sums.iter().enumerate() {
+                                let i = t0 + r;
+                                for (c, &v) in sums_r.iter().enumerate() {
+                                    let j = j0 + c;
+                                    if i < i1 && j > i && j < n {
+                                        if let Some(x) = block.get_mut((i - i0) * n + j) {
+                                            // An exact integer below 2^53: the cast is exact.
+                                            *x += v as u64;
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        out
+    }
+
+    /// Row i's k-block from k0 of a padded row-major matrix.
+    fn block_of(m: &[f64], stride: usize, i: usize, k0: usize) -> &[f64] {
+        m.get(i * stride + k0..i * stride + k0 + K_BLOCK)
+            .unwrap_or(&[])
+    }
+
+    /// `TILE_I x TILE_J` dot products over one k-block, each lane by lane; exact (see the
+    /// module docs), so the lanes may be added in any order.
+    fn tile(a: [&[f64]; TILE_I], b: [&[f64]; TILE_J]) -> [[f64; TILE_J]; TILE_I] {
+        let mut acc = [[[0.0; LANES]; TILE_J]; TILE_I];
+        let [a0, a1, a2, a3] = a.map(|x| x.as_chunks::<LANES>().0);
+        let [b0, b1] = b.map(|x| x.as_chunks::<LANES>().0);
+        let chunks = a0.iter().zip(a1).zip(a2).zip(a3).zip(b0.iter().zip(b1));
+        for ((((x0, x1), x2), x3), (y0, y1)) in chunks {
+            for l in 0..LANES {
+                acc[0][0][l] += x0[l] * y0[l];
+                acc[0][1][l] += x0[l] * y1[l];
+                acc[1][0][l] += x1[l] * y0[l];
+                acc[1][1][l] += x1[l] * y1[l];
+                acc[2][0][l] += x2[l] * y0[l];
+                acc[2][1][l] += x2[l] * y1[l];
+                acc[3][0][l] += x3[l] * y0[l];
+                acc[3][1][l] += x3[l] * y1[l];
+            }
+        }
+        acc.map(|r| r.map(|lanes| lanes.iter().sum()))
+    }
+
+    /// Packs `S_int << shift | count` in place over the strict upper triangle, the counts from
+    /// popcounts of row bitsets (the AND of two rows).
+    pub fn add_counts(rec: &Recognitions, packed: &mut [u64], shift: u32) {
+        let n = rec.robots();
+        let words = rec.landmarks().div_ceil(64);
+        let mut bits = vec![0u64; n * words];
+        for (i, row) in rec.rows().iter().enumerate() {
+            for r in row {
+                let k = r.landmark.index();
+                if let Some(w) = bits.get_mut(i * words + k / 64) {
+                    *w |= 1 << (k % 64);
+                }
+            }
+        }
+        if n == 0 {
+            return;
+        }
+        packed.par_chunks_mut(n).enumerate().for_each(|(i, out)| {
+            let bi = bits.get(i * words..(i + 1) * words).unwrap_or(&[]);
+            for (j, x) in out.iter_mut().enumerate().skip(i + 1) {
+                let bj = bits.get(j * words..(j + 1) * words).unwrap_or(&[]);
+                let count: u64 = bi
+                    .iter()
+                    .zip(bj)
+                    .map(|(a, b)| u64::from((a & b).count_ones()))
+                    .sum();
+                *x = (*x << shift) | count;
+            }
+        });
+    }
 }

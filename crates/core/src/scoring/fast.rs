@@ -47,7 +47,11 @@ pub enum Strategy {
     /// The sparse path in floating point only (the path before the exact kernels; the fallback
     /// of [`Strategy::Sparse`]).
     SparseFloat,
+    /// The dense path; exact integers ([`super::exact::dense`]) when the input allows it, else
+    /// floating point.
     Dense,
+    /// The dense path in floating point only (the fallback of [`Strategy::Dense`]).
+    DenseFloat,
 }
 
 /// Eqs. (1)-(3) with the outputs asked for, by the cheapest path.
@@ -91,11 +95,13 @@ pub fn score_with(input: &ScoreInput<'_>, outputs: Outputs, strategy: Strategy) 
             consensus: None,
             navigability: column_sums_navigability(input),
         },
-        Strategy::Dense => dense::score(input, outputs),
+        Strategy::Dense => super::exact::score(input, outputs, true)
+            .unwrap_or_else(|| dense::score(input, outputs)),
+        Strategy::DenseFloat => dense::score(input, outputs),
         Strategy::Sparse | Strategy::Auto => {
             let pairs = outputs.common_landmarks || outputs.consensus;
             pairs
-                .then(|| super::exact::score(input, outputs))
+                .then(|| super::exact::score(input, outputs, false))
                 .flatten()
                 .unwrap_or_else(|| sparse_score(input, outputs))
         }
