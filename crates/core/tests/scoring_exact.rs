@@ -81,7 +81,10 @@ fn literal(q: &Recognitions, d: &[u16], i: usize, j: usize) -> (u128, u32) {
     (sum, count)
 }
 
-fn bits(scores: &Scores) -> (Vec<u64>, Vec<Vec<u64>>, Option<Vec<Vec<u32>>>) {
+/// Navigability and consensus as bit patterns, and the counts.
+type Bits = (Vec<u64>, Vec<Vec<u64>>, Option<Vec<Vec<u32>>>);
+
+fn bits(scores: &Scores) -> Bits {
     (
         scores.navigability.iter().map(|v| v.to_bits()).collect(),
         scores
@@ -229,5 +232,48 @@ fn bound_is_checked_at_its_edge() {
         let got = fast::score_with(&input, Outputs::ALL, strategy);
         assert_eq!(got.common_landmarks.unwrap()[0][1], 4096);
         assert_eq!(got.consensus.unwrap()[0][1], 0.5 * 4096.0);
+    }
+}
+
+// The CLI's worked example (crates/cli/tests/score_cli.rs): three robots, values that are exact
+// binary fractions, so both exact kernels must give them bit for bit.
+#[test]
+fn worked_example_is_exact() {
+    let r = |k: u32, q: u16| Recognition::new(LandmarkId(k), Quality(q));
+    let q = Recognitions::new(
+        3,
+        2,
+        vec![
+            vec![r(0, 10_000), r(1, 5_000)],
+            vec![r(1, 10_000)],
+            vec![r(0, 5_000), r(1, 10_000)],
+        ],
+    )
+    .unwrap();
+    let (stakes, d) = (vec![1.0, 1.0, 2.0], vec![1.0, 0.5]);
+    let alpha = Alpha::Dense(vec![
+        vec![0.0, 1.0, 0.5],
+        vec![0.2, 0.0, 0.0],
+        vec![1.0, 1.0, 0.0],
+    ]);
+    let input = ScoreInput::new(&stakes, &d, &q, &alpha).unwrap();
+    for strategy in [Strategy::Auto, Strategy::Sparse, Strategy::Dense] {
+        let got = fast::score_with(&input, Outputs::ALL, strategy);
+        assert_eq!(
+            got.consensus.unwrap(),
+            vec![
+                vec![0.0, 0.0625, 0.1875],
+                vec![0.0625, 0.0, 0.125],
+                vec![0.375, 0.25, 0.0]
+            ],
+            "{strategy:?}"
+        );
+        assert_eq!(
+            got.common_landmarks.unwrap(),
+            vec![vec![0, 1, 2], vec![1, 0, 1], vec![2, 1, 0]]
+        );
+        for (x, y) in got.navigability.iter().zip([0.15625, 0.0125, 0.625]) {
+            assert!(close(*x, y), "{strategy:?}: N {x} vs {y}");
+        }
     }
 }

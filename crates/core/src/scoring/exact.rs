@@ -462,11 +462,13 @@ pub mod dense {
                                 let i = t0 + r;
                                 for (c, &v) in sums_r.iter().enumerate() {
                                     let j = j0 + c;
-                                    if i < i1 && j > i && j < n {
-                                        if let Some(x) = block.get_mut((i - i0) * n + j) {
-                                            // An exact integer below 2^53: the cast is exact.
-                                            *x += v as u64;
-                                        }
+                                    // An exact integer below 2^53: the cast is exact.
+                                    if i < i1
+                                        && j > i
+                                        && j < n
+                                        && let Some(x) = block.get_mut((i - i0) * n + j)
+                                    {
+                                        *x += v as u64;
                                     }
                                 }
                             }
