@@ -243,9 +243,9 @@ fn record(table: &mut Vec<Row>, row: Row) {
 
 /// Medians (seconds) of the numpy / scipy baseline on one world.
 struct Baseline {
-    numpy: Option<f64>,
+    numpy: Option<Timing>,
     numpy_gflops: f64,
-    scipy: f64,
+    scipy: Timing,
     blas: String,
     versions: String,
 }
@@ -298,23 +298,37 @@ fn baseline(q: &Recognitions, d: &[f64], reps: usize, dense: bool) -> Result<Bas
     }
     let script =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/scoring_baseline.py");
-    let mut cmd = std::process::Command::new(&python);
-    cmd.arg(&script).arg(&dir).arg(reps.to_string());
-    if dense {
-        cmd.arg("--dense");
-    }
-    let out = cmd.output().map_err(|e| e.to_string());
+    // Default BLAS threads for the wall times, one thread for the CPU times.
+    let run = |one_thread: bool| -> Result<serde_json::Value, String> {
+        let mut cmd = std::process::Command::new(&python);
+        cmd.arg(&script).arg(&dir).arg(reps.to_string());
+        if dense {
+            cmd.arg("--dense");
+        }
+        if one_thread {
+            cmd.env("OPENBLAS_NUM_THREADS", "1")
+                .env("OMP_NUM_THREADS", "1");
+        }
+        let out = cmd.output().map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).trim().to_string());
+        }
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("baseline output: {e}"))
+    };
+    let (v, one) = (run(false), run(true));
     let _ = std::fs::remove_dir_all(&dir);
-    let out = out?;
-    if !out.status.success() {
-        return Err(String::from_utf8_lossy(&out.stderr).trim().to_string());
-    }
-    let v: serde_json::Value =
-        serde_json::from_slice(&out.stdout).map_err(|e| format!("baseline output: {e}"))?;
+    let (v, one) = (v?, one?);
+    let secs = |x: &serde_json::Value| Duration::from_secs_f64(x.as_f64().unwrap_or(0.0));
     Ok(Baseline {
-        numpy: v["numpy_dense_s"].as_f64(),
+        numpy: v["numpy_dense_s"].as_f64().map(|_| Timing {
+            wall: secs(&v["numpy_dense_s"]),
+            cpu: secs(&one["numpy_dense_cpu_s"]),
+        }),
         numpy_gflops: v["numpy_gflops"].as_f64().unwrap_or(0.0),
-        scipy: v["scipy_sparse_s"].as_f64().ok_or("no scipy time")?,
+        scipy: Timing {
+            wall: secs(&v["scipy_sparse_s"]),
+            cpu: secs(&one["scipy_sparse_cpu_s"]),
+        },
         blas: format!(
             "numpy {} {}",
             v["numpy"].as_str().unwrap_or("?"),
@@ -542,16 +556,21 @@ fn main() {
             match baseline(&q, &d, if quick { 3 } else { 5 }, dense) {
                 Err(why) => println!("{size}: numpy/scipy baseline not run: {why}"),
                 Ok(b) => {
-                    let ratio = |t: f64| t / ours.wall.as_secs_f64();
+                    // How many times faster ours is: wall against wall (default threads on
+                    // both sides), CPU against CPU (one thread on both sides).
+                    let ratio = |t: Timing| {
+                        format!(
+                            "ours {:.2}x faster wall, {:.2}x CPU",
+                            t.wall.as_secs_f64() / ours.wall.as_secs_f64(),
+                            t.cpu.as_secs_f64() / ours.cpu.as_secs_f64()
+                        )
+                    };
                     if let Some(t) = b.numpy {
                         push(
                             "all pairs: numpy dense",
-                            Timing {
-                                wall: Duration::from_secs_f64(t),
-                                cpu: Duration::ZERO,
-                            },
+                            t,
                             format!(
-                                "(Q*D) @ Q.T f64, {:.0} GFLOP/s, {}; ours {:.2}x faster (wall)",
+                                "(Q*D) @ Q.T f64, {:.0} GFLOP/s wall, {}; {}",
                                 b.numpy_gflops,
                                 b.blas,
                                 ratio(t)
@@ -560,12 +579,9 @@ fn main() {
                     }
                     push(
                         "all pairs: scipy sparse",
-                        Timing {
-                            wall: Duration::from_secs_f64(b.scipy),
-                            cpu: Duration::ZERO,
-                        },
+                        b.scipy,
                         format!(
-                            "Q @ diags(D) @ Q.T CSR, scipy {}; ours {:.2}x faster (wall)",
+                            "Q @ diags(D) @ Q.T CSR, scipy {}; {}",
                             b.versions,
                             ratio(b.scipy)
                         ),

@@ -11,8 +11,10 @@ units). The script builds Q (n x m, float64, qualities / 10000) and D, then time
 - numpy's dense BLAS product `S = (Q * D) @ Q.T` (Q diag(D) Q^T without forming diag(D); with
   `--dense` only, since Q is n m 8 bytes), and
 - scipy's sparse product `S = Q @ diags(D) @ Q.T` on a CSR matrix,
-and prints one JSON line: the medians in seconds, numpy's GFLOP/s (2 n^2 m flops), the BLAS it
-uses, its thread count, and a checksum of S (sum of all entries) for the bench to compare.
+and prints one JSON line: the medians in seconds (wall, and CPU of the whole process from
+`time.process_time`), numpy's GFLOP/s (2 n^2 m flops), the BLAS it uses, and a checksum of S
+(sum of all entries). The bench runs it twice: with the BLAS's default threads (wall times) and
+with OPENBLAS_NUM_THREADS=1 (CPU times, set beside navchain's 1-thread CPU time).
 """
 
 import json
@@ -37,13 +39,15 @@ def load(folder):
 
 
 def median_time(reps, f):
-    times = []
+    """Median wall time and median CPU time of the process (all its threads) over reps runs."""
+    walls, cpus = [], []
     result = None
     for _ in range(reps):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = f()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return statistics.median(walls), statistics.median(cpus), result
 
 
 def blas_info():
@@ -77,13 +81,15 @@ def main():
     }
     qs = sp.csr_matrix((q, (rows, cols)), shape=(n, m))
     dd = sp.diags(d)
-    t, s = median_time(reps, lambda: qs @ dd @ qs.T)
+    t, cpu, s = median_time(reps, lambda: qs @ dd @ qs.T)
     out["scipy_sparse_s"] = t
+    out["scipy_sparse_cpu_s"] = cpu
     out["scipy_sum"] = float(s.sum())
     if dense:
         qd = qs.toarray()
-        t, s = median_time(reps, lambda: (qd * d) @ qd.T)
+        t, cpu, s = median_time(reps, lambda: (qd * d) @ qd.T)
         out["numpy_dense_s"] = t
+        out["numpy_dense_cpu_s"] = cpu
         out["numpy_gflops"] = 2.0 * n * n * m / t / 1e9
         out["numpy_sum"] = float(s.sum())
     print(json.dumps(out))
