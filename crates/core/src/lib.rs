@@ -18,7 +18,8 @@
 //! - [`scoring`]: eq. (1) [`stake_weight`]; [`Alpha`]; [`ScoreInput`] (validated once);
 //!   [`scoring::reference`] (literal O(m n^2) loops of eqs. 2 and 3); [`scoring::fast::score`]
 //!   with [`Outputs`] -> [`Scores`]; [`scoring::fast::shared_pairs`] (sparse edge list of
-//!   the common-landmark graph with C per pair); [`scoring::incremental::IncrementalScorer`].
+//!   the common-landmark graph with C per pair); [`scoring::incremental::IncrementalScorer`];
+//!   [`scoring::exact::PairSums`] (`Q D Q^T` in exact integers, the pair matrices' kernel).
 //! - [`toml_text`]: the dotted key and line at a byte offset of a TOML text, for config errors.
 //! - [`CoreError`]: every error, with the field and value at fault.
 //!

@@ -277,3 +277,47 @@ fn worked_example_is_exact() {
         }
     }
 }
+
+// The exact pair list equals the exact matrices entry for entry (bit for bit), the float list
+// within rounding, and is the same for every thread count.
+#[test]
+fn shared_pairs_are_exact_and_thread_independent() {
+    let w = world(11, 350, 150, 0.08, true);
+    let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+    let sums = PairSums::new(&input).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| fast::shared_pairs(&input))
+    };
+    let one = run(1);
+    let float = fast::shared_pairs_float(&input);
+    let weights = input.stake_weight();
+    let mut listed = 0;
+    for (i, list) in one.iter().enumerate() {
+        let expected: Vec<(usize, u32, u64)> = (0..350)
+            .filter(|&j| j != i && sums.count(i, j) > 0)
+            .map(|j| {
+                let c = weights[i] * (sums.sum(i, j) as f64 / 1e12);
+                (j, sums.count(i, j), c.to_bits())
+            })
+            .collect();
+        let got: Vec<(usize, u32, u64)> = list
+            .iter()
+            .map(|p| (p.other.index(), p.common_landmarks, p.consensus.to_bits()))
+            .collect();
+        assert_eq!(got, expected, "row {i}");
+        assert_eq!(list.len(), float[i].len());
+        for (a, b) in list.iter().zip(&float[i]) {
+            assert_eq!((a.other, a.common_landmarks), (b.other, b.common_landmarks));
+            assert!(close(a.consensus, b.consensus), "row {i}");
+        }
+        listed += list.len();
+    }
+    assert!(listed > 5_000, "the world has pairs ({listed})");
+    for threads in [2, 3, 5] {
+        assert!(run(threads) == one, "{threads} threads differ from 1");
+    }
+}

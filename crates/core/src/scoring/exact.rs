@@ -299,6 +299,63 @@ impl PairSums {
     }
 }
 
+impl super::fast::ViewerLists for Index {
+    fn robots_of(&self, k: usize) -> &[u32] {
+        self.of(k).0
+    }
+}
+
+/// [`super::fast::shared_pairs`] in exact integers: the same per-row scatter over the robots
+/// after i, in the same locality order, with packed `S_int << shift | count` accumulators
+/// (8 bytes a robot) and the 6-byte index entries; `None` when the input is not exact (then
+/// the float path runs). Rows are independent and sums exact, so the thread count changes
+/// nothing.
+pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::SharedPair>>> {
+    let d = distinctiveness_units(input.distinctiveness())?;
+    let rec = input.recognitions();
+    let n = rec.robots();
+    let shift = packing_shift(rec, &d)?;
+    let mask = (1u64 << shift) - 1;
+    let index = Index::new(rec);
+    let order = super::fast::locality_order(input, &index);
+    let computed: Vec<Vec<(u32, u32, f64)>> = order
+        .par_iter()
+        .map_init(
+            || (vec![0u64; n], Vec::<u32>::new()),
+            |(acc, touched), &i| {
+                for r in rec.row(i) {
+                    let k = r.landmark.index();
+                    let dq = (u64::from(d.get(k).copied().unwrap_or(0)) * u64::from(r.quality.0))
+                        << shift;
+                    let (robots, qualities) = index.of(k);
+                    let p = robots.partition_point(|&j| j as usize <= i);
+                    let rest = robots.get(p..).unwrap_or(&[]);
+                    let rest_q = qualities.get(p..).unwrap_or(&[]);
+                    for (&j, &qj) in rest.iter().zip(rest_q) {
+                        if let Some(a) = acc.get_mut(j as usize) {
+                            if *a == 0 {
+                                touched.push(j);
+                            }
+                            *a = a.wrapping_add(dq.wrapping_mul(u64::from(qj)) | 1);
+                        }
+                    }
+                }
+                touched.sort_unstable();
+                let mut pairs = Vec::with_capacity(touched.len());
+                for &j in touched.iter() {
+                    if let Some(a) = acc.get_mut(j as usize) {
+                        pairs.push((j, (*a & mask) as u32, (*a >> shift) as f64 / SUM_SCALE));
+                        *a = 0;
+                    }
+                }
+                touched.clear();
+                pairs
+            },
+        )
+        .collect();
+    Some(super::fast::assemble_pairs(input, &order, computed))
+}
+
 /// The bits of the count in the packing, when every pair's `S_int << shift | count` fits a
 /// `u64` (the bound of the module docs, with the actual values); `None` otherwise.
 fn packing_shift(rec: &Recognitions, d: &[u16]) -> Option<u32> {

@@ -16,6 +16,14 @@
 //!   pair once (symmetry). Work n^2 m / 2, but at streaming speed; it wins when most entries of
 //!   `Q` are non-zero. Common-landmark counts come from popcounts of row bitsets.
 //!
+//! The pair matrices (common counts and consensus) come from [`super::exact`] whenever the
+//! input is in whole 1/10000 units (qualities always are; d is when it came from the ledger or
+//! a world file with 4 decimals) and within its documented bound: both the sparse and the dense
+//! path then sum in exact integers, and the float code below is their fallback
+//! ([`Strategy::SparseFloat`], [`Strategy::DenseFloat`]). N alone (the ledger's call) stays on
+//! the float paths: the exact kernels compute pairs, and N with a sparse alpha needs only the
+//! listed partners.
+//!
 //! [`score`] chooses by alpha, the outputs and the density of `Q` ([`DENSE_DENSITY_MIN`]).
 //! The choice depends only on the input, and every path sums in a fixed order per row, so the
 //! result is bit-identical for any thread count (see the module docs of `scoring`).
@@ -28,8 +36,9 @@ use crate::recognition::Recognition;
 
 /// Density of `Q` from which the dense path beats the sparse one for the pair matrices
 /// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
-/// docs/benchmarks/scoring.md: at 300 x 3000, dense/sparse CPU is 1.82 at density 0.42, 1.03
-/// at 0.62 and 0.50 at 1.0 since the sparse scatter works a block of rows per viewer list).
+/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels, dense/sparse CPU is 1.43
+/// at density 0.42, 0.88 at 0.62 and 0.40 at 1.0; the float paths before them crossed at the
+/// same place, 1.82 / 1.03 / 0.50).
 pub const DENSE_DENSITY_MIN: f64 = 0.6;
 
 /// The dense path keeps a full n x n matrix; above this many robots it is never chosen.
@@ -318,6 +327,18 @@ impl Viewers {
     }
 }
 
+/// An inverted index landmark -> robots (sorted), as [`locality_order`] walks it.
+pub(super) trait ViewerLists {
+    /// The robots that see landmark k.
+    fn robots_of(&self, k: usize) -> &[u32];
+}
+
+impl ViewerLists for Viewers {
+    fn robots_of(&self, k: usize) -> &[u32] {
+        self.of(k).0
+    }
+}
+
 /// Landmarks of each visited robot whose viewers [`locality_order`] enqueues.
 const LOCALITY_PROBES: usize = 2;
 
@@ -327,7 +348,7 @@ const LOCALITY_PROBES: usize = 2;
 /// find most viewer lists still in cache from the previous rows; in index order (random
 /// positions) almost every list is a cache miss. The order only decides which row is computed
 /// when, never how a row sums, so results are unchanged.
-fn locality_order(input: &ScoreInput<'_>, viewers: &Viewers) -> Vec<usize> {
+pub(super) fn locality_order(input: &ScoreInput<'_>, viewers: &dyn ViewerLists) -> Vec<usize> {
     let n = input.robots();
     let rec = input.recognitions();
     let mut seen = vec![false; n];
@@ -344,7 +365,7 @@ fn locality_order(input: &ScoreInput<'_>, viewers: &Viewers) -> Vec<usize> {
         while let Some(&i) = order.get(head) {
             head += 1;
             for l in rec.row(i).iter().take(LOCALITY_PROBES).map(|r| r.landmark) {
-                for &j in viewers.of(l.index()).0 {
+                for &j in viewers.robots_of(l.index()) {
                     if let Some(s) = seen.get_mut(j as usize)
                         && !*s
                     {
@@ -651,6 +672,12 @@ pub struct SharedPair {
 /// in robot order. Every `S_ij` is summed once, in ascending k, so the result does not depend
 /// on the thread count.
 pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
+    super::exact::shared_pairs(input).unwrap_or_else(|| shared_pairs_float(input))
+}
+
+/// [`shared_pairs`] in floating point (each `S_ij` summed in ascending k): the path when the
+/// input is not exact in integers ([`super::exact`]).
+pub fn shared_pairs_float(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
     let n = input.robots();
     let viewers = Viewers::new(input.recognitions());
     let d = input.distinctiveness();
@@ -688,6 +715,18 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Vec<Vec<SharedPair>> {
             },
         )
         .collect();
+    assemble_pairs(input, &order, computed)
+}
+
+/// Puts the rows of upper-triangle pairs `(j, common, S_ij)` (j > i, sorted by j; `computed[t]`
+/// is row `order[t]`) back in robot order, adds each pair's mirror to row j (rows visited in
+/// order, so ascending i), and scales by `W_i` (eq. 2). Copies only, so exact.
+pub(super) fn assemble_pairs(
+    input: &ScoreInput<'_>,
+    order: &[usize],
+    computed: Vec<Vec<(u32, u32, f64)>>,
+) -> Vec<Vec<SharedPair>> {
+    let n = input.robots();
     let mut upper: Vec<Vec<(u32, u32, f64)>> = vec![Vec::new(); n];
     for (&i, pairs) in order.iter().zip(computed) {
         if let Some(slot) = upper.get_mut(i) {

@@ -11,11 +11,14 @@
 //!   with symmetry), chosen by density, computing only the outputs asked for.
 //! - [`incremental`]: keeps N up to date while robots change what they recognize, in time
 //!   proportional to the changed rows.
+//! - [`exact`]: `Q D Q^T` in exact integers (qualities and d in 1/10000 units), a sparse and a
+//!   dense kernel; [`fast`] takes the pair matrices from it when the input allows.
 //!
 //! Determinism: every function here returns bit-identical results whatever the number of
-//! threads. Work is split only across independent rows (robots) or columns (landmarks); a sum
-//! is always taken by one thread in a fixed order, and no `mul_add` is used (FMA would change
-//! rounding between machines). The ledger relies on this for leader election.
+//! threads. Work is split only across independent rows (robots) or columns (landmarks); a float
+//! sum is always taken by one thread in a fixed order, and no `mul_add` is used (FMA would
+//! change rounding between machines); the exact kernels' integer sums are the same in any
+//! order. The ledger relies on this for leader election.
 
 pub mod exact;
 pub mod fast;
