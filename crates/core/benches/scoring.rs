@@ -548,6 +548,14 @@ fn main() {
             );
             ours_pairs = Some(t);
         }
+        if n > 2000 && want("fast all pairs (shared_pairs float)") {
+            let t = time(&single, reps(big), || fast::shared_pairs_float(&input_ones));
+            push(
+                "fast all pairs (shared_pairs float)",
+                t,
+                "the float list before the exact kernel".to_string(),
+            );
+        }
         // numpy / scipy on the same matrices, right after ours (same load).
         if let Some(ours) = ours_pairs
             && want("all pairs (baseline)")
