@@ -200,20 +200,49 @@ impl Index {
             let first = cut.get(b).copied().unwrap_or(0) as usize;
             let last = cut.get(b + 1).copied().unwrap_or(0) as usize;
             let d_k = u64::from(d_k);
-            for p in first..last {
-                let (Some(&i), Some(&qi)) = (robots.get(p), qualities.get(p)) else {
-                    continue;
-                };
-                let r = i as usize - lo;
+            // Two robots of the block at a time: the viewers after the second are read once
+            // for both rows (the index loads are half the loop's loads).
+            let term = |p: usize| -> Option<(usize, u64)> {
+                let (&i, &qi) = (robots.get(p)?, qualities.get(p)?);
                 // d_k q_ik <= 10^8, shifted into the sum's bits: below 2^64 by the bound.
-                let dq = (d_k * u64::from(qi)) << shift;
-                let rest = robots.get(p + 1..).unwrap_or(&[]);
-                let rest_q = qualities.get(p + 1..).unwrap_or(&[]);
-                let acc = block.get_mut(r * n..(r + 1) * n).unwrap_or(&mut []);
-                for (&j, &qj) in rest.iter().zip(rest_q) {
-                    if let Some(a) = acc.get_mut(j as usize) {
-                        *a = a.wrapping_add(dq.wrapping_mul(u64::from(qj)) | 1);
+                Some((i as usize - lo, (d_k * u64::from(qi)) << shift))
+            };
+            let mut p = first;
+            while p < last {
+                let Some((r1, dq1)) = term(p) else {
+                    break;
+                };
+                let second = if p + 1 < last { term(p + 1) } else { None };
+                if let Some((r2, dq2)) = second
+                    && let Some((head, tail)) = block.split_at_mut_checked(r2 * n)
+                {
+                    let acc1 = head.get_mut(r1 * n..(r1 + 1) * n).unwrap_or(&mut []);
+                    let acc2 = tail.get_mut(..n).unwrap_or(&mut []);
+                    if let (Some(a), Some(&q2)) = (acc1.get_mut(r2 + lo), qualities.get(p + 1)) {
+                        *a = a.wrapping_add(dq1.wrapping_mul(u64::from(q2)) | 1);
                     }
+                    let rest = robots.get(p + 2..).unwrap_or(&[]);
+                    let rest_q = qualities.get(p + 2..).unwrap_or(&[]);
+                    for (&j, &qj) in rest.iter().zip(rest_q) {
+                        let qj = u64::from(qj);
+                        if let (Some(a), Some(b)) =
+                            (acc1.get_mut(j as usize), acc2.get_mut(j as usize))
+                        {
+                            *a = a.wrapping_add(dq1.wrapping_mul(qj) | 1);
+                            *b = b.wrapping_add(dq2.wrapping_mul(qj) | 1);
+                        }
+                    }
+                    p += 2;
+                } else {
+                    let rest = robots.get(p + 1..).unwrap_or(&[]);
+                    let rest_q = qualities.get(p + 1..).unwrap_or(&[]);
+                    let acc = block.get_mut(r1 * n..(r1 + 1) * n).unwrap_or(&mut []);
+                    for (&j, &qj) in rest.iter().zip(rest_q) {
+                        if let Some(a) = acc.get_mut(j as usize) {
+                            *a = a.wrapping_add(dq1.wrapping_mul(u64::from(qj)) | 1);
+                        }
+                    }
+                    p += 1;
                 }
             }
         }
