@@ -1,4 +1,4 @@
-//! `S = Q D Q^T` in exact integer arithmetic, for the pair matrices.
+//! `S = Q D Q^T` in exact integer arithmetic, for the pair matrices and the pair list.
 //!
 //! Qualities are fixed point ([`crate::Quality`], 1/10000 units), and so is a distinctiveness
 //! that came from the ledger (`Quality::to_f64`). In those units every term `d_k q_ik q_jk` is
@@ -6,21 +6,22 @@
 //! Integer sums are exact, so they come out the same in any order: the kernels here are free
 //! to block, reorder and split the work across threads, and the result is still bit-identical
 //! for every thread count and on every machine. The one rounding is the final conversion
-//! `S_ij = S_int / 10^12` to a float (IEEE, correctly rounded division of an integer that
-//! converts exactly below 2^53, so the same bits everywhere).
+//! `S_ij = S_int / 10^12` to a float: an IEEE division (correctly rounded) of `S_int as f64`,
+//! which is exact below 2^53 and rounded to nearest above; the same bits everywhere.
 //!
 //! The sparse kernel packs the sum and the common count of a pair into one `u64`:
 //! `S_int << shift | count`, with `shift` the bits of the longest row (a count never exceeds
 //! it). Each term then costs one multiply, one add and one 8-byte read-modify-write (the float
 //! path moves 16 bytes per term), and the accumulators of a block of rows take half the cache.
+//! The dense kernel ([`dense`]) and the pair list ([`shared_pairs`]) give the same integers.
 //!
 //! **Bounds** (checked before any arithmetic, by [`PairSums::new`]): with `L` the longest row,
 //! `shift = bits(L)`, and `T_i = sum_{k in row i} d_k q_ik max_j q_jk` (a bound on every
 //! `S_ij` of row i), the packing is exact when `max_i T_i < 2^(64 - shift)`. With every value
 //! at most 10000, that holds whenever each robot recognizes at most 4095 landmarks
-//! (`T_i <= 4095 * 10^12 < 2^52`, 12 bits of count) and for much longer rows when qualities are lower; the
-//! check uses the actual values. An input past the bound, or a distinctiveness that is not a
-//! whole number of 1/10000 units, gets `None`, and [`super::fast`] then takes its
+//! (`T_i <= 4095 * 10^12 < 2^52`, 12 bits of count), and for longer rows when the values are
+//! lower; the check uses the actual values. An input past the bound, or a distinctiveness that
+//! is not a whole number of 1/10000 units, gets `None`, and [`super::fast`] then takes its
 //! floating-point path (fixed summation order, also deterministic): never a silent wrap. The
 //! wrapping operations in the kernels cannot wrap once the bound holds; they only keep the
 //! overflow checks of the release profile out of the inner loop.
@@ -36,7 +37,8 @@ pub const SUM_SCALE: f64 = 1e12;
 
 /// Bytes of packed accumulators per scatter task (a block of rows, 8 bytes per robot each):
 /// half of this machine's 1 MiB L2 per core, so the block and the viewer lists it reads stay
-/// there. Measured at 1000 x 10000 (load 6, CPU exact / float): 2^18 0.72, 2^19 0.71, 2^20 0.80.
+/// there. Measured at 1000 x 10000 (load 6, CPU exact / float): 2^18 0.72, 2^19 0.71, 2^20
+/// 0.80.
 const SCATTER_BLOCK_BYTES: usize = 1 << 19;
 
 /// Least landmarks per task of the parallel index build.
@@ -497,7 +499,8 @@ pub mod dense {
     /// while every row of `Q` streams past them once.
     const I_BLOCK: usize = 32;
 
-    /// Dense rows, padded to a multiple of [`K_BLOCK`]: `Q D` (qualities times d, in units) and `Q`.
+    /// Dense rows, padded to a multiple of [`K_BLOCK`]: `Q D` (qualities times d, in units) and
+    /// `Q`.
     fn dense_rows(rec: &Recognitions, d: &[u16], stride: usize) -> (Vec<f64>, Vec<f64>) {
         let n = rec.robots();
         let mut qd = vec![0.0; n * stride];

@@ -36,8 +36,8 @@ use crate::recognition::Recognition;
 
 /// Density of `Q` from which the dense path beats the sparse one for the pair matrices
 /// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
-/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels, dense/sparse CPU is 1.43
-/// at density 0.42, 0.88 at 0.62 and 0.40 at 1.0; the float paths before them crossed at the
+/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels, dense/sparse CPU is 2.01
+/// at density 0.42, 1.07 at 0.62 and 0.52 at 1.0; the float paths before them crossed at the
 /// same place, 1.82 / 1.03 / 0.50).
 pub const DENSE_DENSITY_MIN: f64 = 0.6;
 
