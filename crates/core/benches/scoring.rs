@@ -21,7 +21,13 @@
 //! - `fast N, ledger alpha`: navigability with a sparse alpha of 32 partners per robot;
 //! - `fast all pairs`: the n x n matrices of common counts and consensus (sparse path; the
 //!   dense path is also timed where it fits), or at 10000 robots the sparse pair list
-//!   (`shared_pairs`), since the matrices would take 1.2 GB;
+//!   (`shared_pairs`), since the matrices would take 1.2 GB. These are the exact integer
+//!   kernels (`scoring::exact`); `(sparse float)`, `(dense float)` and `(shared_pairs float)`
+//!   time the float paths they replaced, `(dense kernel)` the dense `PairSums` alone;
+//! - `all pairs: numpy dense` / `all pairs: scipy sparse`: the same Q and D scored by numpy's
+//!   `(Q * D) @ Q.T` and scipy's `Q @ diags(D) @ Q.T` (`scoring_baseline.py`, run with the venv
+//!   of `scripts/bench_env.sh` or `NAVCHAIN_BENCH_PYTHON`), wall with the BLAS's default threads
+//!   and CPU with one, and how many times faster the first `fast all pairs` row is;
 //! - `incremental`: 1% of robots change, updated by `IncrementalScorer::update`, against the
 //!   full recompute `fast N, ledger alpha`; once with robots that teleport (every entry of
 //!   their rows changes) and once with robots that step 1 unit (most entries stay).
