@@ -321,3 +321,44 @@ fn shared_pairs_are_exact_and_thread_independent() {
         assert!(run(threads) == one, "{threads} threads differ from 1");
     }
 }
+
+// Degenerate worlds (no robot, one robot, no landmark, empty rows) go through the exact kernels
+// and agree with the reference.
+#[test]
+fn degenerate_worlds() {
+    let ones = Alpha::OffDiagonalOnes;
+    let r = |k: u32| Recognition::new(LandmarkId(k), Quality(7_000));
+    for (n, m, rows) in [
+        (0, 3, vec![]),
+        (1, 3, vec![vec![r(0), r(2)]]),
+        (3, 0, vec![vec![], vec![], vec![]]),
+        (3, 2, vec![vec![], vec![r(1)], vec![]]),
+        (2, 2, vec![vec![r(0), r(1)], vec![r(0), r(1)]]),
+    ] {
+        let q = Recognitions::new(n, m, rows).unwrap();
+        let stakes = vec![1.0; n];
+        let d = vec![0.5; m];
+        let input = ScoreInput::new(&stakes, &d, &q, &ones).unwrap();
+        let sums = PairSums::new(&input).expect("exact");
+        assert!(PairSums::new_dense(&input).unwrap() == sums, "{n} x {m}");
+        let want = reference::score(&input);
+        for strategy in [Strategy::Sparse, Strategy::Dense] {
+            let got = fast::score_with(&input, Outputs::ALL, strategy);
+            assert_eq!(got.common_landmarks, want.common_landmarks, "{n} x {m}");
+            // Exact sums are correctly rounded; the reference's float sums may be an ulp off
+            // (here 0.245 against 0.24499999999999997).
+            let (g, w) = (got.consensus.unwrap(), want.consensus.clone().unwrap());
+            assert_eq!(g.len(), w.len());
+            for (a, b) in g.iter().flatten().zip(w.iter().flatten()) {
+                assert!(close(*a, *b), "{n} x {m}: {a} vs {b}");
+            }
+        }
+        assert_eq!(fast::shared_pairs(&input).len(), n);
+        if n == 2 && m == 2 {
+            // 0.5 * (0.5 * 0.7 * 0.7) * 2 landmarks, exactly rounded.
+            assert_eq!(sums.sum(0, 1), 2 * 5_000 * 7_000 * 7_000);
+            let c = fast::score(&input, Outputs::ALL).consensus.unwrap();
+            assert_eq!(c[0][1], 0.245);
+        }
+    }
+}
