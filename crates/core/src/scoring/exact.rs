@@ -476,45 +476,53 @@ pub mod dense {
     //! The dense exact kernel: `S_int = (Q D) Q^T` with every entry an integer held in an
     //! `f64`. A product `(d_k q_ik) q_jk <= 10^12 < 2^53` is exact, and so is any sum of up to
     //! [`K_BLOCK`] of them (`512 * 10^12 < 2^53`) in any order: each k-block is summed in
-    //! floating point (SIMD lanes, a register tile of [`TILE_I`] x [`TILE_J`] pairs) and then
-    //! added into a `u64` as an exact integer. So the kernel is free to tile and to split the
-    //! work across threads, and it still gives the sparse kernel's sums bit for bit. No `unsafe`
-    //! and no target features: the loops are written for the autovectorizer over fixed-width
-    //! lanes, which on the baseline x86-64 target means SSE2 (2 f64 lanes, no FMA).
+    //! floating point (a register tile of [`TILE`] x [`TILE`] pairs) and then added into a
+    //! `u64` as an exact integer. So the kernel is free to tile and to split the work across
+    //! threads, and it still gives the sparse kernel's sums bit for bit. No `unsafe` and no
+    //! target features: the loops are written for the autovectorizer over fixed-width lanes,
+    //! which on the baseline x86-64 target means SSE2 (2 f64 lanes, no FMA).
+    //!
+    //! Both matrices are packed in groups of [`TILE`] rows, landmark-major (`[k][row of the
+    //! group]`), so the tile is an outer product per landmark: two 2-lane loads of `Q D`, one
+    //! broadcast per row of `Q`, 8 multiplies and 8 adds for 16 multiply-adds. (Row-major tiles
+    //! made the vectorizer pack lanes across the tile's columns, with a shuffle per multiply.)
 
     use rayon::prelude::*;
 
     use crate::recognition::Recognitions;
 
-    /// Landmarks per k-block: the exact-sum bound above, and 4 KiB of a row (a tile's rows
-    /// stay in L1).
+    /// Landmarks per k-block: the exact-sum bound above, and 16 KiB of a packed group (two
+    /// groups stay in L1).
     pub const K_BLOCK: usize = 512;
-    /// Rows of `Q D` per register tile.
-    pub const TILE_I: usize = 4;
-    /// Rows of `Q` per register tile.
-    pub const TILE_J: usize = 2;
-    /// Lanes per accumulator (one SSE2 register of f64).
-    const LANES: usize = 2;
-    /// Rows per parallel task: the task's rows of `Q D` for one k-block (128 KiB) stay in L2
-    /// while every row of `Q` streams past them once.
+    /// Rows of `Q D` and of `Q` per register tile (16 accumulators, 8 SSE2 registers).
+    pub const TILE: usize = 4;
+    /// Rows per parallel task: the task's groups of `Q D` for one k-block (128 KiB) stay in L2
+    /// while every group of `Q` streams past them once.
     const I_BLOCK: usize = 32;
 
-    /// Dense rows, padded to a multiple of [`K_BLOCK`]: `Q D` (qualities times d, in units) and
-    /// `Q`.
-    fn dense_rows(rec: &Recognitions, d: &[u16], stride: usize) -> (Vec<f64>, Vec<f64>) {
-        let n = rec.robots();
-        let mut qd = vec![0.0; n * stride];
-        let mut q = vec![0.0; n * stride];
+    /// `Q D` (qualities times d, in units) and `Q`, packed: group g holds rows `4g..4g + 4`
+    /// (zero past n) as `stride` entries of `[f64; TILE]`, one per landmark, `stride` a
+    /// multiple of [`K_BLOCK`].
+    fn packed_groups(
+        rec: &Recognitions,
+        d: &[u16],
+        stride: usize,
+    ) -> (Vec<[f64; TILE]>, Vec<[f64; TILE]>) {
+        let groups = rec.robots().div_ceil(TILE);
+        let mut qd = vec![[0.0; TILE]; groups * stride];
+        let mut q = vec![[0.0; TILE]; groups * stride];
         qd.par_chunks_mut(stride.max(1))
             .zip(q.par_chunks_mut(stride.max(1)))
-            .zip(rec.rows().par_iter())
-            .for_each(|((a, b), row)| {
-                for r in row {
-                    let k = r.landmark.index();
-                    let d_k = d.get(k).copied().unwrap_or(0);
-                    if let (Some(x), Some(y)) = (a.get_mut(k), b.get_mut(k)) {
-                        *x = f64::from(u32::from(d_k) * u32::from(r.quality.0));
-                        *y = f64::from(r.quality.0);
+            .enumerate()
+            .for_each(|(g, (a, b))| {
+                for r in 0..TILE {
+                    for e in rec.row(g * TILE + r) {
+                        let k = e.landmark.index();
+                        let d_k = d.get(k).copied().unwrap_or(0);
+                        if let (Some(x), Some(y)) = (a.get_mut(k), b.get_mut(k)) {
+                            x[r] = f64::from(u32::from(d_k) * u32::from(e.quality.0));
+                            y[r] = f64::from(e.quality.0);
+                        }
                     }
                 }
             });
@@ -525,7 +533,8 @@ pub mod dense {
     pub fn upper_sums(rec: &Recognitions, d: &[u16]) -> Vec<u64> {
         let n = rec.robots();
         let stride = rec.landmarks().div_ceil(K_BLOCK) * K_BLOCK;
-        let (qd, q) = dense_rows(rec, d, stride);
+        let groups = n.div_ceil(TILE);
+        let (qd, q) = packed_groups(rec, d, stride);
         let mut out = vec![0u64; n * n];
         if n == 0 {
             return out;
@@ -535,22 +544,19 @@ pub mod dense {
             .for_each(|(b, block)| {
                 let i0 = b * I_BLOCK;
                 let i1 = (i0 + I_BLOCK).min(n);
-                let row = |m, i, k0| block_of(m, stride, i, k0);
+                let (g0, g1) = (i0 / TILE, i1.div_ceil(TILE));
                 for k0 in (0..stride).step_by(K_BLOCK) {
-                    // Tiles of TILE_J rows of Q from the block's first row on; tiles of TILE_I
-                    // rows of Q D inside the block. Pairs on or below the diagonal are
-                    // computed with their tile and dropped.
-                    for j0 in (i0..n).step_by(TILE_J) {
-                        let bj: [&[f64]; TILE_J] =
-                            std::array::from_fn(|c| row(&q, (j0 + c).min(n - 1), k0));
-                        for t0 in (i0..i1.min(j0 + TILE_J)).step_by(TILE_I) {
-                            let ai: [&[f64]; TILE_I] =
-                                std::array::from_fn(|r| row(&qd, (t0 + r).min(n - 1), k0));
-                            let sums = tile(ai, bj);
-                            for (r, sums_r) in sums.iter().enumerate() {
-                                let i = t0 + r;
-                                for (c, &v) in sums_r.iter().enumerate() {
-                                    let j = j0 + c;
+                    // Groups of Q from the block's first group on; groups of Q D inside the
+                    // block. Pairs on or below the diagonal are computed with their tile and
+                    // dropped.
+                    for gj in g0..groups {
+                        let bj = group(&q, stride, gj, k0);
+                        for gi in g0..g1.min(gj + 1) {
+                            let sums = tile(group(&qd, stride, gi, k0), bj);
+                            for (c, sums_c) in sums.iter().enumerate() {
+                                let j = gj * TILE + c;
+                                for (r, &v) in sums_c.iter().enumerate() {
+                                    let i = gi * TILE + r;
                                     // An exact integer below 2^53: the cast is exact.
                                     if i < i1
                                         && j > i
@@ -568,32 +574,24 @@ pub mod dense {
         out
     }
 
-    /// Row i's k-block from k0 of a padded row-major matrix.
-    fn block_of(m: &[f64], stride: usize, i: usize, k0: usize) -> &[f64] {
-        m.get(i * stride + k0..i * stride + k0 + K_BLOCK)
+    /// Group g's k-block from k0.
+    fn group(m: &[[f64; TILE]], stride: usize, g: usize, k0: usize) -> &[[f64; TILE]] {
+        m.get(g * stride + k0..g * stride + k0 + K_BLOCK)
             .unwrap_or(&[])
     }
 
-    /// `TILE_I x TILE_J` dot products over one k-block, each lane by lane; exact (see the
-    /// module docs), so the lanes may be added in any order.
-    fn tile(a: [&[f64]; TILE_I], b: [&[f64]; TILE_J]) -> [[f64; TILE_J]; TILE_I] {
-        let mut acc = [[[0.0; LANES]; TILE_J]; TILE_I];
-        let [a0, a1, a2, a3] = a.map(|x| x.as_chunks::<LANES>().0);
-        let [b0, b1] = b.map(|x| x.as_chunks::<LANES>().0);
-        let chunks = a0.iter().zip(a1).zip(a2).zip(a3).zip(b0.iter().zip(b1));
-        for ((((x0, x1), x2), x3), (y0, y1)) in chunks {
-            for l in 0..LANES {
-                acc[0][0][l] += x0[l] * y0[l];
-                acc[0][1][l] += x0[l] * y1[l];
-                acc[1][0][l] += x1[l] * y0[l];
-                acc[1][1][l] += x1[l] * y1[l];
-                acc[2][0][l] += x2[l] * y0[l];
-                acc[2][1][l] += x2[l] * y1[l];
-                acc[3][0][l] += x3[l] * y0[l];
-                acc[3][1][l] += x3[l] * y1[l];
+    /// The `TILE x TILE` sums `acc[c][r] = sum_k a[k][r] b[k][c]` over one k-block, as outer
+    /// products; exact (see the module docs), so their order is free.
+    fn tile(a: &[[f64; TILE]], b: &[[f64; TILE]]) -> [[f64; TILE]; TILE] {
+        let mut acc = [[0.0; TILE]; TILE];
+        for (x, y) in a.iter().zip(b) {
+            for (acc_c, &y_c) in acc.iter_mut().zip(y) {
+                for (s, &x_r) in acc_c.iter_mut().zip(x) {
+                    *s += x_r * y_c;
+                }
             }
         }
-        acc.map(|r| r.map(|lanes| lanes.iter().sum()))
+        acc
     }
 
     /// Packs `S_int << shift | count` in place over the strict upper triangle, the counts from
