@@ -21,7 +21,13 @@
 //! - `fast N, ledger alpha`: navigability with a sparse alpha of 32 partners per robot;
 //! - `fast all pairs`: the n x n matrices of common counts and consensus (sparse path; the
 //!   dense path is also timed where it fits), or at 10000 robots the sparse pair list
-//!   (`shared_pairs`), since the matrices would take 1.2 GB;
+//!   (`shared_pairs`), since the matrices would take 1.2 GB. These are the exact integer
+//!   kernels (`scoring::exact`); `(sparse float)`, `(dense float)` and `(shared_pairs float)`
+//!   time the float paths they replaced, `(dense kernel)` the dense `PairSums` alone;
+//! - `all pairs: numpy dense` / `all pairs: scipy sparse`: the same Q and D scored by numpy's
+//!   `(Q * D) @ Q.T` and scipy's `Q @ diags(D) @ Q.T` (`scoring_baseline.py`, run with the venv
+//!   of `scripts/bench_env.sh` or `NAVCHAIN_BENCH_PYTHON`), wall with the BLAS's default threads
+//!   and CPU with one, and how many times faster the first `fast all pairs` row is;
 //! - `incremental`: 1% of robots change, updated by `IncrementalScorer::update`, against the
 //!   full recompute `fast N, ledger alpha`; once with robots that teleport (every entry of
 //!   their rows changes) and once with robots that step 1 unit (most entries stay).
@@ -30,6 +36,7 @@
 
 use std::time::{Duration, Instant};
 
+use navchain_core::scoring::exact::{PairSums, distinctiveness_units};
 use navchain_core::scoring::fast::{self, Strategy};
 use navchain_core::scoring::reference;
 use navchain_core::{
@@ -240,6 +247,103 @@ fn record(table: &mut Vec<Row>, row: Row) {
     table.push(row);
 }
 
+/// Medians (seconds) of the numpy / scipy baseline on one world.
+struct Baseline {
+    numpy: Option<Timing>,
+    numpy_gflops: f64,
+    scipy: Timing,
+    blas: String,
+    versions: String,
+}
+
+/// The Python of scripts/bench_env.sh: `NAVCHAIN_BENCH_PYTHON`, else `.venv-bench` at the
+/// repository root.
+fn bench_python() -> std::path::PathBuf {
+    std::env::var_os("NAVCHAIN_BENCH_PYTHON").map_or_else(
+        || std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv-bench/bin/python"),
+        std::path::PathBuf::from,
+    )
+}
+
+/// Writes Q and D as raw arrays (the layout scoring_baseline.py reads) and times numpy's dense
+/// and scipy's sparse `Q D Q^T` on them.
+fn baseline(q: &Recognitions, d: &[f64], reps: usize, dense: bool) -> Result<Baseline, String> {
+    let python = bench_python();
+    if !python.exists() {
+        return Err(format!(
+            "{} is absent (run scripts/bench_env.sh); only navchain's figures are printed",
+            python.display()
+        ));
+    }
+    let d_units = distinctiveness_units(d).ok_or("d is not in 1/10000 units")?;
+    let dir = std::env::temp_dir().join(format!("navchain-scoring-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let mut rows = Vec::with_capacity(q.nnz() * 4);
+    let mut cols = Vec::with_capacity(q.nnz() * 4);
+    let mut qs = Vec::with_capacity(q.nnz() * 2);
+    for (i, row) in q.rows().iter().enumerate() {
+        for r in row {
+            rows.extend_from_slice(&(i as u32).to_le_bytes());
+            cols.extend_from_slice(&r.landmark.0.to_le_bytes());
+            qs.extend_from_slice(&r.quality.0.to_le_bytes());
+        }
+    }
+    let shape: Vec<u8> = [q.robots() as u64, q.landmarks() as u64, q.nnz() as u64]
+        .iter()
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    let ds: Vec<u8> = d_units.iter().flat_map(|x| x.to_le_bytes()).collect();
+    for (name, bytes) in [
+        ("shape", &shape),
+        ("rows", &rows),
+        ("cols", &cols),
+        ("q", &qs),
+        ("d", &ds),
+    ] {
+        std::fs::write(dir.join(name), bytes).map_err(|e| e.to_string())?;
+    }
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/scoring_baseline.py");
+    // Default BLAS threads for the wall times, one thread for the CPU times.
+    let run = |one_thread: bool| -> Result<serde_json::Value, String> {
+        let mut cmd = std::process::Command::new(&python);
+        cmd.arg(&script).arg(&dir).arg(reps.to_string());
+        if dense {
+            cmd.arg("--dense");
+        }
+        if one_thread {
+            cmd.env("OPENBLAS_NUM_THREADS", "1")
+                .env("OMP_NUM_THREADS", "1");
+        }
+        let out = cmd.output().map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).trim().to_string());
+        }
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("baseline output: {e}"))
+    };
+    let (v, one) = (run(false), run(true));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (v, one) = (v?, one?);
+    let secs = |x: &serde_json::Value| Duration::from_secs_f64(x.as_f64().unwrap_or(0.0));
+    Ok(Baseline {
+        numpy: v["numpy_dense_s"].as_f64().map(|_| Timing {
+            wall: secs(&v["numpy_dense_s"]),
+            cpu: secs(&one["numpy_dense_cpu_s"]),
+        }),
+        numpy_gflops: v["numpy_gflops"].as_f64().unwrap_or(0.0),
+        scipy: Timing {
+            wall: secs(&v["scipy_sparse_s"]),
+            cpu: secs(&one["scipy_sparse_cpu_s"]),
+        },
+        blas: format!(
+            "numpy {} {}",
+            v["numpy"].as_str().unwrap_or("?"),
+            v["blas"].as_str().unwrap_or("?")
+        ),
+        versions: v["scipy"].as_str().unwrap_or("?").to_string(),
+    })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let quick = args.iter().any(|a| a == "--quick");
@@ -371,24 +475,73 @@ fn main() {
             );
             t
         });
+        let mut ours_pairs: Option<Timing> = None;
         if n <= 2000 && want("fast all pairs (sparse)") {
             let t = time(&single, reps(big), || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Sparse)
             });
+            let exact = PairSums::new(&input_ones).is_some();
             push(
                 "fast all pairs (sparse)",
                 t,
-                "n x n common + consensus".to_string(),
+                format!(
+                    "n x n common + consensus, {}",
+                    if exact {
+                        "exact integers"
+                    } else {
+                        "float (not exact)"
+                    }
+                ),
+            );
+            ours_pairs = Some(t);
+        }
+        if n <= 2000 && want("fast all pairs (sparse float)") {
+            let t = time(&single, reps(big), || {
+                fast::score_with(&input_ones, Outputs::ALL, Strategy::SparseFloat)
+            });
+            push(
+                "fast all pairs (sparse float)",
+                t,
+                "the float path before the exact kernel".to_string(),
             );
         }
         if n <= 1000 && want("fast all pairs (dense)") {
             let t = time(&single, if quick { 1 } else { 3 }, || {
                 fast::score_with(&input_ones, Outputs::ALL, Strategy::Dense)
             });
+            // Multiply-adds of the upper triangle, n (n - 1) / 2 pairs x m landmarks.
+            let macs = (n * (n - 1) / 2 * m) as f64;
             push(
                 "fast all pairs (dense)",
                 t,
-                "n x n, Q D Q^T blocked".to_string(),
+                format!(
+                    "exact Q D Q^T, {:.1} GMAC/s wall, {:.1} GMAC/s CPU (incl. counts)",
+                    macs / t.wall.as_secs_f64() / 1e9,
+                    macs / t.cpu.as_secs_f64() / 1e9
+                ),
+            );
+            let t = time(&single, if quick { 1 } else { 3 }, || {
+                PairSums::new_dense(&input_ones)
+            });
+            push(
+                "fast all pairs (dense kernel)",
+                t,
+                format!(
+                    "PairSums::new_dense: {:.1} GMAC/s wall ({:.1} GFLOP/s), {:.1} GMAC/s CPU",
+                    macs / t.wall.as_secs_f64() / 1e9,
+                    2.0 * macs / t.wall.as_secs_f64() / 1e9,
+                    macs / t.cpu.as_secs_f64() / 1e9
+                ),
+            );
+        }
+        if n <= 1000 && want("fast all pairs (dense float)") {
+            let t = time(&single, 1, || {
+                fast::score_with(&input_ones, Outputs::ALL, Strategy::DenseFloat)
+            });
+            push(
+                "fast all pairs (dense float)",
+                t,
+                "the float dense path before the exact kernel".to_string(),
             );
         }
         if n > 2000 && want("fast all pairs (shared_pairs)") {
@@ -399,6 +552,56 @@ fn main() {
                 t,
                 format!("{pairs} ordered pairs, sparse list"),
             );
+            ours_pairs = Some(t);
+        }
+        if n > 2000 && want("fast all pairs (shared_pairs float)") {
+            let t = time(&single, reps(big), || fast::shared_pairs_float(&input_ones));
+            push(
+                "fast all pairs (shared_pairs float)",
+                t,
+                "the float list before the exact kernel".to_string(),
+            );
+        }
+        // numpy / scipy on the same matrices, right after ours (same load).
+        if let Some(ours) = ours_pairs
+            && want("all pairs (baseline)")
+        {
+            let dense = n * m <= 50_000_000;
+            match baseline(&q, &d, if quick { 3 } else { 5 }, dense) {
+                Err(why) => println!("{size}: numpy/scipy baseline not run: {why}"),
+                Ok(b) => {
+                    // How many times faster ours is: wall against wall (default threads on
+                    // both sides), CPU against CPU (one thread on both sides).
+                    let ratio = |t: Timing| {
+                        format!(
+                            "ours {:.2}x faster wall, {:.2}x CPU",
+                            t.wall.as_secs_f64() / ours.wall.as_secs_f64(),
+                            t.cpu.as_secs_f64() / ours.cpu.as_secs_f64()
+                        )
+                    };
+                    if let Some(t) = b.numpy {
+                        push(
+                            "all pairs: numpy dense",
+                            t,
+                            format!(
+                                "(Q*D) @ Q.T f64, {:.0} GFLOP/s wall, {}; {}",
+                                b.numpy_gflops,
+                                b.blas,
+                                ratio(t)
+                            ),
+                        );
+                    }
+                    push(
+                        "all pairs: scipy sparse",
+                        b.scipy,
+                        format!(
+                            "Q @ diags(D) @ Q.T CSR, scipy {}; {}",
+                            b.versions,
+                            ratio(b.scipy)
+                        ),
+                    );
+                }
+            }
         }
 
         // Incremental: 1% of robots change. Batches are made first, then applied back to
