@@ -59,7 +59,7 @@ use crate::chain;
 use crate::error::NodeError;
 use crate::files::{NodeConfig, TeamGenesis, read_key_file};
 use crate::foxglove::FoxgloveSide;
-use crate::log::{finalized_line, log_line, stats_line, unix_ms};
+use crate::log::{BlockTiming, finalized_line_timed, log_line, stats_line, unix_ms};
 use crate::robot::{Reply, RobotSide};
 use crate::ros2::Ros2Side;
 
@@ -256,6 +256,8 @@ struct Host {
     me: RobotId,
     tick_ms: u64,
     propose_eagerly: bool,
+    /// The current height's timing so far (reset at each finalized block).
+    timing: BlockTiming,
     engine: Engine<LedgerApp>,
     store: Store,
     transport: Arc<Transport>,
@@ -385,6 +387,7 @@ async fn serve(
         me,
         tick_ms,
         propose_eagerly: config.timing.propose_eagerly,
+        timing: BlockTiming::default(),
         engine,
         store,
         transport: Arc::clone(&transport),
@@ -540,6 +543,13 @@ impl StopSignals {
 
 impl Host {
     async fn input(&mut self, input: Input) -> Result<(), NodeError> {
+        if let Input::Message {
+            message: VerifiedMessage::Proposal(p),
+            ..
+        } = &input
+        {
+            self.proposal_seen(p.id.id.height);
+        }
         let effects = self.engine.handle(input);
         let effects = self.rewritten(effects);
         self.apply(effects).await
@@ -764,7 +774,13 @@ impl Host {
         for effect in effects {
             match effect {
                 Effect::Send { to, message } => self.send(Some(to), message).await,
-                Effect::Broadcast(message) => self.send(None, message).await,
+                Effect::Broadcast(message) => {
+                    if let Message::Proposal(p) = &message {
+                        // This node is the leader: it holds its proposal from now.
+                        self.proposal_seen(p.proposal.height);
+                    }
+                    self.send(None, message).await
+                }
                 Effect::SetTimer {
                     timer,
                     duration_ticks,
@@ -842,13 +858,22 @@ impl Host {
         };
     }
 
+    /// The first proposal of the current height this node holds, for the block's timing.
+    fn proposal_seen(&mut self, height: u64) {
+        if height == self.engine.height() && self.timing.proposal_unix_ms.is_none() {
+            self.timing.proposal_unix_ms = Some(unix_ms());
+        }
+    }
+
     fn persist(&mut self, certified: &Verified<CertifiedBlock>) -> Result<(), NodeError> {
         if certified.block.height() <= self.store.tip().height {
             // Already stored; the store's own checks would refuse it, and it is final either way.
             return Ok(());
         }
         let state = self.engine.app().state();
+        let started = std::time::Instant::now();
         chain::persist(&mut self.store, certified, state)?;
+        self.timing.persist_us = u64::try_from(started.elapsed().as_micros()).unwrap_or(u64::MAX);
         // A block with a join adds a key: check the newcomer's signatures from now on.
         if let Ok(mut verifier) = self.verifier.lock()
             && verifier.keys().len() != state.keys().len()
@@ -862,12 +887,13 @@ impl Host {
         self.finalized_count += 1;
         let header = &certified.block.header;
         let at_ms = unix_ms();
-        log_line(&finalized_line(
+        log_line(&finalized_line_timed(
             header.height,
             &certified.block.hash(),
             certified.block.txs.len(),
             header.round,
             at_ms,
+            std::mem::take(&mut self.timing),
         ));
         self.robot
             .agent_mut()

@@ -27,6 +27,34 @@ pub fn finalized_line(height: u64, hash: &Hash, txs: usize, round: u32, at_ms: u
     format!("finalized height={height} hash={hash} txs={txs} round={round} unix_ms={at_ms}")
 }
 
+/// Where a block's time went on this node (the `finalized` line's timing fields).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BlockTiming {
+    /// Unix ms at which this node first held the finalized block's proposal (received, or
+    /// made as leader); `None` for a block it got whole (catch-up).
+    pub proposal_unix_ms: Option<u64>,
+    /// Microseconds the store write of the block took.
+    pub persist_us: u64,
+}
+
+/// [`finalized_line`] with the block's timing: `proposal_unix_ms=` (when known) and
+/// `persist_us=`.
+pub fn finalized_line_timed(
+    height: u64,
+    hash: &Hash,
+    txs: usize,
+    round: u32,
+    at_ms: u64,
+    timing: BlockTiming,
+) -> String {
+    let mut line = finalized_line(height, hash, txs, round, at_ms);
+    if let Some(at) = timing.proposal_unix_ms {
+        line.push_str(&format!(" proposal_unix_ms={at}"));
+    }
+    line.push_str(&format!(" persist_us={}", timing.persist_us));
+    line
+}
+
 /// The log line of the transport's counters, `net {json}`; the process tests parse it.
 pub fn stats_line(stats: &navchain_net::NetStats) -> String {
     format!("net {}", serde_json::to_string(stats).unwrap_or_default())
@@ -39,6 +67,8 @@ pub struct FinalizedLine {
     pub hash: String,
     pub txs: usize,
     pub unix_ms: u64,
+    /// The timing fields, when the line has them.
+    pub timing: Option<BlockTiming>,
 }
 
 /// `ros2 observations=.. outcomes=.. plan_requests=.. refused_type=.. ...`: the ROS 2 face's
@@ -73,6 +103,13 @@ pub fn parse_finalized_line(line: &str) -> Option<FinalizedLine> {
         hash: fields.get("hash")?.to_string(),
         txs: fields.get("txs")?.parse().ok()?,
         unix_ms: fields.get("unix_ms")?.parse().ok()?,
+        timing: fields
+            .get("persist_us")
+            .and_then(|v| v.parse().ok())
+            .map(|persist_us| BlockTiming {
+                proposal_unix_ms: fields.get("proposal_unix_ms").and_then(|v| v.parse().ok()),
+                persist_us,
+            }),
     })
 }
 
@@ -90,6 +127,19 @@ mod tests {
         assert_eq!(parsed.hash, hash.to_hex());
         assert_eq!(parsed.txs, 120);
         assert_eq!(parsed.unix_ms, 1_700_000_000_123);
+        assert_eq!(parsed.timing, None);
+        let timing = BlockTiming {
+            proposal_unix_ms: Some(1_700_000_000_100),
+            persist_us: 1_234,
+        };
+        let timed = finalized_line_timed(7, &hash, 120, 1, 1_700_000_000_123, timing);
+        assert_eq!(parse_finalized_line(&timed).unwrap().timing, Some(timing));
+        let synced = BlockTiming {
+            proposal_unix_ms: None,
+            persist_us: 5,
+        };
+        let line = finalized_line_timed(8, &hash, 0, 0, 1, synced);
+        assert_eq!(parse_finalized_line(&line).unwrap().timing, Some(synced));
         assert_eq!(parse_finalized_line("started robot=r0 height=0"), None);
         assert_eq!(parse_finalized_line("finalized height=x hash=y"), None);
     }

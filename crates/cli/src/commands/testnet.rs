@@ -458,6 +458,17 @@ fn run_load(args: &TestnetArgs, plan: LoadPlan) -> Result<(), CliError> {
         ms(report.finality_ms_p99),
         report.kills
     );
+    if let Some(b) = &report.finality_breakdown {
+        println!(
+            "finality breakdown: publish to proposal p50 {} ms (p99 {}), proposal to final p50 {} ms (p99 {}), store write p50 {} us (p99 {})",
+            ms(b.until_proposal_ms_p50),
+            ms(b.until_proposal_ms_p99),
+            ms(b.proposal_to_final_ms_p50),
+            ms(b.proposal_to_final_ms_p99),
+            ms(b.persist_us_p50),
+            ms(b.persist_us_p99),
+        );
+    }
     println!(
         "transactions: {} accepted, {} final, {} final twice, {} lost, {} sent again; {} heals, every node final again within {} ms (bound {} ms), kills of all {}",
         report.txs_accepted,

@@ -122,6 +122,8 @@ pub struct Report {
     pub tx_per_s: f64,
     pub finality_ms_p50: Option<u64>,
     pub finality_ms_p99: Option<u64>,
+    /// Where finality went (`None` without a chain).
+    pub finality_breakdown: Option<FinalityBreakdown>,
     pub duration_s: f64,
     pub rate_tx_per_s: u64,
     /// Every transaction published (the same as `txs_accepted`; kept for older readers).
@@ -657,12 +659,33 @@ fn heal(
     }
 }
 
+/// Where a transaction's finality went, over every (transaction, node) pair of the longest
+/// chain whose node logged the block's timing (docs/NODE.md, "A load test").
+#[derive(Debug, Clone, Serialize)]
+pub struct FinalityBreakdown {
+    /// From the feeder's publish to the node holding the block's proposal: the hop to the
+    /// leader, the wait in its pool for the block (the cadence, or the block in flight), and
+    /// the proposal's hop to the node.
+    pub until_proposal_ms_p50: Option<u64>,
+    pub until_proposal_ms_p99: Option<u64>,
+    /// From holding the proposal to the block final on that node: checking it, two rounds of
+    /// votes over the network, and the store write.
+    pub proposal_to_final_ms_p50: Option<u64>,
+    pub proposal_to_final_ms_p99: Option<u64>,
+    /// The store write of a block (per block and node), microseconds.
+    pub persist_us_p50: Option<u64>,
+    pub persist_us_p99: Option<u64>,
+}
+
 /// One store's chain: its block hashes, the tally of its transactions, and their finality.
 struct ChainRead {
     hashes: Vec<Hash>,
     tally: Tally,
     txs: u64,
     latencies: Histogram,
+    until_proposal: Histogram,
+    after_proposal: Histogram,
+    persist_us: Histogram,
     /// Transactions in blocks first finalized (by any node) before the end of feeding.
     txs_in_window: u64,
 }
@@ -727,6 +750,9 @@ fn read_counted(
         tally: Tally::new(authors),
         txs: 0,
         latencies: Histogram::default(),
+        until_proposal: Histogram::default(),
+        after_proposal: Histogram::default(),
+        persist_us: Histogram::default(),
         txs_in_window: 0,
     };
     visit_blocks(path, |hash, txs| {
@@ -744,6 +770,16 @@ fn read_counted(
             .filter_map(|node| node.get(&height))
             .map(|r| r.unix_ms)
             .collect();
+        // (proposal held, final) on each node that logged the block's timing.
+        let timed: Vec<(u64, u64)> = reports
+            .iter()
+            .filter_map(|node| node.get(&height))
+            .filter_map(|r| {
+                let timing = r.timing?;
+                read.persist_us.add(timing.persist_us);
+                Some((timing.proposal_unix_ms?, r.unix_ms))
+            })
+            .collect();
         if finals.iter().min().is_some_and(|&t| t <= feed_end_ms) {
             read.txs_in_window += txs.len() as u64;
         }
@@ -754,6 +790,12 @@ fn read_counted(
             for final_ms in &finals {
                 read.latencies
                     .add(final_ms.saturating_sub(start_ms + sent_ms));
+            }
+            for (proposal_ms, final_ms) in &timed {
+                read.until_proposal
+                    .add(proposal_ms.saturating_sub(start_ms + sent_ms));
+                read.after_proposal
+                    .add(final_ms.saturating_sub(*proposal_ms));
             }
         }
     })?;
@@ -905,6 +947,14 @@ fn measure(
         tx_per_s: longest.map_or(0, |c| c.txs_in_window) as f64 / feed_s,
         finality_ms_p50: longest.and_then(|c| c.latencies.percentile(50.0)),
         finality_ms_p99: longest.and_then(|c| c.latencies.percentile(99.0)),
+        finality_breakdown: longest.map(|c| FinalityBreakdown {
+            until_proposal_ms_p50: c.until_proposal.percentile(50.0),
+            until_proposal_ms_p99: c.until_proposal.percentile(99.0),
+            proposal_to_final_ms_p50: c.after_proposal.percentile(50.0),
+            proposal_to_final_ms_p99: c.after_proposal.percentile(99.0),
+            persist_us_p50: c.persist_us.percentile(50.0),
+            persist_us_p99: c.persist_us.percentile(99.0),
+        }),
         duration_s,
         rate_tx_per_s: options.rate_tx_per_s,
         txs_submitted: txs_accepted,
@@ -944,6 +994,7 @@ mod tests {
             hash: String::new(),
             txs: 0,
             unix_ms,
+            timing: None,
         }
     }
 
