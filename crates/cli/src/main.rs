@@ -43,6 +43,8 @@ enum Command {
     Inspect(commands::inspect::InspectArgs),
     /// Serve a web page that shows a running team live (read as a plain Zenoh session).
     Explorer(commands::explorer::ExplorerArgs),
+    /// Measure how cost grows with the work (`bench scale`: writes SCALING.md, CSVs, plots).
+    Bench(commands::bench::BenchArgs),
 }
 
 /// Help and version go to stdout as clap renders them. A usage error becomes one line on stderr,
@@ -113,6 +115,7 @@ fn main() {
         Command::Testnet(args) => commands::testnet::run(args),
         Command::Inspect(args) => commands::inspect::run(args),
         Command::Explorer(args) => commands::explorer::run(args),
+        Command::Bench(args) => commands::bench::run(args),
     };
     if let Err(error) = result {
         eprintln!("navchain: {error}");

@@ -1,3 +1,4 @@
+pub mod bench;
 pub mod check;
 pub mod experiment;
 pub mod explorer;
