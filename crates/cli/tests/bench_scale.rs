@@ -142,6 +142,9 @@ fn quick_mode_writes_data_plots_and_page() {
     let mut images = 0;
     for link in page.split("](scaling/").skip(1) {
         let file = link.split(')').next().unwrap();
+        if file.is_empty() {
+            continue; // the link to the folder itself
+        }
         let path = data.join(file);
         let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         if file.ends_with(".png") {

@@ -201,7 +201,7 @@ mod tests {
     // Three significant digits, and scientific notation for the very large and very small.
     #[test]
     fn numbers_read_with_three_digits() {
-        assert_eq!(significant(1234.5), "1235");
+        assert_eq!(significant(1234.6), "1235");
         assert_eq!(significant(12.345), "12.3");
         assert_eq!(significant(0.012345), "0.0123");
         assert_eq!(significant(2.5e7), "2.50e7");

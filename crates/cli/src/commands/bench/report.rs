@@ -70,14 +70,14 @@ fn figures(m: &Measurements) -> Vec<Figure> {
         out.push(Figure {
             stem: "sim_time_robots",
             title: "Simulator time against robots",
-            x: "robots (10 landmarks per robot, same density)",
+            x: "robots (10 landmarks per robot at one density)",
             y: "seconds",
             series: time,
         });
         out.push(Figure {
             stem: "sim_memory_robots",
             title: "Simulator peak memory against robots",
-            x: "robots (10 landmarks per robot, same density)",
+            x: "robots (10 landmarks per robot at one density)",
             y: "MiB",
             series: memory,
         });
