@@ -822,9 +822,9 @@ transactions, {:.0} bytes per block, {} per robot per hour.\n",
         );
         let _ = writeln!(
             t,
-            "| committee | heights | ms/block | messages/block | signature checks/block | certificate bytes | votes | empty certified block bytes |"
+            "| committee | heights | ms/block | messages/block | signature checks/block | certificate bytes | votes | empty certified block bytes | bench peak RSS MiB |"
         );
-        let _ = writeln!(t, "|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(t, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for p in &m.committees {
             let _ = writeln!(
                 t,
@@ -888,14 +888,19 @@ block does not grow with the team; it grows with the committee, as the committee
     let limits = limits(m);
     let _ = writeln!(
         t,
-        "| limit | bound | at {TARGET_ROBOTS:.0} robots | reached at about (robots) | from |"
+        "| limit | of | bound | at {TARGET_ROBOTS:.0} robots | reached at about (robots) | from |"
     );
-    let _ = writeln!(t, "|---|---|---|---:|---|");
+    let _ = writeln!(t, "|---|---|---|---|---:|---|");
     for l in &limits {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             l.what,
+            if l.host {
+                "the simulator on this machine"
+            } else {
+                "the team"
+            },
             l.bound,
             l.at_target,
             robots_text(l.reached_at),
@@ -931,14 +936,14 @@ block does not grow with the team; it grows with the committee, as the committee
         }
         let rest: Vec<String> = team
             .iter()
-            .skip(1)
+            .filter(|l| l.what != first.what && measured.is_none_or(|m| l.what != m.what))
             .filter(|l| l.reached_at.is_some_and(|n| n <= TARGET_ROBOTS))
             .map(|l| format!("{} (about {} robots)", l.what, robots_text(l.reached_at)))
             .collect();
         if !rest.is_empty() {
             let _ = writeln!(
                 t,
-                "In order, below {TARGET_ROBOTS:.0} robots: {}.",
+                "Then, below {TARGET_ROBOTS:.0} robots: {}.",
                 rest.join(", then ")
             );
         }
@@ -975,22 +980,40 @@ hour ({} a day) on every robot that keeps it; one {}-loop simulator run would ta
             bytes(rss.at(TARGET_ROBOTS))
         );
     }
-    if let Some(fit) = super::fit::power_fit(
-        &m.committees
-            .iter()
-            .map(|p| (p.committee as f64, p.ms_per_block))
-            .collect::<Vec<_>>(),
-    ) {
+    let committee_fit = |y: &dyn Fn(&points::CommitteePoint) -> f64| {
+        super::fit::power_fit(
+            &m.committees
+                .iter()
+                .map(|p| (p.committee as f64, y(p)))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let messages = committee_fit(&|p| p.messages_per_block);
+    let certificate = committee_fit(&|p| p.certificate_bytes);
+    // A certificate is 49 bytes of its own (version, height, round, block hash, vote count),
+    // then its votes.
+    let vote_bytes = m
+        .committees
+        .last()
+        .filter(|p| p.votes_per_certificate > 0.0)
+        .map_or(0, |p| {
+            ((p.certificate_bytes - 49.0) / p.votes_per_certificate).round() as u64
+        });
+    if let Some(fit) = committee_fit(&|p| p.ms_per_block) {
         let _ = writeln!(
             t,
             "Committee (simulated network, every member in this process): {} ms per block at 100 \
-members by the fit, {} ms at 1,000, {} s at {} (the committee bound); the growth rate b = {:.2} \
-comes from every member receiving every other member's votes.\n",
+members by the fit, {} ms at 1,000, {} s at {} (the committee bound). Its messages per block grow \
+as committee^{:.2} (every member hears every member's votes), its wall time per block as \
+committee^{:.2}, and its certificate as committee^{:.2} (a quorum of votes of about {} bytes each).\n",
             significant(fit.at(100.0)),
             significant(fit.at(1000.0)),
             significant(fit.at(f64::from(navchain_ledger::committee::COMMITTEE_SIZE_MAX)) / 1e3),
             navchain_ledger::committee::COMMITTEE_SIZE_MAX,
-            fit.exponent
+            messages.map_or(f64::NAN, |f| f.exponent),
+            fit.exponent,
+            certificate.map_or(f64::NAN, |f| f.exponent),
+            vote_bytes
         );
     }
     if let Some(fit) = super::fit::power_fit(
