@@ -11,9 +11,21 @@ use plotters::prelude::*;
 use super::fit::{PowerFit, power_fit};
 use crate::CliError;
 
-/// About this many labels per axis (plotters labels every sub-decade of a narrow log range
-/// otherwise, and they overlap).
-const AXIS_LABELS: usize = 14;
+/// About this many labels on a log axis of less than `WIDE_DECADES` decades, and on a wider one.
+/// plotters labels every multiple within a decade when asked for many, and they overlap on a
+/// wide axis; asked for few, a narrow axis gets one label.
+const AXIS_LABELS_NARROW: usize = 14;
+const AXIS_LABELS_WIDE: usize = 6;
+const WIDE_DECADES: f64 = 1.7;
+
+fn labels(lo: f64, hi: f64) -> usize {
+    if (hi / lo).log10() > WIDE_DECADES {
+        AXIS_LABELS_WIDE
+    } else {
+        AXIS_LABELS_NARROW
+    }
+}
+
 /// Points of a fitted line (evenly spaced in log x).
 const FIT_LINE_POINTS: usize = 50;
 
@@ -71,13 +83,20 @@ pub fn significant(value: f64) -> String {
     format!("{value:.digits$}")
 }
 
-/// An axis label: [`significant`] without trailing zeros ("10", "0.01", "2.5e7").
+/// An axis label: [`significant`] without trailing zeros ("10", "0.01", "2.5e7", "1e-3").
 pub fn axis_label(value: f64) -> String {
     let text = significant(value);
-    if text.contains('e') || !text.contains('.') {
-        return text;
+    let trim = |t: &str| {
+        if t.contains('.') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t.to_string()
+        }
+    };
+    match text.split_once('e') {
+        Some((mantissa, exponent)) => format!("{}e{exponent}", trim(mantissa)),
+        None => trim(&text),
     }
-    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 impl LogLogChart {
@@ -109,6 +128,19 @@ impl LogLogChart {
             y0 = y0.min(y);
             y1 = y1.max(y);
         }
+        // The fitted lines end at the series' first and last x, maybe off the points' y range.
+        for series in &self.series {
+            let Some(fit) = series.fit() else {
+                continue;
+            };
+            for &(x, _) in series.positive() {
+                let y = fit.at(x);
+                if y.is_finite() && y > 0.0 {
+                    y0 = y0.min(y);
+                    y1 = y1.max(y);
+                }
+            }
+        }
         if x0 > x1 {
             return ((1.0, 10.0), (1.0, 10.0));
         }
@@ -139,8 +171,8 @@ impl Figure for LogLogChart {
             .configure_mesh()
             .x_desc(&self.x_label)
             .y_desc(&self.y_label)
-            .x_labels(AXIS_LABELS)
-            .y_labels(AXIS_LABELS)
+            .x_labels(labels(x0, x1))
+            .y_labels(labels(y0, y1))
             .x_label_formatter(&tick)
             .y_label_formatter(&tick)
             .label_style((FONT, 16))
@@ -208,7 +240,8 @@ mod tests {
         assert_eq!(significant(0.0), "0");
         assert_eq!(axis_label(10.0), "10");
         assert_eq!(axis_label(0.0100), "0.01");
-        assert_eq!(axis_label(2.5e7), "2.50e7");
+        assert_eq!(axis_label(2.5e7), "2.5e7");
+        assert_eq!(axis_label(0.001), "1e-3");
     }
 
     // A chart renders both files, with its labels and the fitted law in the SVG; a series with
