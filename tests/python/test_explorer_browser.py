@@ -25,6 +25,10 @@ import os
 import sys
 import time
 
+# With --screenshots: the newest height waited for before the screenshots, at most this long.
+SCREENSHOT_HEIGHT = 30
+SCREENSHOT_WAIT_S = 45.0
+
 
 class Failure(Exception):
     pass
@@ -109,6 +113,14 @@ def run(url, robots, chromium, screenshots, timeout):
             check(not errors, f"page errors: {errors}")
 
             if screenshots:
+                # Screenshots for docs/VIEWING.md: let the team run until the stake and
+                # navigability charts have some history (height SCREENSHOT_HEIGHT, or as far
+                # as the run gets in SCREENSHOT_WAIT_S).
+                try:
+                    wait_for(page, lambda: (h := newest_height(page)) is not None and h >= SCREENSHOT_HEIGHT and h, SCREENSHOT_WAIT_S, f"height {SCREENSHOT_HEIGHT}")
+                except Failure:
+                    pass
+                result["screenshot_height"] = newest_height(page)
                 os.makedirs(screenshots, exist_ok=True)
                 page.screenshot(path=os.path.join(screenshots, "explorer.png"), full_page=True)
                 page.locator("#map-section").screenshot(path=os.path.join(screenshots, "explorer-map.png"))

@@ -459,6 +459,8 @@ impl AttackResults {
                 "pos_success_30_percent_liars_last_third": liar_late,
                 "seeds_below_10_percent_by_block_30": crossing.iter().filter(|b| b.is_finite() && **b <= LIAR_STAKE_BLOCK as f64).count(),
                 "honest_blamed": s.iter().map(|x| x.liars.honest_blamed).sum::<usize>(),
+                "liar_accused_share_max": s.iter().map(|x| x.liars.liar_accused_ppm_max).max().unwrap_or(0) as f64 / 1e6,
+                "liar_accused_share_max_mean": mean(s.iter().map(|x| x.liars.liar_accused_ppm_max as f64 / 1e6)),
             },
         })
     }

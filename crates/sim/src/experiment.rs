@@ -106,6 +106,8 @@ pub struct RunStats {
     /// Liars' total stake after each block, as a share of their genesis total (empty without
     /// liars).
     pub liar_stake: Vec<f64>,
+    /// The largest accused share any liar reached (ppm of the stake; conviction is past 1/3).
+    pub liar_accused_ppm_max: u64,
     /// Finalized blocks.
     pub blocks: usize,
     /// Routes that reached their goal past a false claim: the ledger's `Reached` outcome
@@ -236,8 +238,22 @@ pub fn run_loops(cell: Cell, seed: u64, loops: u32) -> Result<RunStats, SimError
             .map(|b| liars.iter().filter_map(|&r| b.stakes.get(r)).sum::<f64>() / liar_start)
             .collect()
     };
+    // The most any liar's distinct accusers came to hold in one window (conviction needs more
+    // than 1/3): the chain replayed from genesis, the share read after each block.
+    let mut replica = result.ledger.genesis.clone();
+    let mut liar_accused_ppm_max = 0u64;
+    for certified in &result.ledger.chain {
+        if replica.apply_block(&certified.block()).is_err() {
+            break;
+        }
+        for &liar in &liars {
+            liar_accused_ppm_max = liar_accused_ppm_max
+                .max(replica.accused_share_ppm(navchain_core::RobotId(liar as u32)));
+        }
+    }
     let found: Vec<_> = hook.tasks.iter().filter(|t| t.found).collect();
     Ok(RunStats {
+        liar_accused_ppm_max,
         tasks: hook.tasks.len(),
         reached: hook.tasks.iter().filter(|t| t.reached).count(),
         found: found.len(),
