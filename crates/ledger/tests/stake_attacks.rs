@@ -52,6 +52,17 @@ fn outcome(
     .sign(&keypair(robot), None)
 }
 
+/// A state restored from `s`'s snapshot (on the genesis of `stakes`, 10 landmarks) equals it.
+fn assert_snapshot_restores(s: &State, stakes: &[u64], config: &LedgerConfig) {
+    let again = State::from_snapshot(
+        &genesis_with_stakes(stakes, 10),
+        config,
+        &s.snapshot_bytes(),
+    )
+    .unwrap();
+    assert_eq!(&again, s);
+}
+
 fn failed_about(claimant: u32, landmark: u32) -> NavResult {
     NavResult::Failed {
         hop: 0,
@@ -139,13 +150,7 @@ fn slander_flood_costs_the_victim_at_most_the_bound() {
     let share = s.accused_share_ppm(r(victim));
     assert!((299_000..=301_000).contains(&share), "{share} ppm");
     // The snapshot carries the accusations.
-    let again = State::from_snapshot(
-        &genesis_with_stakes(&stakes, 10),
-        &config,
-        &s.snapshot_bytes(),
-    )
-    .unwrap();
-    assert_eq!(again, s);
+    assert_snapshot_restores(&s, &stakes, &config);
 
     // A new window: the reports of the first flood block fell out, so the group counts again
     // (at most the bound per window).
@@ -206,13 +211,7 @@ fn a_lie_reported_by_more_than_a_third_of_the_stake_is_convicted() {
         "one conviction per crossing (the blame alone, at its cap)"
     );
     // The snapshot and the state root carry it: a replica from the snapshot is equal.
-    let again = State::from_snapshot(
-        &genesis_with_stakes(&stakes, 10),
-        &config,
-        &s.snapshot_bytes(),
-    )
-    .unwrap();
-    assert_eq!(again, s);
+    assert_snapshot_restores(&s, &stakes, &config);
 }
 
 // A farming pair: robots 1 and 2 claim landmarks 3 and 4 and, for 50 blocks, each reports 20

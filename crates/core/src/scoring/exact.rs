@@ -452,24 +452,7 @@ pub(super) fn score(input: &ScoreInput<'_>, outputs: Outputs, dense: bool) -> Op
             (wi * total, consensus, common)
         })
         .collect();
-    let mut navigability = Vec::with_capacity(n);
-    let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
-    let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
-    for (nav, c, k) in rows {
-        navigability.push(nav);
-        if let (Some(all), Some(row)) = (consensus.as_mut(), c) {
-            all.push(row);
-        }
-        if let (Some(all), Some(row)) = (common.as_mut(), k) {
-            all.push(row);
-        }
-    }
-    Some(Scores {
-        stake_weight: w.to_vec(),
-        common_landmarks: common,
-        consensus,
-        navigability,
-    })
+    Some(super::fast::assemble(w, rows, outputs))
 }
 
 pub mod dense {

@@ -188,7 +188,7 @@ impl Scratch {
 }
 
 /// One robot's N, consensus row and common-count row, as [`sparse_matrices`] builds them.
-type FullRow = (f64, Option<Vec<f64>>, Option<Vec<u32>>);
+pub(super) type FullRow = (f64, Option<Vec<f64>>, Option<Vec<u32>>);
 
 fn sparse_score(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
     if outputs.common_landmarks || outputs.consensus {
@@ -513,6 +513,13 @@ fn sparse_matrices(input: &ScoreInput<'_>, outputs: Outputs) -> Scores {
             (wi * total, consensus, common)
         })
         .collect();
+    assemble(w, rows, outputs)
+}
+
+/// The scores from per-robot rows `(N(r_i), consensus row, common-landmark row)`, in robot
+/// order; the rows hold what `outputs` asked for.
+pub(super) fn assemble(w: &[f64], rows: Vec<FullRow>, outputs: Outputs) -> Scores {
+    let n = rows.len();
     let mut navigability = Vec::with_capacity(n);
     let mut consensus = outputs.consensus.then(|| Vec::with_capacity(n));
     let mut common = outputs.common_landmarks.then(|| Vec::with_capacity(n));
