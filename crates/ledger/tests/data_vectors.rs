@@ -63,9 +63,9 @@ fn format_md_vectors() {
     // Sizes the document states.
     assert_eq!(header.split(' ').next().unwrap().len(), 2 * 121);
     let config = navchain_ledger::config::LedgerConfig::default().to_bytes();
-    assert_eq!(config.len(), 83);
+    assert_eq!(config.len(), 85);
     assert!(
-        doc.contains("(83\nbytes;"),
+        doc.contains("(85 bytes;"),
         "docs/FORMAT.md states the config size"
     );
     // Vote sizes and the block hash offset in a signed precommit (section 7).
