@@ -11,7 +11,8 @@
 //!   its (non-`Evidence`) transactions in the block;
 //! - stake moves only as the rules say: it grows only through a `Reached` outcome (at most
 //!   `reward_helper_micro` per helper), shrinks only through a contradicted claim (at most
-//!   `penalty_contradicted_micro`) or a slash (exactly `slash_bps` of the offender's stake),
+//!   `penalty_contradicted_micro`, more only by a conviction its accusation records) or a
+//!   slash (exactly `slash_bps` of the offender's stake),
 //!   and one slash record is kept per `Evidence`;
 //! - the committee is the top K by stake;
 //! - the snapshot of the new state loads back to the same state;
@@ -518,8 +519,16 @@ fn check_accounting(
         total <= grown_max,
         "total stake {total} grew past {grown_max}"
     );
+    // A conviction (outcome rule 6) takes more than the blame: what the block's accusations
+    // record beyond `penalty_contradicted_micro` each.
+    let convicted: u64 = after
+        .accusations()
+        .filter(|a| a.height == after.height())
+        .map(|a| a.amount.0.saturating_sub(config.penalty_contradicted_micro))
+        .sum();
     let shrunk_min = before
         .saturating_sub(contradicted * config.penalty_contradicted_micro)
+        .saturating_sub(convicted)
         .saturating_sub(slashed);
     assert!(
         total >= shrunk_min,
