@@ -605,7 +605,6 @@ impl Host {
         Ok(())
     }
 
-    /// One input of the ROS 2 face: handled as the robot API's requests are.
     /// A teammate's telemetry, for the live view (this node's own goes in as it is published).
     fn teammate_telemetry(&mut self, sample: &Telemetry) {
         if sample.robot == TeamGenesis::robot_name(self.me) {
@@ -616,6 +615,7 @@ impl Host {
         }
     }
 
+    /// One input of the ROS 2 face: handled as the robot API's requests are.
     async fn ros2_input(&mut self, input: navchain_net::ros2::Ros2Input) -> Result<(), NodeError> {
         let Some(ros2) = self.ros2.as_mut() else {
             return Ok(());
