@@ -107,6 +107,10 @@ class Robot:
         self.session.close()
 
 
+# A valid ed25519 public key that no testnet robot holds (RFC 8032, test 1).
+JOIN_KEY = "d75a980182b10ab7d54bfed3c964073a0ee172f3daa62325af021a68f707511a"
+
+
 def recognitions(landmarks):
     return [{"landmark": landmark, "quality": 0.9} for landmark in landmarks]
 
@@ -228,6 +232,11 @@ def run(args):
             ("outcome", {"route": route, "result": "failed"}, "hop"),
             ("outcome", {"route": route, "result": "maybe"}, "result"),
             ("tx", {"id": "zz"}, "id"),
+            ("member", {"op": "fly"}, "op"),
+            ("member", {"op": "join", "key": "00ff", "bond": 1.0}, "key"),
+            ("member", {"op": "join", "key": JOIN_KEY}, "bond"),
+            ("member", {"op": "join", "key": JOIN_KEY, "bond": -1.0}, "bond"),
+            ("member", {"op": "leave", "bond": 1.0}, "op"),
         ):
             kind, document = r0.call(op, request)
             check(kind == "error" and document["error"] == "bad_request", f"{op} {request}: {document}")
@@ -247,6 +256,17 @@ def run(args):
         # 6. Telemetry carries the pose the robot reported.
         position, _ = telemetry_pose(args.team_endpoint, args.team, "r0")
         check(position == {"x_m": pose["x_m"], "y_m": pose["y_m"]}, f"telemetry position {position}")
+
+        # 7. Membership: r1 sponsors a new identity with a bond of 1 stake, and it is final.
+        robots_before = len(r1.ok("status", {})["robots"])
+        join = r1.ok("member", {"op": "join", "key": JOIN_KEY, "bond": 1.0})
+        height, kind = r1.wait_final(join["tx"])
+        check(kind == "Member", f"the join finalized as {kind}")
+        deadline = time.time() + 10.0
+        while len(r1.ok("status", {})["robots"]) != robots_before + 1:
+            check(time.time() < deadline, f"the team did not grow from {robots_before}")
+            time.sleep(0.2)
+        summary["member_final_height"] = height
         summary["ok"] = True
     finally:
         r0.close()

@@ -33,8 +33,8 @@ use navchain_ledger::crypto::Keypair;
 use navchain_ledger::mempool::Pooled;
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
-    CHAIN_LEN_MAX, ContradictedClaim, NavOutcome, NavResult, Observe, RECOGNITIONS_MAX,
-    Transaction, TxBody,
+    CHAIN_LEN_MAX, ContradictedClaim, Member, MemberOp, NavOutcome, NavResult, Observe,
+    RECOGNITIONS_MAX, Transaction, TxBody,
 };
 use navchain_ledger::verify::Verified;
 
@@ -369,6 +369,13 @@ impl RobotAgent {
             landmarks,
         });
         Ok(tx)
+    }
+
+    /// The robot changes its membership (`Member`: join a new identity with a bond, leave, or
+    /// unbond), checked against `state` before it is signed.
+    pub fn member(&mut self, state: &State, op: MemberOp) -> Result<Pooled, AgentError> {
+        let body = TxBody::Member(Member { robot: self.me, op });
+        self.sign_next(state, body, "op")
     }
 
     /// The robot reports how a route went: a `NavOutcome`, checked before it is signed. The

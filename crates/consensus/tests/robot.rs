@@ -322,3 +322,38 @@ fn a_robot_with_a_full_outbox_is_busy() {
         navchain_consensus::NONCE_AHEAD_MAX as usize - 9
     );
 }
+
+// Membership through the agent (the robot API's `member`): robot 0 sponsors a new key with a
+// bond of 4 of its 10 units, then leaves; an over-large bond is refused before anything is
+// signed (no nonce used).
+#[test]
+fn an_agent_signs_membership_and_the_state_applies_it() {
+    use navchain_ledger::tx::MemberOp;
+    let mut state = genesis_state(4);
+    let mut a0 = agent(0, &state);
+    let too_much = MemberOp::Join {
+        key: key(9).public(),
+        bond: Stake::from_units(11),
+    };
+    assert!(
+        a0.member(&state, too_much).is_err(),
+        "a bond over its stake"
+    );
+    assert_eq!(a0.next_nonce(), 0, "nothing was signed");
+    let join = a0
+        .member(
+            &state,
+            MemberOp::Join {
+                key: key(9).public(),
+                bond: Stake::from_units(4),
+            },
+        )
+        .unwrap();
+    assert_eq!(commit(&mut state, &mut [&mut a0], &[join]), 1);
+    assert_eq!(state.robot_count(), 5);
+    assert_eq!(state.stake_of(RobotId(4)), Stake::from_units(4));
+    assert_eq!(state.stake_of(RobotId(0)), Stake::from_units(6));
+    let leave = a0.member(&state, MemberOp::Leave).unwrap();
+    assert_eq!(commit(&mut state, &mut [&mut a0], &[leave]), 1);
+    assert_eq!(state.stake_of(RobotId(0)), Stake::ZERO);
+}

@@ -14,8 +14,8 @@ use navchain_ledger::tx::TxKind;
 use navchain_net::api::ApiOp;
 use navchain_net::api::json::{
     API_SCHEMA_VERSION, AssistStats, BlockRequest, ClaimJson, ErrorReply, FinalizedEvent,
-    ObserveRequest, OutcomeRequest, PlanReply, PlanRequest, Pose, RouteJson, StatusReply,
-    Submitted, TeamRobot, TxReply, TxRequest, TxSummary,
+    MemberRequest, ObserveRequest, OutcomeRequest, PlanReply, PlanRequest, Pose, RouteJson,
+    StatusReply, Submitted, TeamRobot, TxReply, TxRequest, TxSummary,
 };
 use navchain_plan::{LedgerRoutes, PlanError, PlannerKind, RscParams, planning_digest};
 use serde::de::DeserializeOwned;
@@ -156,6 +156,7 @@ impl RobotSide {
             ApiOp::Status => self.status(payload, state, now),
             ApiOp::Tx => self.tx(payload),
             ApiOp::Block => Self::block(payload, state, block_at),
+            ApiOp::Member => self.member(payload, state),
         };
         result.unwrap_or_else(Handled::error)
     }
@@ -382,6 +383,58 @@ impl RobotSide {
         Ok(Handled {
             reply: json(&reply),
             submit: Vec::new(),
+        })
+    }
+
+    /// `member`: a `Member` transaction of this robot (docs/ROBOT_API.md section 7a).
+    fn member(&mut self, payload: &[u8], state: &State) -> Result<Handled, ErrorReply> {
+        let request: MemberRequest = parse(ApiOp::Member, payload)?;
+        let op = match request.op.as_str() {
+            "join" => {
+                let key = request
+                    .key
+                    .as_deref()
+                    .ok_or_else(|| bad_request("key", "a join names the new robot's key"))?;
+                let key = navchain_ledger::crypto::PublicKey::from_hex(key).ok_or_else(|| {
+                    bad_request("key", "expected an ed25519 public key, 64 hex characters")
+                })?;
+                let bond = request
+                    .bond
+                    .ok_or_else(|| bad_request("bond", "a join names the bond, in stake units"))?;
+                let micro = bond * navchain_core::fixed::STAKE_UNIT as f64;
+                if !micro.is_finite() || micro < 1.0 || micro > u64::MAX as f64 {
+                    return Err(bad_request(
+                        "bond",
+                        format!("{bond} is not a positive stake"),
+                    ));
+                }
+                navchain_ledger::tx::MemberOp::Join {
+                    key,
+                    bond: navchain_core::Stake(micro.round() as u64),
+                }
+            }
+            "leave" | "unbond" if request.key.is_some() || request.bond.is_some() => {
+                return Err(bad_request(
+                    "op",
+                    format!("{} takes no key and no bond", request.op),
+                ));
+            }
+            "leave" => navchain_ledger::tx::MemberOp::Leave,
+            "unbond" => navchain_ledger::tx::MemberOp::Unbond,
+            other => {
+                return Err(bad_request(
+                    "op",
+                    format!(
+                        "{:?}: expected join, leave or unbond",
+                        other.chars().take(40).collect::<String>()
+                    ),
+                ));
+            }
+        };
+        let tx = self.agent.member(state, op).map_err(agent_error)?;
+        Ok(Handled {
+            reply: json(&submitted(&tx, None)),
+            submit: vec![tx],
         })
     }
 

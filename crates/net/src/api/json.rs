@@ -166,6 +166,20 @@ pub struct BlockRequest {
     pub height: u64,
 }
 
+/// `member`: the robot joins a new identity with a bond, leaves, or unbonds (docs/ROBOT_API.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MemberRequest {
+    /// `join`, `leave` or `unbond`.
+    pub op: String,
+    /// `join`: the new identity's ed25519 public key, 64 hex characters.
+    #[serde(default)]
+    pub key: Option<String>,
+    /// `join`: the stake moved to it from this robot's, in stake units.
+    #[serde(default)]
+    pub bond: Option<f64>,
+}
+
 /// The Assist agreement's counters (also in telemetry).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -228,7 +242,7 @@ pub struct StatusReply {
 #[serde(deny_unknown_fields)]
 pub struct TxSummary {
     pub id: String,
-    /// `Observe`, `Assist`, `NavOutcome` or `Evidence`.
+    /// `Observe`, `Assist`, `NavOutcome`, `Evidence` or `Member`.
     pub kind: String,
     pub author: u32,
     pub nonce: u64,

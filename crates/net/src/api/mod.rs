@@ -53,16 +53,18 @@ pub enum ApiOp {
     Status,
     Tx,
     Block,
+    Member,
 }
 
 impl ApiOp {
-    pub const ALL: [ApiOp; 6] = [
+    pub const ALL: [ApiOp; 7] = [
         ApiOp::Observe,
         ApiOp::Plan,
         ApiOp::Outcome,
         ApiOp::Status,
         ApiOp::Tx,
         ApiOp::Block,
+        ApiOp::Member,
     ];
 
     pub fn name(self) -> &'static str {
@@ -73,6 +75,7 @@ impl ApiOp {
             ApiOp::Status => "status",
             ApiOp::Tx => "tx",
             ApiOp::Block => "block",
+            ApiOp::Member => "member",
         }
     }
 
