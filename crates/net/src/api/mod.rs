@@ -606,7 +606,9 @@ mod tests {
         let names: Vec<&str> = ApiOp::ALL.iter().map(|op| op.name()).collect();
         assert_eq!(
             names,
-            ["observe", "plan", "outcome", "status", "tx", "block"]
+            [
+                "observe", "plan", "outcome", "status", "tx", "block", "member"
+            ]
         );
         for op in ApiOp::ALL {
             assert_eq!(ApiOp::from_name(op.name()), Some(op));
