@@ -13,6 +13,9 @@ use navchain_core::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+mod world_support;
+use world_support::{World, sparse_alpha};
+
 const RELATIVE: f64 = 1e-9;
 
 fn close(a: f64, b: f64) -> bool {
@@ -30,13 +33,6 @@ fn random_row(rng: &mut ChaCha8Rng, m: usize, p: f64) -> Vec<Recognition> {
     row
 }
 
-struct World {
-    stakes: Vec<f64>,
-    d: Vec<f64>,
-    q: Recognitions,
-    alpha: Alpha,
-}
-
 /// n robots, m landmarks, each entry present with probability p; a sparse alpha with about
 /// `partners` entries per row (or 1 off the diagonal when `partners` is 0).
 fn world(seed: u64, n: usize, m: usize, p: f64, partners: usize) -> World {
@@ -48,20 +44,7 @@ fn world(seed: u64, n: usize, m: usize, p: f64, partners: usize) -> World {
     let alpha = if partners == 0 {
         Alpha::OffDiagonalOnes
     } else {
-        let rows = (0..n)
-            .map(|i| {
-                let mut js: Vec<u32> = (0..partners)
-                    .map(|_| rng.gen_range(0..n as u32))
-                    .filter(|&j| j as usize != i)
-                    .collect();
-                js.sort_unstable();
-                js.dedup();
-                js.into_iter()
-                    .map(|j| (RobotId(j), f64::from(rng.gen_range(0u32..=10)) / 10.0))
-                    .collect()
-            })
-            .collect();
-        Alpha::sparse(rows, n).unwrap()
+        sparse_alpha(&mut rng, n, partners, 0)
     };
     World {
         stakes,

@@ -9,21 +9,17 @@ use navchain_core::scoring::exact::{PairSums, distinctiveness_units};
 use navchain_core::scoring::fast::{self, Strategy};
 use navchain_core::scoring::reference;
 use navchain_core::{
-    Alpha, LandmarkId, Outputs, Quality, Recognition, Recognitions, RobotId, ScoreInput, Scores,
+    Alpha, LandmarkId, Outputs, Quality, Recognition, Recognitions, ScoreInput, Scores,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-struct World {
-    stakes: Vec<f64>,
-    d: Vec<f64>,
-    q: Recognitions,
-    alpha: Alpha,
-}
+mod world_support;
+use world_support::{World, sparse_alpha};
 
 /// n robots, m landmarks, each entry present with probability p, qualities and d in whole
 /// 1/10000 units (as the ledger's are); alpha sparse with a few partners, or 1 off the diagonal.
-fn world(seed: u64, n: usize, m: usize, p: f64, sparse_alpha: bool) -> World {
+fn world(seed: u64, n: usize, m: usize, p: f64, partnered: bool) -> World {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let rows = (0..n)
         .map(|_| {
@@ -42,21 +38,8 @@ fn world(seed: u64, n: usize, m: usize, p: f64, sparse_alpha: bool) -> World {
     let d = (0..m)
         .map(|_| Quality(rng.gen_range(1..=10_000)).to_f64())
         .collect();
-    let alpha = if sparse_alpha {
-        let rows = (0..n)
-            .map(|i| {
-                let mut js: Vec<u32> = (0..6)
-                    .map(|_| rng.gen_range(0..n as u32))
-                    .filter(|&j| j as usize != i)
-                    .collect();
-                js.sort_unstable();
-                js.dedup();
-                js.into_iter()
-                    .map(|j| (RobotId(j), f64::from(rng.gen_range(1u32..=10)) / 10.0))
-                    .collect()
-            })
-            .collect();
-        Alpha::sparse(rows, n).unwrap()
+    let alpha = if partnered {
+        sparse_alpha(&mut rng, n, 6, 1)
     } else {
         Alpha::OffDiagonalOnes
     };
