@@ -260,29 +260,26 @@ pub fn write(
     let data = out.join(DATA_DIR);
     std::fs::create_dir_all(&data)
         .map_err(|e| CliError::run(format!("{}: {e}", data.display())))?;
-    let mut written = Vec::new();
-    if !m.sim_robots.is_empty() {
-        written.push(write_file(
-            &data.join("sim_robots.csv"),
-            &csv(SIM_HEADER, m.sim_robots.iter().map(sim_row)),
-        )?);
-    }
-    if !m.sim_landmarks.is_empty() {
-        written.push(write_file(
-            &data.join("sim_landmarks.csv"),
-            &csv(SIM_HEADER, m.sim_landmarks.iter().map(sim_row)),
-        )?);
+    // Each series measured, as (file name, CSV text); one left unmeasured writes no file.
+    let mut tables: Vec<(&str, String)> = Vec::new();
+    for (name, points) in [
+        ("sim_robots.csv", &m.sim_robots),
+        ("sim_landmarks.csv", &m.sim_landmarks),
+    ] {
+        if !points.is_empty() {
+            tables.push((name, csv(SIM_HEADER, points.iter().map(sim_row))));
+        }
     }
     if let Some(paper) = &m.paper {
-        written.push(write_file(
-            &data.join("sim_paper.csv"),
-            &csv(SIM_HEADER, std::iter::once(sim_row(paper))),
-        )?);
+        tables.push((
+            "sim_paper.csv",
+            csv(SIM_HEADER, std::iter::once(sim_row(paper))),
+        ));
     }
     if !m.committees.is_empty() {
-        written.push(write_file(
-            &data.join("committee.csv"),
-            &csv(
+        tables.push((
+            "committee.csv",
+            csv(
                 "committee,heights,setup_s,ms_per_block,messages_per_block,signature_checks_per_block,certificate_bytes,votes_per_certificate,certified_block_bytes,process_peak_rss_mib",
                 m.committees.iter().map(|p| {
                     format!(
@@ -300,19 +297,16 @@ pub fn write(
                     )
                 }),
             ),
-        )?);
+        ));
     }
-    if !m.nodes.is_empty() {
-        written.push(write_file(
-            &data.join("nodes.csv"),
-            &csv(NODE_HEADER, m.nodes.iter().map(node_row)),
-        )?);
+    for (name, points) in [("nodes.csv", &m.nodes), ("rates.csv", &m.rates)] {
+        if !points.is_empty() {
+            tables.push((name, csv(NODE_HEADER, points.iter().map(node_row))));
+        }
     }
-    if !m.rates.is_empty() {
-        written.push(write_file(
-            &data.join("rates.csv"),
-            &csv(NODE_HEADER, m.rates.iter().map(node_row)),
-        )?);
+    let mut written = Vec::new();
+    for (name, text) in &tables {
+        written.push(write_file(&data.join(name), text)?);
     }
     let figures = figures(m);
     let mut fits = String::from("figure,series,x,y,exponent,constant,r2,points\n");
