@@ -402,11 +402,8 @@ impl Scene {
             .collect();
         self.kinds
             .resize(positions.len().max(self.kinds.len()), (0, "robot".into()));
-        let previous = self.history.back().map(|(_, row)| row.clone());
-        self.history.push_back((tick, positions.to_vec()));
-        if self.history.len() > HISTORY_TICKS {
-            self.history.pop_front();
-        }
+        // The heading comes from the previous row, read in place before this one is kept.
+        let previous = self.history.back().map(|(_, row)| row);
         let transforms: Vec<Value> = positions
             .iter()
             .enumerate()
@@ -426,6 +423,10 @@ impl Scene {
                 })
             })
             .collect();
+        self.history.push_back((tick, positions.to_vec()));
+        if self.history.len() > HISTORY_TICKS {
+            self.history.pop_front();
+        }
         let mut out = vec![Message {
             topic: Topic::Transforms,
             time_ns: ns,
