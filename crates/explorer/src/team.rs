@@ -27,6 +27,7 @@ use navchain_ledger::crypto::{Namespace, PublicKey, verify_signature};
 use navchain_ledger::export::body_json;
 use navchain_ledger::votes::{Certificate, SignedVote, VoteKind};
 use navchain_net::Telemetry;
+use navchain_net::telemetry::Sightings;
 use serde_json::{Value, json};
 
 /// Most robots the explorer tracks (the largest testnet's genesis).
@@ -557,32 +558,25 @@ impl TeamView {
     /// those robots (the network carries no landmark positions); links from each such robot to
     /// each landmark it shares with at least one teammate.
     fn landmarks_and_links(&self) -> (Vec<Value>, Vec<Value>) {
-        let mut seen_by: BTreeMap<u64, Vec<(u32, f64, f64)>> = BTreeMap::new();
-        for (&id, robot) in &self.robots {
-            let Some(t) = &robot.telemetry else { continue };
-            let Some(p) = t.position else { continue };
-            for l in &t.landmarks {
-                seen_by.entry(l.id).or_default().push((id, p.x_m, p.y_m));
-            }
-        }
-        let landmarks = seen_by
-            .iter()
-            .map(|(l, robots)| {
-                let n = robots.len() as f64;
-                let x = robots.iter().map(|r| r.1).sum::<f64>() / n;
-                let y = robots.iter().map(|r| r.2).sum::<f64>() / n;
-                let ids: BTreeSet<u32> = robots.iter().map(|r| r.0).collect();
-                json!({"id": l, "x_m": x, "y_m": y, "seen_by": ids})
+        let sightings = Sightings::of(
+            self.robots
+                .iter()
+                .filter_map(|(&id, robot)| Some((id, robot.telemetry.as_ref()?))),
+        );
+        let landmarks = sightings
+            .estimates()
+            .map(|(l, p)| {
+                let ids: BTreeSet<u32> = sightings
+                    .by_landmark
+                    .get(&l)
+                    .map(|robots| robots.iter().map(|r| r.0).collect())
+                    .unwrap_or_default();
+                json!({"id": l, "x_m": p.x_m, "y_m": p.y_m, "seen_by": ids})
             })
             .collect();
-        let links = seen_by
-            .iter()
-            .filter(|(_, robots)| robots.len() >= 2)
-            .flat_map(|(l, robots)| {
-                robots
-                    .iter()
-                    .map(move |r| json!({"robot": r.0, "landmark": l}))
-            })
+        let links = sightings
+            .links()
+            .map(|(robot, l)| json!({"robot": robot, "landmark": l}))
             .take(VIEW_LINKS_MAX)
             .collect();
         (landmarks, links)

@@ -55,6 +55,51 @@ pub struct Telemetry {
     pub assist: AssistStats,
 }
 
+/// What a team's telemetry says of each landmark: the robots with a position that recognize it
+/// now, by landmark id. The network carries no landmark positions, so a watcher (the explorer,
+/// a node's live view) places a landmark at the mean position of these robots, and links each
+/// of them to a landmark that at least two of them recognize.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sightings {
+    pub by_landmark: std::collections::BTreeMap<u64, Vec<(u32, Position)>>,
+}
+
+impl Sightings {
+    /// From `(robot id, telemetry)` pairs; samples without a position are left out.
+    pub fn of<'a>(samples: impl IntoIterator<Item = (u32, &'a Telemetry)>) -> Sightings {
+        let mut sightings = Sightings::default();
+        for (robot, t) in samples {
+            let Some(p) = t.position else { continue };
+            for l in &t.landmarks {
+                sightings
+                    .by_landmark
+                    .entry(l.id)
+                    .or_default()
+                    .push((robot, p));
+            }
+        }
+        sightings
+    }
+
+    /// Each landmark seen, at the mean position of the robots that see it.
+    pub fn estimates(&self) -> impl Iterator<Item = (u64, Position)> + '_ {
+        self.by_landmark.iter().map(|(&l, robots)| {
+            let n = robots.len() as f64;
+            let x_m = robots.iter().map(|r| r.1.x_m).sum::<f64>() / n;
+            let y_m = robots.iter().map(|r| r.1.y_m).sum::<f64>() / n;
+            (l, Position { x_m, y_m })
+        })
+    }
+
+    /// `(robot, landmark)` for every landmark a robot shares with a teammate.
+    pub fn links(&self) -> impl Iterator<Item = (u32, u64)> + '_ {
+        self.by_landmark
+            .iter()
+            .filter(|(_, robots)| robots.len() >= 2)
+            .flat_map(|(&l, robots)| robots.iter().map(move |r| (r.0, l)))
+    }
+}
+
 impl Telemetry {
     /// The JSON text that is published.
     pub fn to_json(&self) -> Result<Vec<u8>, serde_json::Error> {

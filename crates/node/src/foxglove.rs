@@ -23,6 +23,7 @@ use navchain_foxglove::{Message, Server};
 use navchain_ledger::block::Block;
 use navchain_ledger::state::State;
 use navchain_net::Telemetry;
+use navchain_net::telemetry::Sightings;
 
 use crate::error::NodeError;
 use crate::files::TeamGenesis;
@@ -31,19 +32,13 @@ use crate::log::log_line;
 /// Most landmarks one robot's sample may place (more are ignored).
 pub const SEEN_MAX: usize = 4_096;
 
-/// What the view keeps of one robot's latest telemetry.
-#[derive(Clone, Debug, Default)]
-struct Seen {
-    position: Option<Point>,
-    landmarks: Vec<u32>,
-}
-
 /// The live view of one node.
 pub struct FoxgloveSide {
     server: Server,
     scene: Scene,
-    /// Latest sample per robot id.
-    seen: BTreeMap<u32, Seen>,
+    /// Latest sample per robot id, cleaned: a finite position or none, landmarks of the world
+    /// only, sorted, at most [`SEEN_MAX`].
+    seen: BTreeMap<u32, Telemetry>,
     landmark_count: u32,
     /// Whether the world scene changed since it was last sent.
     world_dirty: bool,
@@ -119,66 +114,40 @@ impl FoxgloveSide {
         if key.is_none_or(|key| key.to_hex() != sample.public_key) {
             return;
         }
-        let position = sample
+        let mut seen = sample.clone();
+        seen.position = seen
             .position
-            .filter(|p| p.x_m.is_finite() && p.y_m.is_finite())
-            .map(|p| Point { x: p.x_m, y: p.y_m });
-        let mut landmarks: Vec<u32> = sample
-            .landmarks
-            .iter()
-            .filter_map(|l| u32::try_from(l.id).ok())
-            .filter(|l| *l < self.landmark_count)
-            .take(SEEN_MAX)
-            .collect();
-        landmarks.sort_unstable();
-        landmarks.dedup();
-        let seen = Seen {
-            position,
-            landmarks,
-        };
-        let before = self.seen.insert(robot.0, seen.clone());
-        if before.is_none_or(|b| b.position != seen.position || b.landmarks != seen.landmarks) {
+            .filter(|p| p.x_m.is_finite() && p.y_m.is_finite());
+        seen.landmarks
+            .retain(|l| l.id < u64::from(self.landmark_count));
+        seen.landmarks.sort_by_key(|l| l.id);
+        seen.landmarks.dedup_by_key(|l| l.id);
+        seen.landmarks.truncate(SEEN_MAX);
+        let ids = |t: &Telemetry| t.landmarks.iter().map(|l| l.id).collect::<Vec<_>>();
+        let moved = self
+            .seen
+            .get(&robot.0)
+            .is_none_or(|b| b.position != seen.position || ids(b) != ids(&seen));
+        if moved {
             self.world_dirty = true;
         }
+        self.seen.insert(robot.0, seen);
     }
 
-    /// Each landmark some robot with a position recognizes, at the mean of their positions.
-    fn landmark_estimates(&self) -> Vec<Option<Point>> {
-        let mut sums: BTreeMap<u32, (f64, f64, u32)> = BTreeMap::new();
-        for seen in self.seen.values() {
-            let Some(p) = seen.position else { continue };
-            for &l in &seen.landmarks {
-                let sum = sums.entry(l).or_insert((0.0, 0.0, 0));
-                sum.0 += p.x;
-                sum.1 += p.y;
-                sum.2 += 1;
-            }
-        }
+    fn sightings(&self) -> Sightings {
+        Sightings::of(self.seen.iter().map(|(&robot, t)| (robot, t)))
+    }
+
+    /// Each landmark some robot with a position recognizes, at the mean of their positions
+    /// (as the explorer places them).
+    fn landmark_estimates(&self, sightings: &Sightings) -> Vec<Option<Point>> {
         let mut estimates = vec![None; self.landmark_count as usize];
-        for (l, (x, y, n)) in sums {
+        for (l, p) in sightings.estimates() {
             if let Some(slot) = estimates.get_mut(l as usize) {
-                *slot = Some(Point {
-                    x: x / f64::from(n),
-                    y: y / f64::from(n),
-                });
+                *slot = Some(Point { x: p.x_m, y: p.y_m });
             }
         }
         estimates
-    }
-
-    /// (robot, landmark) for every landmark a robot shares with a teammate.
-    fn shared(&self) -> BTreeSet<(u32, u32)> {
-        let mut by_landmark: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
-        for (robot, seen) in &self.seen {
-            for &l in &seen.landmarks {
-                by_landmark.entry(l).or_default().push(*robot);
-            }
-        }
-        by_landmark
-            .into_iter()
-            .filter(|(_, robots)| robots.len() >= 2)
-            .flat_map(|(l, robots)| robots.into_iter().map(move |r| (r, l)))
-            .collect()
     }
 
     /// Every telemetry period: the robots' transforms, the links, and the world when what the
@@ -186,18 +155,28 @@ impl FoxgloveSide {
     pub fn refresh(&mut self, tick: u64, state: &State) {
         let robots = state.robot_count() as usize;
         let positions: Vec<Option<Point>> = (0..robots)
-            .map(|r| self.seen.get(&(r as u32)).and_then(|s| s.position))
+            .map(|r| {
+                let p = self.seen.get(&(r as u32))?.position?;
+                Some(Point { x: p.x_m, y: p.y_m })
+            })
             .collect();
+        let sightings = self.sightings();
         if self.world_dirty || !self.started {
             self.world_dirty = false;
             self.started = true;
-            self.scene.set_landmarks(self.landmark_estimates());
+            self.scene
+                .set_landmarks(self.landmark_estimates(&sightings));
             let world = self.scene.world(&Outline::default(), tick);
             self.publish([world]);
         }
         let poses = self.scene.poses(tick, &positions);
         self.publish(poses);
-        let links = self.scene.links(tick, &positions, &self.shared());
+        // Landmark ids are below `landmark_count` (a u32), so the cast keeps them.
+        let shared: BTreeSet<(u32, u32)> = sightings
+            .links()
+            .map(|(robot, l)| (robot, l as u32))
+            .collect();
+        let links = self.scene.links(tick, &positions, &shared);
         self.publish([links]);
     }
 
