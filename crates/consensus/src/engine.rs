@@ -225,9 +225,12 @@ pub enum Effect {
     },
     /// An author signed two conflicting messages; an `Evidence` transaction is on its way.
     EvidenceFound(Equivocation),
-    /// A transaction the local robot submitted was refused.
+    /// The pool refused a transaction: one the local robot submitted (`from: None`), or one a
+    /// peer gossiped (`from: Some(peer)`, whatever the reason, duplicates included). A host
+    /// tells the sender why (docs/NETWORK.md, "Refusals").
     TxRejected {
         tx: Hash,
+        from: Option<RobotId>,
         reason: LedgerError,
     },
     /// A finalized block failed to apply: the node must stop (its state and the chain disagree).
@@ -819,7 +822,11 @@ impl<A: App> Engine<A> {
                 out.push(Effect::Broadcast(Message::Tx(tx)));
                 self.try_propose(out);
             }
-            Err(reason) => out.push(Effect::TxRejected { tx: id, reason }),
+            Err(reason) => out.push(Effect::TxRejected {
+                tx: id,
+                from: None,
+                reason,
+            }),
         }
     }
 
@@ -880,7 +887,14 @@ impl<A: App> Engine<A> {
             VerifiedMessage::SyncResponse(blocks) => self.on_sync_response(blocks, out),
             VerifiedMessage::Tx(tx) => {
                 // A peer already broadcast it; do not echo it.
-                let _ = self.app.submit_tx(tx);
+                let id = tx.id;
+                if let Err(reason) = self.app.submit_tx(tx) {
+                    out.push(Effect::TxRejected {
+                        tx: id,
+                        from: Some(from),
+                        reason,
+                    });
+                }
             }
         }
     }

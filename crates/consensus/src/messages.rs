@@ -574,4 +574,22 @@ impl NetMessage {
         };
         Ok(NetMessage { team, message })
     }
+
+    /// The id a transaction envelope's payload would have (blake3 of the payload, which is the
+    /// transaction's canonical bytes), read from the header alone: no decode, no signature
+    /// check. `None` unless `bytes` is a whole envelope of kind 6 for `team`. What a node uses
+    /// to tell the sender of a message it dropped unread which transaction it was.
+    pub fn tx_id(bytes: &[u8], team: &Hash) -> Option<Hash> {
+        let header = bytes.get(..ENVELOPE_BYTES)?;
+        let payload = bytes.get(ENVELOPE_BYTES..)?;
+        let (version, rest) = header.split_first()?;
+        let (hash, rest) = rest.split_at_checked(32)?;
+        let (kind, length) = rest.split_first()?;
+        let length = u32::from_le_bytes(length.try_into().ok()?) as usize;
+        (*version == navchain_ledger::codec::VERSION
+            && hash == team.0.as_slice()
+            && *kind == MessageKind::Tx as u8
+            && length == payload.len())
+        .then(|| Hash::of(payload))
+    }
 }

@@ -11,6 +11,7 @@ use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
+use navchain_ledger::tx::{Observe, Transaction, TxBody};
 use navchain_ledger::votes::{
     Certificate, Equivocation, ProposalId, SignedProposalId, SignedVote, Vote, VoteKind,
 };
@@ -149,6 +150,46 @@ fn envelope_refusals() {
     let mut version = bytes;
     version[0] = 2;
     assert!(NetMessage::decode(&version, &team).is_err());
+}
+
+// A transaction envelope's id is read from its header alone and is the transaction's id; any
+// other kind, team, length or version gives none (what a node tells the sender of a message
+// its full queue dropped unread).
+#[test]
+fn a_transaction_id_from_the_envelope_alone() {
+    let (team, messages) = samples();
+    let tx = Transaction {
+        nonce: 3,
+        body: TxBody::Observe(Observe {
+            robot: RobotId(1),
+            tick: 3,
+            recognitions: Vec::new(),
+        }),
+    }
+    .sign(&team_key(1), None);
+    let bytes = NetMessage {
+        team,
+        message: Message::Tx(tx.clone()),
+    }
+    .encode()
+    .unwrap();
+    assert_eq!(NetMessage::tx_id(&bytes, &team), Some(tx.id()));
+    assert_eq!(NetMessage::tx_id(&bytes, &Hash([9; 32])), None);
+    assert_eq!(NetMessage::tx_id(&bytes[..bytes.len() - 1], &team), None);
+    let mut longer = bytes.clone();
+    longer.push(0);
+    assert_eq!(NetMessage::tx_id(&longer, &team), None);
+    let mut version = bytes.clone();
+    version[0] = 2;
+    assert_eq!(NetMessage::tx_id(&version, &team), None);
+    assert_eq!(NetMessage::tx_id(&bytes[..20], &team), None);
+    let vote = NetMessage {
+        team,
+        message: messages[1].clone(),
+    }
+    .encode()
+    .unwrap();
+    assert_eq!(NetMessage::tx_id(&vote, &team), None);
 }
 
 proptest! {

@@ -211,5 +211,52 @@ pub enum LedgerError {
     NotEquivocation { reason: &'static str },
 }
 
+impl LedgerError {
+    /// A stable snake_case name of the error's kind, for machines: a refused transaction's
+    /// `reason` on the network (docs/NETWORK.md, "Refusals") is this name. A new variant must
+    /// name itself here (the match has no catch-all).
+    pub fn code(&self) -> &'static str {
+        match self {
+            LedgerError::Decode(_) => "malformed",
+            LedgerError::SnapshotMismatch { .. } => "snapshot_mismatch",
+            LedgerError::InvalidPublicKey { .. } => "invalid_public_key",
+            LedgerError::BadSignature { .. } | LedgerError::BatchVerifyFailed { .. } => {
+                "bad_signature"
+            }
+            LedgerError::UnknownRobot { .. } => "unknown_robot",
+            LedgerError::Replay { .. } => "replay",
+            LedgerError::FutureNonce { .. } => "future_nonce",
+            LedgerError::OutOfRange { .. } => "out_of_range",
+            LedgerError::NotStrictlyIncreasing { .. } => "not_strictly_increasing",
+            LedgerError::InvalidTx { .. } => "invalid_tx",
+            LedgerError::SameRobotTwice { .. } => "same_robot_twice",
+            LedgerError::DuplicateEvidence { .. } => "duplicate_evidence",
+            LedgerError::InvalidEvidence { .. } => "invalid_evidence",
+            LedgerError::InvalidBlockHeight { .. } => "invalid_block_height",
+            LedgerError::InvalidParent { .. } => "invalid_parent",
+            LedgerError::InvalidBlockVersion { .. } => "invalid_block_version",
+            LedgerError::ProposerNotInCommittee { .. } => "proposer_not_in_committee",
+            LedgerError::TimestampBeforeParent { .. } => "timestamp_before_parent",
+            LedgerError::BlockTooLarge { .. } => "block_too_large",
+            LedgerError::TooManyTxs { .. } => "too_many_txs",
+            LedgerError::TxRootMismatch { .. } => "tx_root_mismatch",
+            LedgerError::StateRootMismatch { .. } => "state_root_mismatch",
+            LedgerError::InvalidBlockTx { .. } => "invalid_block_tx",
+            LedgerError::InvalidGenesis { .. } => "invalid_genesis",
+            LedgerError::InvalidConfig { .. } => "invalid_config",
+            LedgerError::MempoolFull { .. } => "mempool_full",
+            LedgerError::DuplicateTx { .. } => "duplicate",
+            LedgerError::Export { .. } => "export",
+            LedgerError::VoteOutOfPlace { .. } => "vote_out_of_place",
+            LedgerError::UnknownVoter { .. } => "unknown_voter",
+            LedgerError::DuplicateVoter { .. } => "duplicate_voter",
+            LedgerError::VoteNotForBlock { .. } => "vote_not_for_block",
+            LedgerError::InsufficientPower { .. } => "insufficient_power",
+            LedgerError::CertificateMismatch { .. } => "certificate_mismatch",
+            LedgerError::NotEquivocation { .. } => "not_equivocation",
+        }
+    }
+}
+
 /// Shorthand used across the crate.
 pub type Result<T, E = LedgerError> = std::result::Result<T, E>;

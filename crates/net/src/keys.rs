@@ -12,6 +12,7 @@
 //! | `navchain/<team>/alive/<robot>`             | liveliness    | none (token presence)         |
 //! | `navchain/<team>/telemetry/<robot>`         | put           | JSON ([`crate::Telemetry`])   |
 //! | `navchain/<team>/assist/<helper>/<asker>`   | query         | Assist ask / offer (FORMAT.md)|
+//! | `navchain/<team>/refused/<to>/<node>`       | put           | JSON ([`crate::Refusals`])    |
 //!
 //! The robot API (docs/ROBOT_API.md) lives on a separate, local-only session, under
 //! `navchain/<team>/api/<robot>/<operation>`; see [`crate::api`].
@@ -34,6 +35,8 @@ pub const ALIVE: &str = "alive";
 pub const TELEMETRY: &str = "telemetry";
 /// Chunk for the Assist agreement's queries.
 pub const ASSIST: &str = "assist";
+/// Chunk for the refusals of transactions, to their sender.
+pub const REFUSED: &str = "refused";
 /// Chunk for the robot API (on its local session only).
 pub const API: &str = "api";
 
@@ -129,6 +132,16 @@ pub fn assist(team: &str, helper: &str, asker: &str) -> String {
 /// `navchain/<team>/assist/<helper>/*`: the asks robot `helper` answers.
 pub fn assist_any(team: &str, helper: &str) -> String {
     format!("{ROOT}/{team}/{ASSIST}/{helper}/*")
+}
+
+/// `navchain/<team>/refused/<to>/<node>`: `node`'s refusals of transactions `to` sent.
+pub fn refused(team: &str, to: &str, node: &str) -> String {
+    format!("{ROOT}/{team}/{REFUSED}/{to}/{node}")
+}
+
+/// `navchain/<team>/refused/<to>/*`: every node's refusals of `to`'s transactions.
+pub fn refused_any(team: &str, to: &str) -> String {
+    format!("{ROOT}/{team}/{REFUSED}/{to}/*")
 }
 
 /// `navchain/<team>/api/<robot>`: the prefix of one robot's API (local session only).

@@ -32,6 +32,7 @@ pub mod api;
 pub mod config;
 pub mod error;
 pub mod keys;
+pub mod refusal;
 pub mod ros2;
 pub mod stats;
 pub mod telemetry;
@@ -39,6 +40,7 @@ pub mod transport;
 
 pub use config::{Limits, Mode, NetConfig};
 pub use error::NetError;
+pub use refusal::{REFUSAL_SCHEMA_VERSION, RefusalBook, Refusals, Refused};
 pub use stats::{NetStats, Reject};
 pub use telemetry::{LandmarkSeen, Position, TELEMETRY_SCHEMA_VERSION, Telemetry};
 pub use transport::{

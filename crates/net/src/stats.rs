@@ -39,6 +39,14 @@ pub struct NetStats {
     /// Outbound messages above their channel's bound, refused before sending (no peer would
     /// take them).
     pub send_oversize: u64,
+    /// Refused transactions listed in the refusal documents this node sent their senders
+    /// (docs/NETWORK.md section 5a).
+    pub refusals_sent: u64,
+    /// Refused transactions counted in a document's `unlisted` (the node's book was full).
+    pub refusals_unlisted: u64,
+    /// Refusals neither listed nor counted to a sender (too many senders at once), or whose
+    /// document could not be sent.
+    pub refusals_lost: u64,
 }
 
 /// The live counters behind [`NetStats`], shared by the subscriber callbacks.
@@ -54,6 +62,9 @@ pub(crate) struct Counters {
     pub published: AtomicU64,
     pub send_failed: AtomicU64,
     pub send_oversize: AtomicU64,
+    pub refusals_sent: AtomicU64,
+    pub refusals_unlisted: AtomicU64,
+    pub refusals_lost: AtomicU64,
 }
 
 /// Adds one to a counter; counters are statistics, so relaxed ordering is enough.
@@ -83,6 +94,9 @@ impl Counters {
             published: get(&self.published),
             send_failed: get(&self.send_failed),
             send_oversize: get(&self.send_oversize),
+            refusals_sent: get(&self.refusals_sent),
+            refusals_unlisted: get(&self.refusals_unlisted),
+            refusals_lost: get(&self.refusals_lost),
         }
     }
 }

@@ -10,11 +10,12 @@
 //!    `dropped_wrong_team`, `dropped_bad_signature`);
 //! 4. queue: a queue bounded in messages and in payload bytes; when full, the message is
 //!    dropped (`dropped_queue_full`) because Zenoh's receive task must never wait on a slow
-//!    consumer.
+//!    consumer. On the transaction channel a node may ask to hear of each such drop (with
+//!    the sender and the bytes), so that it can tell the sender (`crate::refusal`).
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex as SyncMutex};
 use std::time::Duration;
 
 use tokio::sync::{Mutex, mpsc};
@@ -32,6 +33,10 @@ use crate::config::{
 };
 use crate::error::NetError;
 use crate::keys;
+use crate::refusal::{
+    QUEUE_FULL, REFUSAL_BYTES_MAX, REFUSAL_SCHEMA_VERSION, REFUSALS_PER_MESSAGE_MAX, RefusalBook,
+    Refusals, Refused,
+};
 use crate::stats::{Counters, NetStats, Reject, bump};
 use crate::telemetry::Telemetry;
 
@@ -44,6 +49,8 @@ pub enum Channel {
     Tx,
     /// `navchain/<team>/telemetry/*`.
     Telemetry,
+    /// `navchain/<team>/refused/<me>/*`.
+    Refusal,
 }
 
 /// One accepted inbound message.
@@ -173,6 +180,8 @@ impl AliveWatch {
 
 /// A channel's decoder: (sender chunk of the key, payload) to message or reason to drop.
 type KeyedDecoder<M> = dyn Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync;
+/// What a channel does with a message its full queue dropped: (sender chunk, payload).
+type OnFull = dyn Fn(&str, &[u8]) + Send + Sync;
 
 /// The inbound pipeline of one channel: bound, decoder, counters, queue.
 struct Filter<M> {
@@ -183,6 +192,7 @@ struct Filter<M> {
     queued_bytes: Arc<AtomicUsize>,
     counters: Arc<Counters>,
     decode: Box<KeyedDecoder<M>>,
+    on_full: Option<Box<OnFull>>,
     sender: mpsc::Sender<Received<M>>,
 }
 
@@ -204,6 +214,9 @@ impl<M> Filter<M> {
         if before.saturating_add(size_bytes) > self.queue_bytes_max {
             self.queued_bytes.fetch_sub(size_bytes, Ordering::Relaxed);
             bump(&self.counters.dropped_queue_full);
+            if let Some(on_full) = &self.on_full {
+                on_full(from, &sample.payload().to_bytes());
+            }
             return;
         }
         let bytes = sample.payload().to_bytes();
@@ -225,6 +238,9 @@ impl<M> Filter<M> {
                     }
                     Err(_) => {
                         bump(&self.counters.dropped_queue_full);
+                        if let Some(on_full) = &self.on_full {
+                            on_full(from, &bytes);
+                        }
                         false
                     }
                 }
@@ -251,6 +267,8 @@ pub struct Transport {
     tx_publisher: Publisher<'static>,
     telemetry_publisher: Publisher<'static>,
     alive_token: Mutex<Option<LivelinessToken>>,
+    /// Refusals of transactions waiting to go to their senders ([`Transport::flush_refusals`]).
+    refusals: Arc<SyncMutex<RefusalBook>>,
 }
 
 impl Transport {
@@ -304,6 +322,7 @@ impl Transport {
             tx_publisher,
             telemetry_publisher,
             alive_token: Mutex::new(None),
+            refusals: Arc::new(SyncMutex::new(RefusalBook::default())),
         })
     }
 
@@ -465,6 +484,127 @@ impl Transport {
             .await
     }
 
+    /// [`Transport::subscribe_tx`], and every transaction message the full queue drops is
+    /// refused to its sender as `queue_full`, with the id `tx_id` finds in its bytes (a
+    /// message it finds none in is not a transaction, and is only counted).
+    pub async fn subscribe_tx_refusing<M, D, I>(
+        &self,
+        decode: D,
+        tx_id: I,
+    ) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+        I: Fn(&[u8]) -> Option<[u8; 32]> + Send + Sync + 'static,
+    {
+        let book = Arc::clone(&self.refusals);
+        let on_full = move |from: &str, bytes: &[u8]| {
+            let Some(id) = tx_id(bytes) else {
+                return;
+            };
+            let refused = Refused::new(
+                id,
+                None,
+                QUEUE_FULL,
+                "the node's inbound transaction queue is full (it is overloaded); send it again later",
+            );
+            if let Ok(mut book) = book.lock() {
+                book.add(from, refused);
+            }
+        };
+        let key_exprs = vec![keys::tx_any(&self.team)];
+        let bytes_max = self.limits.tx_bytes_max;
+        self.subscribe_with(
+            Channel::Tx,
+            key_exprs,
+            bytes_max,
+            move |_, bytes| decode(bytes),
+            Some(Box::new(on_full)),
+        )
+        .await
+    }
+
+    /// Notes that `sender`'s transaction was refused; it goes out with the next
+    /// [`Transport::flush_refusals`].
+    pub fn refuse(&self, sender: &str, refused: Refused) {
+        match self.refusals.lock() {
+            Ok(mut book) => book.add(sender, refused),
+            Err(_) => bump(&self.counters.refusals_lost),
+        }
+    }
+
+    /// Puts every waiting refusal to its sender, on `navchain/<team>/refused/<sender>/<me>`,
+    /// at most [`REFUSALS_PER_MESSAGE_MAX`] per document.
+    pub async fn flush_refusals(&self) {
+        let (waiting, lost) = match self.refusals.lock() {
+            Ok(mut book) if !book.is_empty() => (book.take(), book.take_lost()),
+            Ok(mut book) => (Vec::new(), book.take_lost()),
+            Err(_) => (Vec::new(), 0),
+        };
+        self.counters
+            .refusals_lost
+            .fetch_add(lost, Ordering::Relaxed);
+        for (sender, refused, unlisted) in waiting {
+            let key = keys::refused(&self.team, &sender, &self.robot);
+            let mut chunks: Vec<Vec<Refused>> = refused
+                .chunks(REFUSALS_PER_MESSAGE_MAX)
+                .map(<[Refused]>::to_vec)
+                .collect();
+            if chunks.is_empty() {
+                chunks.push(Vec::new());
+            }
+            for (i, chunk) in chunks.into_iter().enumerate() {
+                let listed = chunk.len() as u64;
+                let unlisted = if i == 0 { unlisted } else { 0 };
+                let doc = Refusals {
+                    schema: REFUSAL_SCHEMA_VERSION,
+                    team: self.team.clone(),
+                    node: self.robot.clone(),
+                    refused: chunk,
+                    unlisted,
+                };
+                let sent = match doc.to_json() {
+                    Ok(bytes) if bytes.len() <= REFUSAL_BYTES_MAX => self
+                        .session
+                        .put(&key, bytes)
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .priority(Priority::Data)
+                        .congestion_control(CongestionControl::Block)
+                        .await
+                        .is_ok(),
+                    _ => false,
+                };
+                if sent {
+                    bump(&self.counters.published);
+                    self.counters
+                        .refusals_sent
+                        .fetch_add(listed, Ordering::Relaxed);
+                    self.counters
+                        .refusals_unlisted
+                        .fetch_add(unlisted, Ordering::Relaxed);
+                } else {
+                    bump(&self.counters.send_failed);
+                    self.counters
+                        .refusals_lost
+                        .fetch_add(listed + unlisted, Ordering::Relaxed);
+                }
+            }
+        }
+    }
+
+    /// Receives the nodes' refusals of the transactions this transport sent
+    /// (`navchain/<team>/refused/<me>/*`), parsed and checked ([`Refusals::from_json`]).
+    pub async fn subscribe_refusals(&self) -> Result<Inbound<Refusals>, NetError> {
+        let key_exprs = vec![keys::refused_any(&self.team, &self.robot)];
+        self.subscribe(
+            Channel::Refusal,
+            key_exprs,
+            REFUSAL_BYTES_MAX,
+            Refusals::from_json,
+        )
+        .await
+    }
+
     /// [`Transport::subscribe`] with a decoder of the payload alone (the key expression it came
     /// on does not matter to it).
     async fn subscribe_payload<M, D>(
@@ -510,6 +650,22 @@ impl Transport {
         M: Send + 'static,
         D: Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync + 'static,
     {
+        self.subscribe_with(channel, key_exprs, bytes_max, decode, None)
+            .await
+    }
+
+    async fn subscribe_with<M, D>(
+        &self,
+        channel: Channel,
+        key_exprs: Vec<String>,
+        bytes_max: usize,
+        decode: D,
+        on_full: Option<Box<OnFull>>,
+    ) -> Result<Inbound<M>, NetError>
+    where
+        M: Send + 'static,
+        D: Fn(&str, &[u8]) -> Result<M, Reject> + Send + Sync + 'static,
+    {
         let (sender, receiver) = mpsc::channel(self.limits.inbound_queue_capacity);
         let queued_bytes = Arc::new(AtomicUsize::new(0));
         let filter = Arc::new(Filter {
@@ -519,6 +675,7 @@ impl Transport {
             queued_bytes: Arc::clone(&queued_bytes),
             counters: Arc::clone(&self.counters),
             decode: Box::new(decode),
+            on_full,
             sender,
         });
         let mut subscribers = Vec::with_capacity(key_exprs.len());

@@ -28,12 +28,17 @@ pub enum NodeError {
         line: Option<usize>,
         reason: String,
     },
-    /// This node's key is not one of the genesis robots.
-    #[error("key {public_key} (from {key_path}) is not a robot of genesis {genesis_path}")]
+    /// This node's key is not one of the genesis robots, nor a robot that joined in the chain
+    /// its store holds.
+    #[error(
+        "key {public_key} (from {key_path}) is not a robot of genesis {genesis_path}, nor of the chain in store {store_path} (height {height}); a robot that joined starts from a store holding its join block (docs/NODE.md, \"A robot that joined\")"
+    )]
     NotInGenesis {
         public_key: String,
         key_path: PathBuf,
         genesis_path: PathBuf,
+        store_path: PathBuf,
+        height: u64,
     },
     /// An input file (config, key, genesis) is missing or cannot be read.
     #[error("{path}: {action}: {reason}")]

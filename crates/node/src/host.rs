@@ -50,7 +50,9 @@ use navchain_ledger::tx::{SignedTx, TxBody};
 use navchain_ledger::verify::{SIG_CACHE_CAPACITY, Verified, Verifier};
 use navchain_net::api::{ApiAnswer, ApiRequest, ApiServer};
 use navchain_net::config::ASSIST_BYTES_MAX;
-use navchain_net::{AssistQuery, LandmarkSeen, NetError, Position, Reject, Telemetry, Transport};
+use navchain_net::{
+    AssistQuery, LandmarkSeen, NetError, Position, Refused, Reject, Telemetry, Transport,
+};
 use navchain_store::Store;
 use tokio::signal::unix::{Signal, SignalKind, signal};
 use tokio::sync::mpsc;
@@ -92,17 +94,11 @@ pub fn run(
     check_store_path(config_path, &config.store_path)?;
     let keypair = read_key_file(&config.key_file)?;
     let team = TeamGenesis::read(&config.genesis_file)?;
-    let me = team
+    let in_genesis = team
         .genesis
         .robots
         .iter()
-        .position(|robot| robot.key == keypair.public())
-        .ok_or_else(|| NodeError::NotInGenesis {
-            public_key: keypair.public().to_hex(),
-            key_path: config.key_file.clone(),
-            genesis_path: config.genesis_file.clone(),
-        })?;
-    let me = RobotId(u32::try_from(me).unwrap_or(u32::MAX));
+        .any(|robot| robot.key == keypair.public());
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -114,6 +110,24 @@ pub fn run(
         // the process mid-start.
         let signals = StopSignals::register();
         let (store, state, snapshot) = chain::restore_from_snapshot(&config.store_path, &team)?;
+        // A genesis robot, or one that joined (a `Member` join) in the chain the store holds.
+        let me = (0..state.robot_count())
+            .map(RobotId)
+            .find(|&robot| state.public_key(robot) == Some(keypair.public()))
+            .ok_or_else(|| NodeError::NotInGenesis {
+                public_key: keypair.public().to_hex(),
+                key_path: config.key_file.clone(),
+                genesis_path: config.genesis_file.clone(),
+                store_path: config.store_path.clone(),
+                height: state.height(),
+            })?;
+        if !in_genesis {
+            log_line(&format!(
+                "joined robot={} height={}: this key joined the team after the genesis",
+                TeamGenesis::robot_name(me),
+                state.height()
+            ));
+        }
         serve(
             config, team, keypair, me, store, state, snapshot, rewrite, signals,
         )
@@ -270,6 +284,9 @@ struct Host {
     foxglove: Option<FoxgloveSide>,
     rewrite: Option<Box<dyn EffectRewrite>>,
     ask_results: mpsc::Sender<(RobotId, Result<ApiAnswer, NetError>)>,
+    /// While a gossiped transaction is in the engine: its sender's key chunk, author and
+    /// nonce, so that a refusal of it goes back to that sender.
+    gossiped: Option<(String, RobotId, u64)>,
 }
 
 /// The next request of the robot API, or never when the node has none.
@@ -324,8 +341,12 @@ async fn serve(
             decode_consensus(bytes, &team_hash, &consensus_verifier)
         })
         .await?;
+    // A transaction the full queue drops unread is refused to its sender by its id.
     let mut tx_in = transport
-        .subscribe_tx(move |bytes: &[u8]| decode_tx(bytes, &team_hash))
+        .subscribe_tx_refusing(
+            move |bytes: &[u8]| decode_tx(bytes, &team_hash),
+            move |bytes: &[u8]| NetMessage::tx_id(bytes, &team_hash).map(|id| id.0),
+        )
         .await?;
     let ask_verifier = Arc::clone(&verifier);
     let mut asks_in = transport
@@ -364,6 +385,13 @@ async fn serve(
             detail: reason,
         })
     })?;
+    // A store copied from a teammate (how a robot that joined starts, docs/NODE.md) holds what
+    // that teammate signed: it is not this robot's record.
+    let restored = restored.filter(|record| {
+        record.votes.iter().all(|v| v.vote.voter == me)
+            && record.proposals.iter().all(|p| p.id.proposer == me)
+            && record.lock.as_ref().is_none_or(|v| v.vote.voter == me)
+    });
     transport.declare_alive().await?;
 
     let consensus_config = ConsensusConfig {
@@ -400,6 +428,7 @@ async fn serve(
         foxglove,
         rewrite,
         ask_results,
+        gossiped: None,
     };
     log_line(&format!(
         "started robot={robot} height={tip} store={} restored={} snapshot={} api={}{}",
@@ -466,6 +495,8 @@ async fn serve(
             () = timer_sleep => host.fire_timers().await,
             _ = tick.tick() => {
                 let now = unix_ms() / tick_ms;
+                // Refusals of messages the full queue dropped go out at least once a tick.
+                transport.flush_refusals().await;
                 match host.input(Input::Tick(now)).await {
                     Ok(()) => host.robot_due(now).await,
                     error => error,
@@ -481,6 +512,10 @@ async fn serve(
         }
     };
     let height = host.engine.height().saturating_sub(1);
+    // The last refusals go out, and the counters are logged once more: a reader of the log
+    // (the load test) gets every refusal this run sent.
+    transport.flush_refusals().await;
+    log_line(&stats_line(&transport.stats()));
     if let Some(api) = host.api.take() {
         api.close().await;
     }
@@ -729,7 +764,9 @@ impl Host {
         let mut claims = false;
         for received in batch {
             if let Message::Tx(tx) = received.message {
-                senders.push(TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX)));
+                let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX));
+                let author = tx.tx.author();
+                senders.push((from, received.from, tx.id(), author, tx.tx.nonce));
                 txs.push(tx);
             }
         }
@@ -737,18 +774,34 @@ impl Host {
             Ok(mut verifier) => verifier.verify_all(txs),
             Err(_) => return Err(NodeError::Runtime("verifier lock poisoned".into())),
         };
-        for (from, verdict) in senders.into_iter().zip(verdicts) {
+        for ((from, sender, id, author, nonce), verdict) in senders.into_iter().zip(verdicts) {
             match verdict {
                 Ok(tx) => {
-                    let pooled = Pooled::new(tx);
+                    let pooled = Pooled {
+                        id,
+                        tx: Arc::new(tx),
+                    };
                     claims |= matches!(pooled.tx.tx.body, TxBody::Observe(_));
                     self.robot.agent_mut().on_tx(&pooled);
                     let message = VerifiedMessage::Tx(pooled);
-                    self.input(Input::Message { from, message }).await?;
+                    self.gossiped = Some((sender, author, nonce));
+                    let input = self.input(Input::Message { from, message }).await;
+                    self.gossiped = None;
+                    input?;
                 }
-                Err(_) => self.transport.record_reject(Reject::BadSignature),
+                Err(error) => {
+                    self.transport.record_reject(Reject::BadSignature);
+                    let refused = Refused::new(
+                        id.0,
+                        Some((author.0, nonce)),
+                        "bad_signature",
+                        &error.to_string(),
+                    );
+                    self.transport.refuse(&sender, refused);
+                }
             }
         }
+        self.transport.flush_refusals().await;
         if claims {
             // A teammate observed: it may now share landmarks with this robot.
             self.send_asks().await;
@@ -799,6 +852,23 @@ impl Host {
                     evidence.height(),
                     evidence.round()
                 )),
+                Effect::TxRejected {
+                    tx,
+                    from: Some(_),
+                    reason,
+                } if !matches!(reason, LedgerError::DuplicateTx { .. }) => {
+                    // A gossiped transaction the pool refused: its sender hears why.
+                    if let Some((sender, author, nonce)) = &self.gossiped {
+                        let refused = Refused::new(
+                            tx.0,
+                            Some((author.0, *nonce)),
+                            reason.code(),
+                            &reason.to_string(),
+                        );
+                        self.transport.refuse(sender, refused);
+                    }
+                }
+                // A duplicate is not a refusal; the robot agent sends its own again until final.
                 Effect::TxRejected { .. } => {}
                 Effect::Halted { height, reason } => {
                     return Err(NodeError::Ledger {

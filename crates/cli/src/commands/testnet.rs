@@ -50,7 +50,7 @@ pub const BLOCK_INTERVAL_TICKS_MAX: u64 = 1_000_000;
 pub struct TestnetArgs {
     /// Run a scenario over real nodes: a built-in (paper, walls, byzantine) or a scenario TOML
     /// file. Without it, a load test of --nodes nodes.
-    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "kill_all_every", "faults", "robots", "landmarks", "block_txs_max", "block_interval_ticks"])]
+    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "kill_all_every", "faults", "robots", "landmarks", "block_txs_max", "block_interval_ticks", "mempool_capacity"])]
     pub scenario: Option<String>,
     /// Load test: the number of node processes (robots with stake).
     #[arg(long, required_unless_present = "scenario")]
@@ -92,6 +92,10 @@ pub struct TestnetArgs {
     /// [default: 5].
     #[arg(long)]
     pub block_interval_ticks: Option<u64>,
+    /// Load test: the most transactions each node's mempool holds; past it a node refuses
+    /// with `mempool_full` [default: 8 x B, within 10000..=1000000].
+    #[arg(long)]
+    pub mempool_capacity: Option<u32>,
     /// Length of one logical tick, milliseconds [default: 100 for a scenario, 10 for a load
     /// test].
     #[arg(long)]
@@ -229,6 +233,14 @@ fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
         BLOCK_INTERVAL_TICKS_MAX,
         "",
     )?;
+    let mempool_capacity = within(
+        "--mempool-capacity",
+        args.mempool_capacity
+            .unwrap_or((block_txs_max.saturating_mul(8)).clamp(10_000, 1_000_000)),
+        1,
+        1_000_000,
+        "",
+    )?;
     let duration = args.duration.unwrap_or(10.0);
     if !(duration.is_finite() && duration > 0.0 && duration <= testnet::DURATION_S_MAX) {
         return Err(CliError::input(format!(
@@ -306,7 +318,7 @@ fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
     let ledger = LedgerConfig {
         block_txs_max,
         block_interval_ticks,
-        mempool_capacity: (block_txs_max.saturating_mul(8)).clamp(10_000, 1_000_000),
+        mempool_capacity,
         ..LedgerConfig::default()
     };
     let setup = Setup {

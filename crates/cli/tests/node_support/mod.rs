@@ -59,14 +59,15 @@ pub struct Team {
 
 impl Team {
     pub fn setup(dir: &Path, nodes: usize) -> Team {
+        Team::setup_with(dir, nodes, &[])
+    }
+
+    /// [`Team::setup`] with more `navchain testnet --setup-only` flags.
+    pub fn setup_with(dir: &Path, nodes: usize, flags: &[&str]) -> Team {
         let status = Command::new(navchain())
-            .args([
-                "testnet",
-                "--setup-only",
-                "--nodes",
-                &nodes.to_string(),
-                "--out",
-            ])
+            .args(["testnet", "--setup-only", "--nodes", &nodes.to_string()])
+            .args(flags)
+            .arg("--out")
             .arg(dir)
             .status()
             .unwrap();
@@ -89,6 +90,15 @@ impl Team {
 
     pub fn log(&self, node: usize) -> PathBuf {
         self.dir.join(format!("r{node}.log"))
+    }
+
+    /// Room for one more node, `r<nodes>.toml` (written by the test), started with
+    /// [`Team::start`]; returns its index.
+    pub fn add_slot(&mut self) -> usize {
+        self.processes.push(None);
+        self.reports.lock().unwrap().push(BTreeMap::new());
+        self.nodes += 1;
+        self.nodes - 1
     }
 
     pub fn start(&mut self, node: usize) {
@@ -121,10 +131,12 @@ impl Team {
         (0..self.nodes).map(|n| self.stop(n)).collect()
     }
 
-    /// Stops every node; panics unless each exited cleanly, with the end of each log that did
-    /// not (a node that failed on its own shows why).
+    /// Stops every node still running; panics unless each exited cleanly, with the end of each
+    /// log that did not (a node that failed on its own shows why).
     pub fn stop_all_cleanly(&mut self) {
-        let clean = self.stop_all();
+        let clean: Vec<bool> = (0..self.nodes)
+            .map(|n| self.processes[n].is_none() || self.stop(n))
+            .collect();
         let unclean: Vec<String> = clean
             .iter()
             .enumerate()

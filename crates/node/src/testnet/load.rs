@@ -33,6 +33,7 @@ use super::book::{Book, Histogram, Tally};
 use super::faultnet::{self, Episode, FaultKind, FaultNet, Op};
 use super::follow::{ApiTarget, Follower};
 use super::process::{NodeProcess, Reports, park_if_stopping, spawn_node};
+use super::refusals::{self, Heard, RefusalReport};
 use super::signer::Signer;
 use super::world::World;
 use super::{Layout, Links, wait_online};
@@ -159,6 +160,9 @@ pub struct Report {
     pub rss_kb: Vec<Rss>,
     /// Per node, `[seconds after the start of feeding, KiB]`, at most `RSS_SERIES_POINTS_MAX`.
     pub rss_kb_series: Vec<Vec<[u64; 2]>>,
+    /// The transactions the nodes refused, as the feeder heard them on its `refused` channel
+    /// and as the nodes counted them.
+    pub refusals: RefusalReport,
     /// Why the run failed; empty when it passed.
     pub failures: Vec<String>,
 }
@@ -177,6 +181,8 @@ struct Running<'a> {
     runtime: tokio::runtime::Runtime,
     /// The feeder's session (taken when the run stops).
     transport: Option<Transport>,
+    /// The refusals the feeder heard.
+    heard: Arc<Mutex<Heard>>,
     reports: Reports,
     processes: Vec<Option<NodeProcess>>,
     book: Book,
@@ -241,6 +247,9 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
     // The feeder reaches every node straight; it must not tell them each other's real ports.
     feeder_config.gossip_scouting = layout.links() == Links::Direct;
     let transport = runtime.block_on(Transport::open(feeder_config))?;
+    let heard = Arc::new(Mutex::new(Heard::default()));
+    let refused_in = runtime.block_on(transport.subscribe_refusals())?;
+    runtime.spawn(refusals::listen(refused_in, Arc::clone(&heard)));
     runtime.block_on(wait_online(&transport, nodes));
     let targets = layout
         .nodes
@@ -257,6 +266,7 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
         options,
         runtime,
         transport: Some(transport),
+        heard,
         reports,
         processes,
         book: Book::new(robots),
@@ -316,6 +326,11 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
         signed_late,
         heals,
         rss: std::mem::take(&mut running.rss),
+        refusals: running
+            .heard
+            .lock()
+            .map(|heard| RefusalReport::new(&heard, &layout.logs))
+            .unwrap_or_default(),
     };
     measure(layout, options, &running.book, measured)
 }
@@ -539,9 +554,6 @@ impl Running<'_> {
     fn stop(&mut self) -> (usize, (u64, u64), u64) {
         park_if_stopping();
         self.follower.stop();
-        if let Some(transport) = self.transport.take() {
-            let _ = self.runtime.block_on(transport.close());
-        }
         let clean = self
             .processes
             .iter_mut()
@@ -549,6 +561,10 @@ impl Running<'_> {
             .map(NodeProcess::stop)
             .filter(|clean| *clean)
             .count();
+        // The feeder listens until the nodes stopped: it hears the refusals they send last.
+        if let Some(transport) = self.transport.take() {
+            let _ = self.runtime.block_on(transport.close());
+        }
         let all = self.kills.iter().filter(|k| k.all).count() as u64;
         let one = self.kills.len() as u64 - all;
         (clean, (one, all), self.node_exits)
@@ -815,6 +831,7 @@ struct Measured {
     signed_late: u64,
     heals: Vec<Heal>,
     rss: Vec<Vec<[u64; 2]>>,
+    refusals: RefusalReport,
 }
 
 fn rss_summary(series: &[[u64; 2]]) -> Rss {
@@ -980,6 +997,7 @@ fn measure(
         node_exits: measured.node_exits,
         rss_kb: measured.rss.iter().map(|s| rss_summary(s)).collect(),
         rss_kb_series: measured.rss.iter().map(|s| thin(s)).collect(),
+        refusals: measured.refusals,
         failures,
     })
 }

@@ -24,6 +24,7 @@ pub mod faultnet;
 pub mod follow;
 pub mod load;
 pub mod process;
+pub mod refusals;
 pub mod signer;
 pub mod world;
 
