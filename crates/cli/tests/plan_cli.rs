@@ -359,6 +359,7 @@ fn experiment_attacks_writes_its_figures() {
     for (section, field) in [
         ("slander", "honest_stake_loss_max_fraction"),
         ("farming", "colluders_net_gain_fraction"),
+        ("farming", "colluders_farming_gain_fraction"),
         ("sybil", "sybil_power_fraction_max"),
         ("liars", "pos_vs_honest"),
         ("liars", "pos_vs_honest_last_third"),

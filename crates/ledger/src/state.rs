@@ -786,10 +786,11 @@ impl State {
     }
 
     /// The outcome rules (docs/PROTOCOL.md, "Outcome rules"):
-    /// - `Reached`: the navigator pays each helper whose latest on-chain observation lists its
-    ///   hop landmark `reward_helper_micro` out of its own stake (as long as it has any): a
-    ///   transfer, so no outcome mints stake, and a colluding pair that rewards each other
-    ///   moves stake from one pocket to the other;
+    /// - `Reached`: the navigator pays each helper of its chain `reward_helper_micro` out of
+    ///   its own stake (as long as it has any): a transfer, so no outcome mints stake, and a
+    ///   colluding pair that rewards each other moves stake from one pocket to the other. What
+    ///   the helper claims now does not matter: a navigator that reported after its helpers
+    ///   had moved on (observed again) would otherwise pay nothing for the help it used;
     /// - every false claim reported (a failed route's `contradicted` and the `recovered`
     ///   ones), when the claimant's latest on-chain observation lists that landmark, the
     ///   navigator holds at least `report_bond_micro`, and this navigator has not had a report
@@ -802,10 +803,7 @@ impl State {
     fn apply_nav_outcome(&mut self, n: &NavOutcome, height: Height) {
         if n.result == NavResult::Reached {
             let reward = self.config.reward_helper();
-            for (&helper, &landmark) in n.chain.iter().zip(&n.landmarks) {
-                if !self.claims(helper, landmark) {
-                    continue;
-                }
+            for &helper in &n.chain {
                 let paid = reward.min(self.stake_of(n.robot));
                 if paid.0 == 0 {
                     break;

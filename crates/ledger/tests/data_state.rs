@@ -195,8 +195,9 @@ fn alpha_counts_caps_and_slides() {
     assert_eq!(s.alpha_count(r(0), r(2)), 0);
 }
 
-// Proves the stake rules: helpers whose claim is on chain gain on success, paid by the
-// navigator; a contradicted claimant loses only when the ledger holds the claim.
+// Proves the stake rules: every helper of a successful route gains, paid by the navigator,
+// whatever it claims when the outcome lands (a late report still pays); a contradicted claimant
+// loses only when the ledger holds the claim.
 #[test]
 fn stake_rules_reward_and_penalty() {
     let config = LedgerConfig::default();
@@ -208,24 +209,24 @@ fn stake_rules_reward_and_penalty() {
             observe(2, 0, 1, &[(5, 9000)]),
         ],
     );
+    // Robot 1 has moved on (it no longer lists landmark 3) before the outcome is reported.
+    commit(&mut s, vec![observe(1, 1, 2, &[(6, 9000)])]);
     let before: Vec<Stake> = (0..4).map(|i| s.stake_of(r(i))).collect();
     commit(
         &mut s,
         vec![nav(0, 0, 8, &[1, 2], &[3, 4], NavResult::Reached)],
     );
-    assert_eq!(
-        s.stake_of(r(1)),
-        before[1].saturating_add(config.reward_helper())
-    );
-    assert_eq!(
-        s.stake_of(r(2)),
-        before[2],
-        "robot 2 never claimed landmark 4"
-    );
+    for helper in [1, 2] {
+        assert_eq!(
+            s.stake_of(r(helper)),
+            before[helper as usize].saturating_add(config.reward_helper()),
+            "helper {helper} is paid whatever it claims now"
+        );
+    }
     assert_eq!(
         s.stake_of(r(0)),
-        before[0].saturating_sub(config.reward_helper()),
-        "the navigator pays the reward: nothing is minted"
+        Stake(before[0].0 - 2 * config.reward_helper().0),
+        "the navigator pays the rewards: nothing is minted"
     );
     assert_eq!(
         s.total_stake(),
@@ -243,7 +244,7 @@ fn stake_rules_reward_and_penalty() {
     commit(
         &mut s,
         vec![
-            nav(0, 1, 8, &[1], &[3], claim(1, 3)),
+            nav(0, 1, 8, &[1], &[6], claim(1, 6)),
             nav(3, 0, 8, &[2], &[4], claim(2, 4)),
         ],
     );
@@ -257,7 +258,7 @@ fn stake_rules_reward_and_penalty() {
         "no on-chain claim of landmark 4, no penalty"
     );
     assert!(matches!(
-        s.check_tx(&checked(&s, nav(0, 2, 8, &[1], &[3], claim(2, 3)))),
+        s.check_tx(&checked(&s, nav(0, 2, 8, &[1], &[6], claim(2, 6)))),
         Err(LedgerError::InvalidTx { .. })
     ));
 }

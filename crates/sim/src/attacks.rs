@@ -439,6 +439,8 @@ impl AttackResults {
                 "colluders_net_gain_fraction": max(s.iter().map(|x| x.farm_gain)),
                 "colluders_net_gain_mean_fraction": mean(s.iter().map(|x| x.farm_gain)),
                 "colluders_gain_without_farming_mean_fraction": mean(s.iter().map(|x| x.farm_gain_without)),
+                "colluders_farming_gain_fraction": max(s.iter().map(|x| x.farm_gain - x.farm_gain_without)),
+                "colluders_farming_gain_mean_fraction": mean(s.iter().map(|x| x.farm_gain - x.farm_gain_without)),
                 "outcomes_sent_mean": mean(s.iter().map(|x| x.farm_sent as f64)),
                 "team_stake_at_block_50_over_genesis_max": max(s.iter().map(|x| x.farm_total_ratio)),
             },
@@ -487,14 +489,18 @@ impl AttackResults {
             100.0 * g("slander", "slanderer_stake_fraction_mean"),
             verdict(loss <= 0.05)
         );
-        let gain = g("farming", "colluders_net_gain_fraction");
+        // What farming brings the pair: its stake at block 50 with farming, less the same pair's
+        // in the same seed without (its pay for real help, which it earns either way).
+        let gain = g("farming", "colluders_farming_gain_fraction");
         let _ = writeln!(
             out,
-            "| farming: a colluding pair gains nothing net in 50 blocks | worst {:+.2}% (mean {:+.2}%; without farming {:+.2}%) | {} |",
+            "| farming: a colluding pair gains nothing net in 50 blocks | from farming: worst {:+.2}% (mean {:+.2}%); the pair's whole change {:+.2}% with farming, {:+.2}% without (mean; worst {:+.2}%) | {} |",
             100.0 * gain,
+            100.0 * g("farming", "colluders_farming_gain_mean_fraction"),
             100.0 * g("farming", "colluders_net_gain_mean_fraction"),
             100.0 * g("farming", "colluders_gain_without_farming_mean_fraction"),
-            verdict(gain <= 0.0)
+            100.0 * g("farming", "colluders_net_gain_fraction"),
+            verdict(gain <= 1e-9)
         );
         let power = g("sybil", "sybil_power_fraction_max");
         let _ = writeln!(
