@@ -17,7 +17,7 @@ use navchain_net::api::json::{
     MemberRequest, ObserveRequest, OutcomeRequest, PlanReply, PlanRequest, Pose, RouteJson,
     StatusReply, Submitted, TeamRobot, TxReply, TxRequest, TxSummary,
 };
-use navchain_plan::{LedgerRoutes, PlanError, PlannerKind, RscParams, planning_digest};
+use navchain_plan::{FirstHand, LedgerRoutes, PlanError, PlannerKind, RscParams, planning_digest};
 use serde::de::DeserializeOwned;
 
 use crate::files::TeamGenesis;
@@ -89,6 +89,9 @@ pub struct RobotSide {
     seen: Vec<Recognition>,
     routes: Option<LedgerRoutes>,
     rsc: RscParams,
+    /// The teammates this robot caught lying (in the outcomes it reported): its routes avoid
+    /// them for the ledger's outcome window.
+    first_hand: FirstHand,
     /// Every robot's navigability at a height, and the planning digest of that state (the
     /// scoring reads the same inputs).
     navigability: (u64, Hash, Vec<f64>),
@@ -103,6 +106,7 @@ impl RobotSide {
             seen: Vec::new(),
             routes: None,
             rsc: RscParams::default(),
+            first_hand: FirstHand::default(),
             navigability: (state.height(), planning_digest(state), state.navigability()),
         }
     }
@@ -225,12 +229,18 @@ impl RobotSide {
             return Err(ErrorReply::new("internal", None, "no route graph"));
         };
         let height = routes.height();
+        let avoided = self.first_hand.avoided(
+            self.agent.me(),
+            height,
+            state.config().outcome_window_blocks,
+        );
         let answer = routes
-            .route(
+            .route_avoiding(
                 self.agent.me(),
                 LandmarkId(request.goal),
                 kind,
                 request.robust,
+                &avoided,
             )
             .map_err(|e| match e {
                 PlanError::LandmarkOutOfRange { .. } => bad_request("goal", e.to_string()),
@@ -312,6 +322,7 @@ impl RobotSide {
             .agent
             .outcome(state, now, &report)
             .map_err(agent_error)?;
+        self.first_hand.record(&outcome, state.height());
         let contradicted = match outcome.result {
             navchain_ledger::tx::NavResult::Failed {
                 contradicted: Some(c),

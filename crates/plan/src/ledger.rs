@@ -66,9 +66,10 @@ impl LedgerView {
 
 /// Per unit of accused share (the stake share of the distinct navigators whose report of a
 /// false claim of the robot counted within the outcome window), how much of its stake the
-/// planners' trust `tau` loses: a robot that navigators holding a quarter of the team's stake
-/// found lying is trusted as one with [`ROUTING_TRUST_MIN`] of its stake.
-pub const ROUTING_ACCUSED_WEIGHT: f64 = 4.0;
+/// planners' trust `tau` loses: a robot that navigators holding a tenth of the team's stake
+/// found lying is trusted as one with [`ROUTING_TRUST_MIN`] of its stake. (It was 4 until the
+/// attacks experiment measured 10 better: docs/RESULTS.md.)
+pub const ROUTING_ACCUSED_WEIGHT: f64 = 10.0;
 /// The least share of its stake a robot keeps in the planners' trust however accused.
 pub const ROUTING_TRUST_MIN: f64 = 0.05;
 
@@ -81,6 +82,50 @@ pub const ROUTING_TRUST_MIN: f64 = 0.05;
 pub fn routing_trust(accused_ppm: u64) -> f64 {
     let a = accused_ppm as f64 / navchain_ledger::state::PPM as f64;
     (1.0 - ROUTING_ACCUSED_WEIGHT * a).max(ROUTING_TRUST_MIN)
+}
+
+/// Most robots one navigator remembers as caught lying (the oldest is forgotten first).
+pub const FIRST_HAND_PER_NAVIGATOR_MAX: usize = 256;
+
+/// What each navigator learned first hand: the robots whose false claims it met itself (the
+/// claims its own `NavOutcome`s report), each with the height it last met one. A navigator
+/// routes through none of them ([`LedgerRoutes::route_avoiding`]) for as long as the ledger
+/// counts its report (`outcome_window_blocks`): the ledger's accused share needs reporters
+/// holding a tenth of the stake before `pos` routes around a liar, and a navigator that
+/// met the lie needs no one else to believe it. Plain data, no clock: the host gives heights.
+#[derive(Clone, Debug, Default)]
+pub struct FirstHand {
+    /// navigator -> claimant -> the height it last caught the claimant.
+    caught: std::collections::BTreeMap<RobotId, std::collections::BTreeMap<RobotId, u64>>,
+}
+
+impl FirstHand {
+    /// Notes the false claims `outcome` reports, as met by its navigator at `height`.
+    pub fn record(&mut self, outcome: &navchain_ledger::tx::NavOutcome, height: u64) {
+        for claim in outcome.false_claims() {
+            if claim.claimant == outcome.robot {
+                continue;
+            }
+            let known = self.caught.entry(outcome.robot).or_default();
+            known.insert(claim.claimant, height);
+            if known.len() > FIRST_HAND_PER_NAVIGATOR_MAX
+                && let Some((&oldest, _)) = known.iter().min_by_key(|(r, h)| (**h, **r))
+            {
+                known.remove(&oldest);
+            }
+        }
+    }
+
+    /// The robots `navigator` caught within the `window` heights up to `height`.
+    pub fn avoided(&self, navigator: RobotId, height: u64, window: u64) -> Vec<RobotId> {
+        self.caught.get(&navigator).map_or_else(Vec::new, |known| {
+            known
+                .iter()
+                .filter(|&(_, &at)| height.saturating_sub(at) < window)
+                .map(|(&robot, _)| robot)
+                .collect()
+        })
+    }
 }
 
 /// A digest of everything the planners read from a state: every robot's stake and latest
@@ -240,6 +285,19 @@ impl LedgerRoutes {
         kind: PlannerKind,
         robust: bool,
     ) -> Result<std::result::Result<Route, NoRoute>> {
+        self.route_avoiding(start, goal, kind, robust, &[])
+    }
+
+    /// [`LedgerRoutes::route`] through none of `avoided` (see [`Planner::set_avoided`]): the
+    /// robots the navigator caught in a lie itself ([`FirstHand`]).
+    pub fn route_avoiding(
+        &mut self,
+        start: RobotId,
+        goal: LandmarkId,
+        kind: PlannerKind,
+        robust: bool,
+        avoided: &[RobotId],
+    ) -> Result<std::result::Result<Route, NoRoute>> {
         if start.index() >= self.graph.robots() {
             return Err(PlanError::RobotOutOfRange {
                 robot: start.0,
@@ -252,9 +310,12 @@ impl LedgerRoutes {
                 landmarks: self.graph.landmarks(),
             });
         }
+        self.planner.set_avoided(avoided);
         let chain = self
             .planner
-            .plan(&self.graph, &self.inputs, kind, robust, start, goal)?;
+            .plan(&self.graph, &self.inputs, kind, robust, start, goal);
+        self.planner.set_avoided(&[]);
+        let chain = chain?;
         let Some(chain) = chain else {
             let reason = if self.graph.seen_by(goal.index()).0.is_empty() {
                 NoRoute::GoalUnseen
@@ -298,6 +359,52 @@ impl LedgerRoutes {
 mod tests {
     use super::*;
     use navchain_core::{Quality, Recognition, Stake};
+    use navchain_ledger::tx::{ContradictedClaim, NavOutcome, NavResult};
+
+    fn caught(navigator: u32, claimants: &[u32]) -> NavOutcome {
+        let claim = |c: u32| ContradictedClaim {
+            claimant: RobotId(c),
+            landmark: LandmarkId(c),
+        };
+        NavOutcome {
+            robot: RobotId(navigator),
+            goal: LandmarkId(0),
+            chain: claimants.iter().map(|&c| RobotId(c)).collect(),
+            landmarks: claimants.iter().map(|&c| LandmarkId(c)).collect(),
+            result: NavResult::Failed {
+                hop: 0,
+                contradicted: claimants.first().map(|&c| claim(c)),
+            },
+            tick: 0,
+            recovered: claimants.iter().skip(1).map(|&c| claim(c)).collect(),
+        }
+    }
+
+    // A navigator avoids the robots it caught (the claim that ended its route and those it
+    // recovered past) for the window, never itself, and no other navigator's; at most
+    // FIRST_HAND_PER_NAVIGATOR_MAX, the oldest forgotten first.
+    #[test]
+    fn first_hand_lies_are_avoided_for_the_window() {
+        let mut known = FirstHand::default();
+        known.record(&caught(0, &[3, 5]), 10);
+        known.record(&caught(0, &[0]), 10);
+        assert_eq!(
+            known.avoided(RobotId(0), 10, 50),
+            vec![RobotId(3), RobotId(5)]
+        );
+        assert_eq!(known.avoided(RobotId(0), 59, 50).len(), 2);
+        assert!(known.avoided(RobotId(0), 60, 50).is_empty());
+        assert!(known.avoided(RobotId(1), 10, 50).is_empty());
+        // Caught again later: remembered from then.
+        known.record(&caught(0, &[3]), 40);
+        assert_eq!(known.avoided(RobotId(0), 70, 50), vec![RobotId(3)]);
+        for c in 0..(FIRST_HAND_PER_NAVIGATOR_MAX as u32 + 10) {
+            known.record(&caught(1, &[1000 + c]), u64::from(c));
+        }
+        let kept = known.avoided(RobotId(1), 0, u64::MAX);
+        assert_eq!(kept.len(), FIRST_HAND_PER_NAVIGATOR_MAX);
+        assert!(!kept.contains(&RobotId(1000)) && kept.contains(&RobotId(1265)));
+    }
     use navchain_ledger::config::LedgerConfig;
     use navchain_ledger::crypto::Keypair;
     use navchain_ledger::genesis::{Genesis, GenesisRobot};

@@ -50,6 +50,6 @@ pub mod reliability;
 pub use chain::Chain;
 pub use error::{PlanError, Result};
 pub use graph::{LandmarkGraph, SharedLandmark};
-pub use ledger::{LedgerRoutes, LedgerView, NoRoute, Route, planning_digest};
+pub use ledger::{FirstHand, LedgerRoutes, LedgerView, NoRoute, Route, planning_digest};
 pub use planner::{LedgerOrder, PlanInputs, Planner, PlannerKind, RscParams};
 pub use reliability::{ALPHA_FLOOR, Reliability};

@@ -238,6 +238,8 @@ pub struct Planner {
     heap: BinaryHeap<HeapEntry>,
     path: Vec<u32>,
     shared: Vec<SharedLandmark>,
+    /// Robots the next queries must not route through ([`Planner::set_avoided`]).
+    avoided: Vec<u32>,
 }
 
 impl Planner {
@@ -257,8 +259,17 @@ impl Planner {
         }
     }
 
-    /// Starts a query: a fresh epoch (resetting the marks on wrap-around) and the goal robots
-    /// marked. Returns whether the start itself sees the goal.
+    /// Robots the following queries never route through, as a helper or as the last robot
+    /// (the start itself is never avoided): what a navigator learned first hand, such as the
+    /// robots it caught in a lie. Replaces the previous set; an empty slice clears it.
+    pub fn set_avoided(&mut self, robots: &[RobotId]) {
+        self.avoided.clear();
+        self.avoided.extend(robots.iter().map(|r| r.0));
+    }
+
+    /// Starts a query: a fresh epoch (resetting the marks on wrap-around), the goal robots
+    /// marked, and the avoided robots marked as already visited (no search enters them) and
+    /// not as goal robots. Returns whether the start itself sees the goal.
     fn begin(&mut self, graph: &LandmarkGraph, start: RobotId, goal: LandmarkId) -> Result<bool> {
         graph.check_query(start, goal)?;
         self.ensure(graph.robots());
@@ -271,6 +282,15 @@ impl Planner {
         let epoch = self.epoch;
         for &r in graph.seen_by(goal.index()).0 {
             self.goal_mark[r as usize] = epoch;
+        }
+        for &r in &self.avoided {
+            let ri = r as usize;
+            if r != start.0 && ri < graph.robots() {
+                self.visited[ri] = epoch;
+                self.goal_mark[ri] = 0;
+                // Dijkstra relaxes a visited robot only to a lower cost: none is lower.
+                self.dist[ri] = f64::NEG_INFINITY;
+            }
         }
         self.path.clear();
         Ok(self.goal_mark[start.index()] == epoch)

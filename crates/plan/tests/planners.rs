@@ -226,6 +226,48 @@ proptest! {
         }
     }
 
+    // With robots avoided, no planner routes through one (nor ends at one), and each finds a
+    // route exactly when the graph without them has one (naive BFS on the rows left).
+    #[test]
+    fn avoided_robots_are_never_on_a_route(q in recognitions(), mask in any::<u32>()) {
+        let graph = LandmarkGraph::from_recognitions(&q).unwrap();
+        let inputs = PlanInputs::uniform(&graph);
+        let mut planner = Planner::new(graph.robots());
+        for start in 0..q.robots() {
+            let avoided: Vec<RobotId> = (0..q.robots())
+                .filter(|&r| r != start && mask >> (r % 32) & 1 == 1)
+                .map(|r| RobotId(r as u32))
+                .collect();
+            // The same world with the avoided robots' rows emptied.
+            let rows = (0..q.robots())
+                .map(|r| match avoided.contains(&RobotId(r as u32)) {
+                    true => Vec::new(),
+                    false => (0..q.landmarks())
+                        .filter(|&k| q.quality(r, k) > 0.0)
+                        .map(|k| (LandmarkId(k as u32), q.quality(r, k)))
+                        .collect(),
+                })
+                .collect();
+            let without = recognitions_of(q.robots(), q.landmarks(), rows);
+            planner.set_avoided(&avoided);
+            for goal in 0..q.landmarks() {
+                let (s, g) = (RobotId(start as u32), LandmarkId(goal as u32));
+                let expected = naive_bfs_hops(&without, start, goal);
+                for kind in PlannerKind::ALL {
+                    for robust in [false, true] {
+                        let chain = planner.plan(&graph, &inputs, kind, robust, s, g).unwrap();
+                        prop_assert_eq!(chain.is_some(), expected.is_some(), "{:?} {:?}", kind, avoided);
+                        if let Some(chain) = chain {
+                            chain.validate(&graph, s, g).unwrap();
+                            prop_assert!(chain.robots.iter().all(|r| !avoided.contains(r)), "{:?}", chain.robots);
+                        }
+                    }
+                }
+            }
+        }
+        planner.set_avoided(&[]);
+    }
+
     // pos finds a route whose reliability is the best possible (naive Bellman-Ford), for
     // random stakes, plain and robust.
     #[test]

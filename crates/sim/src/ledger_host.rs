@@ -23,7 +23,7 @@ use navchain_ledger::tx::{
     TxBody,
 };
 use navchain_ledger::verify::Verified;
-use navchain_plan::{Chain, LedgerRoutes, PlannerKind, RscParams};
+use navchain_plan::{Chain, FirstHand, LedgerRoutes, PlannerKind, RscParams};
 use navchain_simnet::mocks;
 use navchain_simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup};
 use rand::RngCore;
@@ -64,6 +64,9 @@ pub struct LedgerHost {
     signing: Duration,
     /// The route graph of the finalized state, and the rsc parameters it was built for.
     routes: Option<(RscParams, LedgerRoutes)>,
+    /// The robots each navigator caught lying itself, which its routes avoid (as a node's
+    /// robot agent does for its robot).
+    first_hand: FirstHand,
 }
 
 /// The team's keys (drawn from the seed), genesis (their stakes, the world's landmarks and
@@ -192,6 +195,7 @@ impl LedgerHost {
             config,
             signing: Duration::ZERO,
             routes: None,
+            first_hand: FirstHand::default(),
         })
     }
 
@@ -246,6 +250,8 @@ impl LedgerHost {
 
     /// A navigation outcome, signed by its navigator (for the navigation module).
     pub fn submit_nav_outcome(&mut self, outcome: NavOutcome) {
+        let height = self.net.follower_state().height();
+        self.first_hand.record(&outcome, height);
         let robot = outcome.robot.0;
         self.submit_many(vec![(robot, TxBody::NavOutcome(outcome))]);
     }
@@ -483,8 +489,13 @@ impl TeamLedger for LedgerHost {
         let Some((_, routes)) = self.routes.as_mut() else {
             return Ok(None);
         };
+        let avoided = self.first_hand.avoided(
+            RobotId(navigator),
+            height,
+            self.config.outcome_window_blocks,
+        );
         let route = routes
-            .route(RobotId(navigator), LandmarkId(goal), kind, robust)
+            .route_avoiding(RobotId(navigator), LandmarkId(goal), kind, robust, &avoided)
             .map_err(bad)?;
         Ok(route.ok().map(|route| route.chain))
     }
