@@ -12,7 +12,8 @@
 //! - stake moves only as the rules say: it grows only through a `Reached` outcome (at most
 //!   `reward_helper_micro` per helper), shrinks only through a contradicted claim (at most
 //!   `penalty_contradicted_micro`, more only by a conviction its accusation records) or a
-//!   slash (exactly `slash_bps` of the offender's stake),
+//!   slash (exactly `slash_bps` of the offender's stake), or moves through a `Member` (a join's
+//!   bond from its sponsor to the new robot, a leave's stake out of the total into unbonding),
 //!   and one slash record is kept per `Evidence`;
 //! - the committee is the top K by stake;
 //! - the snapshot of the new state loads back to the same state;
@@ -27,8 +28,8 @@ use navchain_ledger::codec::{Encode, from_bytes};
 use navchain_ledger::crypto::{Keypair, Signature};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
-    Assist, ContradictedClaim, EVIDENCE_NONCE, Evidence, NavOutcome, NavResult, Observe, SignedTx,
-    Transaction, TxBody,
+    Assist, ContradictedClaim, EVIDENCE_NONCE, Evidence, Member, MemberOp, NavOutcome, NavResult,
+    Observe, SignedTx, Transaction, TxBody,
 };
 use navchain_ledger::verify::{Verified, Verifier};
 use navchain_ledger::votes::{Certificate, Equivocation, ProposalId, Vote, VoteKind};
@@ -112,6 +113,14 @@ pub enum BodySpec {
         first: u8,
         second: u8,
     },
+    /// `op % 3`: join (a key from `key_seed`, `bond` thousandths of a stake unit), leave,
+    /// unbond.
+    Member {
+        robot: u8,
+        op: u8,
+        key_seed: u8,
+        bond: u32,
+    },
 }
 
 /// A robot id from a fuzz byte: mostly the team's, sometimes one past it (unknown).
@@ -146,8 +155,38 @@ fn recognitions(pairs: &[(u8, u16)], sorted: bool) -> Vec<Recognition> {
     out
 }
 
+/// The keys a `Member` join can bring in, one per `key_seed`, made once.
+fn join_keys() -> &'static [Keypair] {
+    static KEYS: std::sync::OnceLock<Vec<Keypair>> = std::sync::OnceLock::new();
+    KEYS.get_or_init(|| (0..=255u8).map(|s| Keypair::from_seed([s; 32])).collect())
+}
+
+thread_local! {
+    /// For each robot that joined (ids from `team::ROBOTS` on), which of [`join_keys`] is its.
+    static JOINED: std::cell::RefCell<Vec<Option<usize>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The key of a team robot, or of a robot that joined in this run, so that joined robots sign
+/// their transactions and votes too.
 fn key_of(robot: RobotId) -> Option<&'static Keypair> {
-    team::keys().get(robot.index())
+    if let Some(key) = team::keys().get(robot.index()) {
+        return Some(key);
+    }
+    let joined = robot.index().checked_sub(team::ROBOTS as usize)?;
+    JOINED
+        .with(|j| j.borrow().get(joined).copied().flatten())
+        .and_then(|k| join_keys().get(k))
+}
+
+/// Notes which join key each robot that joined holds, from `state`.
+fn note_joined(state: &State) {
+    let joined = (team::ROBOTS..state.robot_count())
+        .map(|r| {
+            let public = state.public_key(RobotId(r))?;
+            join_keys().iter().position(|k| k.public() == public)
+        })
+        .collect();
+    JOINED.with(|j| *j.borrow_mut() = joined);
 }
 
 /// Two conflicting (or, when `first == second`, identical) signed messages of `offender`.
@@ -245,6 +284,23 @@ fn body(spec: &BodySpec, state: &State) -> TxBody {
                 ),
             })
         }
+        BodySpec::Member {
+            robot,
+            op,
+            key_seed,
+            bond,
+        } => TxBody::Member(Member {
+            robot: robot_id(*robot),
+            op: match op % 3 {
+                0 => MemberOp::Join {
+                    // Seed 0 is a team robot's key (a key the book already has: refused).
+                    key: Keypair::from_seed([*key_seed; 32]).public(),
+                    bond: Stake(u64::from(*bond) * 1_000),
+                },
+                1 => MemberOp::Leave,
+                _ => MemberOp::Unbond,
+            },
+        }),
     }
 }
 
@@ -296,6 +352,7 @@ struct Run {
 impl Run {
     fn new() -> Run {
         let state = team::genesis_state();
+        note_joined(&state);
         Run {
             verifier: Verifier::new(state.keys().clone(), 4096),
             planned: vec![0; team::ROBOTS as usize],
@@ -367,8 +424,12 @@ impl Run {
         check_tampered(&self.state, &block);
         self.certify(&block, &after, round);
         self.state = after;
+        // Robots that joined sign from the next block on.
+        note_joined(&self.state);
+        self.verifier.set_keys(self.state.keys().clone());
         let state = &self.state;
         self.pending.retain(|tx| !state.is_spent(tx));
+        self.planned.resize(state.robot_count() as usize, 0);
         for (planned, robot) in self.planned.iter_mut().zip(0u32..) {
             *planned = (*planned).max(state.next_nonce(RobotId(robot)));
         }
@@ -474,6 +535,13 @@ fn check_accounting(
     let config = state.config();
     let mut nonces_used = vec![0u64; state.robot_count() as usize];
     let (mut helpers_rewardable, mut contradicted, mut evidence) = (0u64, 0u64, 0usize);
+    // Membership moves stake too: a join from its sponsor to the new robot (the total
+    // unchanged), a leave out of the total into unbonding, an unbond out of the ledger (from
+    // unbonding, so not from the total). The robots whose stake a Member may lower, and what
+    // leaves may take from the total at most (their whole stake before the block, plus what
+    // the block paid them).
+    let mut members: Vec<RobotId> = Vec::new();
+    let mut leaving_max = 0u64;
     for tx in block.txs.iter() {
         assert!(
             pending.iter().any(|p| p.get() == tx),
@@ -481,6 +549,12 @@ fn check_accounting(
         );
         match &tx.tx.body {
             TxBody::Evidence(_) => evidence += 1,
+            TxBody::Member(m) => {
+                members.push(m.robot);
+                if m.op == MemberOp::Leave {
+                    leaving_max += state.stake_of(m.robot).0;
+                }
+            }
             TxBody::NavOutcome(n) => match n.result {
                 NavResult::Reached => helpers_rewardable += n.chain.len() as u64,
                 NavResult::Failed {
@@ -526,10 +600,15 @@ fn check_accounting(
         .filter(|a| a.height == after.height())
         .map(|a| a.amount.0.saturating_sub(config.penalty_contradicted_micro))
         .sum();
+    let left = match leaving_max {
+        0 => 0,
+        stake => stake + helpers_rewardable * config.reward_helper_micro,
+    };
     let shrunk_min = before
         .saturating_sub(contradicted * config.penalty_contradicted_micro)
         .saturating_sub(convicted)
-        .saturating_sub(slashed);
+        .saturating_sub(slashed)
+        .saturating_sub(left);
     assert!(
         total >= shrunk_min,
         "total stake {total} shrank past {shrunk_min}"
@@ -540,8 +619,12 @@ fn check_accounting(
             "robot {robot}'s stake grew with no Reached outcome"
         );
         assert!(
-            b.stake >= a.stake || contradicted > 0 || evidence > 0,
-            "robot {robot}'s stake shrank with no penalty or slash"
+            b.stake >= a.stake
+                || contradicted > 0
+                || evidence > 0
+                || helpers_rewardable > 0
+                || members.contains(&RobotId(robot)),
+            "robot {robot}'s stake shrank with no penalty, slash, reward paid or Member"
         );
     }
     let mut stakes: Vec<Stake> = state.accounts().iter().map(|a| a.stake).collect();
@@ -608,24 +691,34 @@ fn check_tampered(state: &State, block: &Verified<Block>) {
 /// One input: a sequence of steps, then a last block of what is still waiting.
 pub fn run(data: &[u8]) {
     let mut u = Unstructured::new(data);
-    let mut run = Run::new();
+    let mut steps = Vec::new();
     for _ in 0..STEPS_MAX {
         let Ok(step) = Step::arbitrary(&mut u) else {
             break;
         };
+        steps.push(step);
+        if u.is_empty() {
+            break;
+        }
+    }
+    run_steps(&steps);
+}
+
+/// [`run`] on steps already drawn (a test names them directly); returns the last state.
+pub fn run_steps(steps: &[Step]) -> State {
+    let mut run = Run::new();
+    for step in steps.iter().take(STEPS_MAX) {
         match step {
-            Step::Tx(spec) => run.tx(&spec),
+            Step::Tx(spec) => run.tx(spec),
             Step::Block {
                 proposer,
                 round,
                 timestamp_step,
-            } => run.block(proposer, round, timestamp_step),
-        }
-        if u.is_empty() {
-            break;
+            } => run.block(*proposer, *round, *timestamp_step),
         }
     }
     if !run.pending.is_empty() {
         run.block(0, 0, 1);
     }
+    run.state
 }
