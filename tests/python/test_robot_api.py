@@ -13,7 +13,11 @@ Two robots, r0 and r1, each talk to their own node over its robot API endpoint (
 4. bad requests get an error naming the field, and nothing is signed for them;
 5. a hostile client on the team network tries r0's API keys (and a forged Assist ask) and gets
    no answer; r0's node signed nothing more for it;
-6. telemetry on the team network carries the pose r0 reported.
+6. telemetry on the team network carries the pose r0 reported;
+7. r1 sponsors a new identity (`member` join) and sees it final;
+8. a client on the team network sends again a transaction that is already final, and hears
+   r0's node refuse it (docs/NETWORK.md section 5a): `replay`, with the id, author and nonce
+   the robot API gave for it.
 
     python tests/python/test_robot_api.py --team testnet \\
         --api0 unixsock-stream//tmp/tn/r0.api.sock --api1 unixsock-stream//tmp/tn/r1.api.sock \\
@@ -117,12 +121,7 @@ def recognitions(landmarks):
 
 def hostile(team_endpoint, team, summary):
     """A client on the team network: the API keys must not answer there."""
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"peer"')
-    conf.insert_json5("connect/endpoints", json.dumps([team_endpoint]))
-    conf.insert_json5("listen/endpoints", "[]")
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    session = zenoh.open(conf)
+    session = team_session(team_endpoint)
     time.sleep(1.0)
     answers = 0
     forged = {"recognitions": recognitions([7]), "pose": {"x_m": 666.0, "y_m": 666.0}}
@@ -145,6 +144,59 @@ def hostile(team_endpoint, team, summary):
     session.close()
     summary["hostile_answers"] = answers
     check(answers == 0, f"the team network answered {answers} API or forged queries")
+
+
+def team_session(team_endpoint):
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("connect/endpoints", json.dumps([team_endpoint]))
+    conf.insert_json5("listen/endpoints", "[]")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    return zenoh.open(conf)
+
+
+def replay_refused(r0, team_endpoint, team, summary):
+    """Step 8: r0's own transactions, as its node gossips them, sent again once final."""
+    session = team_session(team_endpoint)
+    gossiped = queue.Queue()
+    refusals = queue.Queue()
+    tx_sub = session.declare_subscriber(
+        f"navchain/{team}/tx/r0", lambda sample: gossiped.put(bytes(sample.payload.to_bytes())))
+    refused_sub = session.declare_subscriber(
+        f"navchain/{team}/refused/pyclient/*",
+        lambda sample: refusals.put((str(sample.key_expr), bytes(sample.payload.to_bytes()))))
+    time.sleep(1.0)
+    seen = r0.ok("observe", {"recognitions": recognitions([1, 2])})
+    r0.wait_final(seen["tx"])
+    time.sleep(0.5)
+    envelopes = []
+    while not gossiped.empty():
+        envelopes.append(gossiped.get())
+    check(envelopes, "r0's node gossiped no transaction on its tx key")
+    for envelope in envelopes:
+        session.put(f"navchain/{team}/tx/pyclient", envelope)
+    found = None
+    deadline = time.time() + TIMEOUT_S
+    while found is None and time.time() < deadline:
+        try:
+            key, payload = refusals.get(timeout=0.5)
+        except queue.Empty:
+            continue
+        document = json.loads(payload)
+        check(document["schema"] == 1, f"refusal schema {document['schema']}")
+        check(key == f"navchain/{team}/refused/pyclient/{document['node']}", f"refusal key {key}")
+        check(document["team"] == team and isinstance(document["unlisted"], int), f"refusal {document}")
+        for entry in document["refused"]:
+            check(len(entry["tx"]) == 64 and entry["reason"] and entry["detail"], f"entry {entry}")
+            if entry["tx"] == seen["tx"] and document["node"] == "r0":
+                found = entry
+    tx_sub.undeclare()
+    refused_sub.undeclare()
+    session.close()
+    check(found is not None, f"no refusal of {seen['tx']} from r0 within {TIMEOUT_S} s")
+    check(found["reason"] == "replay", f"refused as {found['reason']}: {found}")
+    check(found["author"] == 0 and found["nonce"] == seen["nonce"], f"refused entry {found}")
+    summary["replay_refused"] = found["reason"]
 
 
 def telemetry_pose(team_endpoint, team, robot, deadline_s=10.0):
@@ -267,6 +319,9 @@ def run(args):
             check(time.time() < deadline, f"the team did not grow from {robots_before}")
             time.sleep(0.2)
         summary["member_final_height"] = height
+
+        # 8. A final transaction sent again on the team network is refused, with its reason.
+        replay_refused(r0, args.team_endpoint, args.team, summary)
         summary["ok"] = True
     finally:
         r0.close()
