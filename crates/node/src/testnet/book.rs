@@ -41,6 +41,9 @@ struct Pending {
     bytes: Vec<u8>,
     /// When it was last sent (milliseconds, followed blocks); `None` while held back.
     last_sent: Option<(u64, u64)>,
+    /// A node refused it, or a later nonce of its author, as `replay`: its nonce is spent on
+    /// that node's chain, so it is final there and is not sent again (the follower will see it).
+    spent: bool,
 }
 
 #[derive(Default)]
@@ -118,6 +121,7 @@ impl Book {
                 nonce,
                 bytes,
                 last_sent,
+                spent: false,
             });
         }
         out
@@ -179,6 +183,20 @@ impl Book {
         }
     }
 
+    /// A node refused `(author, nonce)` as `replay` (docs/NETWORK.md section 5a): that nonce,
+    /// and every one below it, is spent on the node's chain, so none of them is sent again.
+    pub fn spent(&mut self, author: u32, nonce: u64) {
+        let Some(book) = self.authors.get_mut(author as usize) else {
+            return;
+        };
+        for pending in book.pending.iter_mut() {
+            if pending.nonce > nonce {
+                break;
+            }
+            pending.spent = true;
+        }
+    }
+
     /// Up to `max` transactions to send again at `now_ms`: sent, not seen final, last sent
     /// at least [`RESUBMIT_AFTER_MS`] and [`RESUBMIT_AFTER_BLOCKS`] ago, and within `NONCE_AHEAD_MAX` of the followed chain
     /// (a node refuses those further ahead); each author's oldest first.
@@ -200,6 +218,9 @@ impl Book {
                 let Some((sent_ms, sent_blocks)) = pending.last_sent else {
                     break;
                 };
+                if pending.spent {
+                    continue;
+                }
                 if now_ms.saturating_sub(sent_ms) >= RESUBMIT_AFTER_MS
                     && self.blocks_followed.saturating_sub(sent_blocks) >= RESUBMIT_AFTER_BLOCKS
                 {
@@ -451,6 +472,30 @@ mod tests {
         let second = book.due(later, 1_000);
         assert_eq!(second.len() as u64, 3 * (NONCE_AHEAD_MAX + 1) - 10);
         assert_eq!(book.resubmitted(), 2 * 3 * (NONCE_AHEAD_MAX + 1));
+    }
+
+    // A replay refusal of a nonce settles it and every nonce below it: they are not sent again,
+    // while the author's later ones and the other authors' still are; the follower's finality
+    // then clears them as usual.
+    #[test]
+    fn a_replay_refusal_stops_the_resends_up_to_its_nonce() {
+        let mut book = Book::new(2);
+        for author in 0..2 {
+            for nonce in 0..4 {
+                book.offer(author, nonce, vec![author as u8, nonce as u8], 0);
+            }
+        }
+        for _ in 0..RESUBMIT_AFTER_BLOCKS {
+            book.block_followed();
+        }
+        book.spent(0, 2);
+        book.spent(7, 0);
+        let due = book.due(RESUBMIT_AFTER_MS, 1_000);
+        assert_eq!(due, vec![vec![0, 3], vec![1, 0], vec![1, 1], vec![1, 2], vec![1, 3]]);
+        for nonce in 0..3 {
+            book.finalized(0, nonce);
+        }
+        assert_eq!(book.pending(), 5);
     }
 
     // The store tally counts what is final per author, a repeat as final twice and a skip as out

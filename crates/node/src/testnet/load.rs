@@ -434,8 +434,17 @@ impl Running<'_> {
         }
     }
 
-    /// Sends again what the book says is due, bounded per check.
+    /// Sends again what the book says is due, bounded per check; what a node refused as a
+    /// replay (its nonce spent there) is not sent again.
     fn resubmit(&mut self) {
+        let spent = self
+            .heard
+            .lock()
+            .map(|mut heard| heard.take_spent())
+            .unwrap_or_default();
+        for (author, nonce) in spent {
+            self.book.spent(author, nonce);
+        }
         let per_s = self.options.rate_tx_per_s * RESUBMIT_SHARE_PERCENT / 100;
         let max = usize::try_from(per_s * RESUBMIT_CHECK_MS / 1000)
             .unwrap_or(usize::MAX)

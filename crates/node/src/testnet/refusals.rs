@@ -17,6 +17,8 @@ pub struct Heard {
     unlisted: u64,
     /// Distinct refused transactions (ids), at most `TXS_TRACKED_MAX`.
     txs: BTreeSet<String>,
+    /// `(author, nonce)` of the `replay` refusals not yet handed to the book.
+    spent: Vec<(u32, u64)>,
 }
 
 /// Most distinct refused ids the feeder keeps (a run offers at most `FEED_TXS_MAX`).
@@ -27,11 +29,24 @@ impl Heard {
         self.documents += 1;
         self.unlisted += doc.unlisted;
         for refused in doc.refused {
+            if refused.reason == "replay"
+                && self.spent.len() < TXS_TRACKED_MAX
+                && let (Some(author), Some(nonce)) = (refused.author, refused.nonce)
+            {
+                self.spent.push((author, nonce));
+            }
             *self.by_reason.entry(refused.reason).or_default() += 1;
             if self.txs.len() < TXS_TRACKED_MAX {
                 self.txs.insert(refused.tx);
             }
         }
+    }
+}
+
+impl Heard {
+    /// The `replay` refusals heard since the last call: `(author, nonce)` spent on a chain.
+    pub fn take_spent(&mut self) -> Vec<(u32, u64)> {
+        std::mem::take(&mut self.spent)
     }
 }
 
