@@ -11,7 +11,7 @@ use navchain_ledger::block::Block;
 use navchain_ledger::committee::Committee;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::error::{LedgerError, Result};
-use navchain_ledger::mempool::{Mempool, Pooled};
+use navchain_ledger::mempool::{Mempool, Pooled, TxPool};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{EVIDENCE_NONCE, Evidence, SignedTx, Transaction, TxBody};
 use navchain_ledger::verify::{KeyBook, Verified};
@@ -72,7 +72,7 @@ pub trait EngineView {
     fn committee(&self) -> &Committee;
 }
 
-impl<V: Verdicts> EngineView for crate::engine::Engine<LedgerApp<V>> {
+impl<V: Verdicts, P: TxPool> EngineView for crate::engine::Engine<LedgerApp<V, P>> {
     fn id(&self) -> RobotId {
         crate::engine::Engine::id(self)
     }
@@ -106,10 +106,13 @@ pub trait EffectRewrite: Send {
 
 /// The ledger state of the last finalized block, the mempool, and the one block validated last
 /// (so that finalizing it does not execute it a second time).
+///
+/// The pool is a [`Mempool`] of the app's own; the simulated network hands its engines views
+/// of one pool shared by the committee instead (any [`TxPool`] answers as a `Mempool` would).
 #[derive(Debug, Clone)]
-pub struct LedgerApp<V: Verdicts = OwnVerdicts> {
+pub struct LedgerApp<V: Verdicts = OwnVerdicts, P: TxPool = Mempool> {
     state: State,
-    mempool: Mempool,
+    mempool: P,
     validated: Option<(Hash, State)>,
     verdicts: V,
 }
@@ -121,12 +124,21 @@ impl LedgerApp<OwnVerdicts> {
 }
 
 impl<V: Verdicts> LedgerApp<V> {
-    /// An app whose verdicts come from `verdicts` (see [`Verdicts`]).
+    /// An app whose verdicts come from `verdicts` (see [`Verdicts`]), with a mempool of its own
+    /// of the state's `mempool_capacity`.
     pub fn with_verdicts(state: State, verdicts: V) -> LedgerApp<V> {
         let capacity = state.config().mempool_capacity as usize;
+        LedgerApp::with_pool(state, verdicts, Mempool::new(capacity))
+    }
+}
+
+impl<V: Verdicts, P: TxPool> LedgerApp<V, P> {
+    /// An app whose verdicts come from `verdicts` and whose waiting transactions are `pool`'s
+    /// (which must be empty, with the state's `mempool_capacity`).
+    pub fn with_pool(state: State, verdicts: V, pool: P) -> LedgerApp<V, P> {
         LedgerApp {
             state,
-            mempool: Mempool::new(capacity),
+            mempool: pool,
             validated: None,
             verdicts,
         }
@@ -136,12 +148,12 @@ impl<V: Verdicts> LedgerApp<V> {
         &self.state
     }
 
-    pub fn mempool(&self) -> &Mempool {
+    pub fn mempool(&self) -> &P {
         &self.mempool
     }
 }
 
-impl<V: Verdicts> App for LedgerApp<V> {
+impl<V: Verdicts, P: TxPool> App for LedgerApp<V, P> {
     fn height(&self) -> u64 {
         self.state.height()
     }

@@ -100,7 +100,59 @@ impl Hasher for IdHasher {
     }
 }
 
-type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
+/// A hash map with the keyless [`IdHasher`] (for ids and robot ids; no order is read from it).
+pub type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
+
+/// What a ledger app needs of its pool of waiting transactions: the operations of
+/// [`Mempool`], with its meaning (arrival order, capacity, duplicates, removal of the included
+/// and the stale). A real node's pool is a [`Mempool`]; the simulated network gives each of its
+/// engines a view of one pool shared by the committee (navchain-simnet's `SharedPool`), which
+/// must answer exactly as a [`Mempool`] of its own would.
+pub trait TxPool {
+    /// Transactions waiting.
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Whether the transaction of id `id` waits here.
+    fn contains(&self, id: &Hash) -> bool;
+    /// Adds a transaction at the end of the arrival order; refuses a duplicate (same id,
+    /// `DuplicateTx`) and a full pool (`MempoolFull`), checked in that order.
+    fn insert(&mut self, pooled: Pooled) -> Result<Hash>;
+    /// Copies of the oldest `max` transactions, oldest first; the pool keeps them.
+    fn take(&self, max: usize) -> Vec<Verified<SignedTx>>;
+    /// Removes every transaction the (finalized) block includes.
+    fn remove_included(&mut self, block: &Block);
+    /// Removes the transactions that `block`, applied to give `state`, made stale (see
+    /// [`Mempool::remove_stale_after`]).
+    fn remove_stale_after(&mut self, block: &Block, state: &State);
+}
+
+impl TxPool for Mempool {
+    fn len(&self) -> usize {
+        Mempool::len(self)
+    }
+
+    fn contains(&self, id: &Hash) -> bool {
+        Mempool::contains(self, id)
+    }
+
+    fn insert(&mut self, pooled: Pooled) -> Result<Hash> {
+        Mempool::insert(self, pooled)
+    }
+
+    fn take(&self, max: usize) -> Vec<Verified<SignedTx>> {
+        Mempool::take(self, max)
+    }
+
+    fn remove_included(&mut self, block: &Block) {
+        Mempool::remove_included(self, block)
+    }
+
+    fn remove_stale_after(&mut self, block: &Block, state: &State) {
+        Mempool::remove_stale_after(self, block, state)
+    }
+}
 
 /// A bounded transaction pool.
 #[derive(Clone, Debug, Default)]

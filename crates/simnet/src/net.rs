@@ -24,7 +24,8 @@
 //! followers share one follower chain, which takes each block once, when the first honest
 //! engine finalizes it, after checking its certificate's quorum against the committee once. A
 //! follower that enters the committee (its stake grew) gets a full engine started from the
-//! follower state. Engines share pure verdicts ([`SharedVerdicts`]).
+//! follower state. Engines share pure verdicts ([`SharedVerdicts`]) and one pool of waiting
+//! transactions, each engine's mempool a view of it ([`SharedPool`]).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -47,11 +48,13 @@ use navchain_ledger::tx::SignedTx;
 use navchain_ledger::verify::{SIG_CACHE_CAPACITY, Verified, Verifier};
 use navchain_ledger::votes::Equivocation;
 
+use crate::pool::{PoolView, SharedPool};
 use crate::rng::SplitMix64;
 use crate::shared::SharedVerdicts;
 
-/// The app every hosted engine runs: the ledger, with verdicts shared across the network.
-pub type SimApp = LedgerApp<SharedVerdicts>;
+/// The app every hosted engine runs: the ledger, with verdicts shared across the network and
+/// its mempool a view of the network's one pool.
+pub type SimApp = LedgerApp<SharedVerdicts, PoolView>;
 /// A hosted engine.
 pub type SimEngine = Engine<SimApp>;
 
@@ -269,6 +272,7 @@ pub struct Simnet {
     engine_nodes: Vec<usize>,
     follower: SimApp,
     verdicts: SharedVerdicts,
+    pool: SharedPool,
     verifier: Verifier,
     genesis_state: State,
     follower_chain: Vec<Verified<CertifiedBlock>>,
@@ -289,12 +293,15 @@ impl Simnet {
         let state = State::genesis(&setup.genesis, &setup.ledger)?;
         let team = state.genesis_hash();
         let verdicts = SharedVerdicts::default();
-        let follower = LedgerApp::with_verdicts(state.clone(), verdicts.clone());
+        let pool = SharedPool::default();
+        let capacity = state.config().mempool_capacity as usize;
+        let follower = LedgerApp::with_pool(state.clone(), verdicts.clone(), pool.view(capacity));
         // Room for every transaction a mempool can hold, and the votes of many heights.
         let cache = SIG_CACHE_CAPACITY.max(2 * setup.ledger.mempool_capacity as usize);
         let mut net = Simnet {
             verifier: Verifier::new(state.keys().clone(), cache),
             verdicts,
+            pool,
             rng: SplitMix64::new(setup.net.seed),
             team,
             now: 0,
@@ -356,7 +363,8 @@ impl Simnet {
             .cloned()
             .unwrap_or_else(|| Keypair::from_seed([0; 32]));
         let config = self.setup.consensus.clone();
-        let app = LedgerApp::with_verdicts(state, self.verdicts.clone());
+        let capacity = state.config().mempool_capacity as usize;
+        let app = LedgerApp::with_pool(state, self.verdicts.clone(), self.pool.view(capacity));
         Engine::new(app, key, robot, config)
     }
 
