@@ -395,6 +395,19 @@ impl Scene {
     /// found out). A robot past those the scene knows (one that joined) is added as type 0 and
     /// its shape sent then. Ticks must not go back.
     pub fn poses(&mut self, tick: u64, positions: &[Option<Point>]) -> Vec<Message> {
+        self.poses_with(tick, positions, true)
+    }
+
+    /// [`Scene::poses`], with the `/tf` message left out (not built) unless `transforms`: a
+    /// recording of a large run keeps one `/tf` in [`tf_stride`] ticks, and building the
+    /// transforms of every robot at every tick only to drop them was most of its writing time.
+    /// The scene's history moves on either way.
+    pub fn poses_with(
+        &mut self,
+        tick: u64,
+        positions: &[Option<Point>],
+        transforms: bool,
+    ) -> Vec<Message> {
         let ns = self.time(tick);
         let positions = positions.get(..ROBOTS_MAX).unwrap_or(positions);
         let joined: Vec<u32> = (self.kinds.len()..positions.len())
@@ -404,8 +417,9 @@ impl Scene {
             .resize(positions.len().max(self.kinds.len()), (0, "robot".into()));
         // The heading comes from the previous row, read in place before this one is kept.
         let previous = self.history.back().map(|(_, row)| row);
-        let transforms: Vec<Value> = positions
+        let built: Vec<Value> = positions
             .iter()
+            .take(if transforms { usize::MAX } else { 0 })
             .enumerate()
             .filter_map(|(id, p)| Some((id, (*p)?)))
             .map(|(id, p)| {
@@ -427,11 +441,14 @@ impl Scene {
         if self.history.len() > HISTORY_TICKS {
             self.history.pop_front();
         }
-        let mut out = vec![Message {
-            topic: Topic::Transforms,
-            time_ns: ns,
-            value: json!({"transforms": transforms}),
-        }];
+        let mut out = Vec::new();
+        if transforms {
+            out.push(Message {
+                topic: Topic::Transforms,
+                time_ns: ns,
+                value: json!({"transforms": built}),
+            });
+        }
         if !self.robots_sent {
             self.robots_sent = true;
             out.push(self.robots(ns, None));

@@ -148,10 +148,13 @@ pub struct State {
     last_hash: Hash,
     last_timestamp: u64,
     accounts: Vec<Account>,
-    /// Blocks of the alpha window that carried Assist transactions, oldest first.
-    assist_window: VecDeque<AssistBlock>,
+    /// Blocks of the alpha window that carried Assist transactions, oldest first. Each block's
+    /// pairs and the counts below are shared by every copy of the state until one copy changes
+    /// them (`Arc::make_mut`): the simulated network holds a copy per engine, and a deep copy of
+    /// a large window per engine and block was most of a copy's cost.
+    assist_window: VecDeque<Arc<AssistBlock>>,
     /// `(helped i, helper j)` -> Assist count within the window.
-    alpha_counts: BTreeMap<(RobotId, RobotId), u32>,
+    alpha_counts: Arc<BTreeMap<(RobotId, RobotId), u32>>,
     slashes: Vec<SlashRecord>,
     slashed: BTreeSet<(RobotId, Height, Round)>,
     /// Counted reports of the outcome window, oldest first.
@@ -203,7 +206,7 @@ impl State {
             last_timestamp: 0,
             accounts,
             assist_window: VecDeque::new(),
-            alpha_counts: BTreeMap::new(),
+            alpha_counts: Arc::new(BTreeMap::new()),
             slashes: Vec::new(),
             slashed: BTreeSet::new(),
             accusations: VecDeque::new(),
@@ -938,11 +941,12 @@ impl State {
             let Some(old) = self.assist_window.pop_front() else {
                 break;
             };
-            for pair in old.pairs {
-                if let Some(count) = self.alpha_counts.get_mut(&pair) {
+            let counts = Arc::make_mut(&mut self.alpha_counts);
+            for pair in &old.pairs {
+                if let Some(count) = counts.get_mut(pair) {
                     *count = count.saturating_sub(1);
                     if *count == 0 {
-                        self.alpha_counts.remove(&pair);
+                        counts.remove(pair);
                     }
                 }
             }
@@ -953,10 +957,12 @@ impl State {
         if pairs.is_empty() {
             return;
         }
+        let counts = Arc::make_mut(&mut self.alpha_counts);
         for pair in &pairs {
-            *self.alpha_counts.entry(*pair).or_insert(0) += 1;
+            *counts.entry(*pair).or_insert(0) += 1;
         }
-        self.assist_window.push_back(AssistBlock { height, pairs });
+        self.assist_window
+            .push_back(Arc::new(AssistBlock { height, pairs }));
     }
 
     /// The state root committed by the last applied header (at height 0: the root of the

@@ -169,11 +169,10 @@ pub fn write_mcap(run: &RunResult, path: &Path) -> Result<(), SimError> {
                         )
                     })
                     .collect();
-                let mut poses = scene.poses(tick, &positions);
-                // A large run keeps one /tf in `stride` ticks (and the last).
-                if tick % stride != 0 && tick + 1 != steps {
-                    poses.retain(|m| m.topic != Topic::Transforms);
-                }
+                // A large run keeps one /tf in `stride` ticks (and the last); the others are
+                // not built.
+                let transforms = tick % stride == 0 || tick + 1 == steps;
+                let poses = scene.poses_with(tick, &positions, transforms);
                 out.scene(&foxglove_ch, &poses)
             }
             Item::Observation { record, robot } => {

@@ -23,7 +23,8 @@
 //! Only the simulated network shares a pool: a real node keeps its own `Mempool`. The store is
 //! behind a mutex only because engines are `Send`; the simnet calls it from one thread.
 
-use std::collections::VecDeque;
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use navchain_core::{Hash, RobotId};
@@ -70,7 +71,9 @@ struct Store {
     entries: Vec<Option<Entry>>,
     /// Per slot.
     meta: Vec<Meta>,
-    free: Vec<Slot>,
+    /// Free slots, lowest first: new transactions take neighbouring slots, so the per-view
+    /// stamps of consecutive arrivals share cache lines (a last-freed-first list scattered them).
+    free: BinaryHeap<Reverse<Slot>>,
     by_id: IdMap<Hash, Slot>,
     /// Slots of each author's entries (`Evidence` excepted), in no particular order.
     by_author: IdMap<RobotId, Vec<Slot>>,
@@ -113,7 +116,7 @@ impl Store {
         };
         let entry = Entry { id, tx, author };
         let slot = match self.free.pop() {
-            Some(slot) => slot,
+            Some(Reverse(slot)) => slot,
             None => {
                 let slot = Slot::try_from(self.entries.len()).unwrap_or(Slot::MAX);
                 self.entries.push(None);
@@ -170,7 +173,7 @@ impl Store {
         {
             self.by_author.remove(&author);
         }
-        self.free.push(slot);
+        self.free.push(Reverse(slot));
     }
 
     /// `block`'s ids resolved to slots (kept for the next view that clears the same block).
