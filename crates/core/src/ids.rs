@@ -55,6 +55,20 @@ impl From<u32> for LandmarkId {
 /// Length of a blake3 digest in bytes.
 pub const HASH_LEN: usize = 32;
 
+/// Lower-case hex of `bytes`, as `hex::encode` writes it, from a table of the 256 byte pairs
+/// into one buffer (`hex::encode` collects a `String` one `char` at a time, which was most of
+/// writing a large run's chain.jsonl).
+pub fn to_hex(bytes: &[u8]) -> String {
+    const DIGITS: &[u8; 16] = b"0123456789abcdef";
+    let mut out = Vec::with_capacity(bytes.len() * 2);
+    for b in bytes {
+        out.push(DIGITS[usize::from(b >> 4)]);
+        out.push(DIGITS[usize::from(b & 0x0f)]);
+    }
+    // Only ASCII digits were pushed.
+    String::from_utf8(out).unwrap_or_default()
+}
+
 /// A blake3-256 digest.
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Default)]
 pub struct Hash(pub [u8; HASH_LEN]);
@@ -70,7 +84,7 @@ impl Hash {
 
     /// Lower-case hex, 64 characters.
     pub fn to_hex(&self) -> String {
-        hex::encode(self.0)
+        to_hex(&self.0)
     }
 
     /// Parses 64 hex characters.
@@ -91,5 +105,22 @@ impl std::fmt::Debug for Hash {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let hex = self.to_hex();
         write!(f, "Hash({})", hex.get(..16).unwrap_or(&hex))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    // The table encoder writes exactly what `hex::encode` writes: every byte value, and lengths
+    // 0 to 64.
+    #[test]
+    fn to_hex_writes_what_hex_encode_writes() {
+        let every: Vec<u8> = (0..=255u8).collect();
+        assert_eq!(super::to_hex(&every), hex::encode(&every));
+        for len in 0..=64usize {
+            let bytes: Vec<u8> = (0..len).map(|i| (i * 37 + len) as u8).collect();
+            assert_eq!(super::to_hex(&bytes), hex::encode(&bytes));
+        }
     }
 }

@@ -31,7 +31,7 @@ pub struct PublicKey(pub [u8; HASH_LEN]);
 
 impl PublicKey {
     pub fn to_hex(&self) -> String {
-        hex::encode(self.0)
+        navchain_core::ids::to_hex(&self.0)
     }
 
     pub fn from_hex(text: &str) -> Option<PublicKey> {
@@ -71,7 +71,7 @@ pub struct Signature(pub [u8; SIGNATURE_LEN]);
 
 impl Signature {
     pub fn to_hex(&self) -> String {
-        hex::encode(self.0)
+        navchain_core::ids::to_hex(&self.0)
     }
 
     pub fn from_hex(text: &str) -> Option<Signature> {
@@ -219,7 +219,7 @@ pub(crate) fn verify_tagged(
     let sig = ed25519_dalek::Signature::from_bytes(&signature.0);
     key.verify_strict(tagged, &sig)
         .map_err(|_| LedgerError::BadSignature {
-            signer: hex::encode(key.as_bytes()),
+            signer: navchain_core::ids::to_hex(key.as_bytes()),
             namespace: namespace.name(),
         })
 }

@@ -56,7 +56,7 @@ pub fn block_json(
         "height": header.height,
         "hash": header.hash().to_hex(),
         "parent": header.parent.to_hex(),
-        "header_bytes": hex::encode(header.to_bytes()),
+        "header_bytes": navchain_core::ids::to_hex(&header.to_bytes()),
         "proposer": header.proposer,
         "round": header.round,
         "timestamp": header.timestamp,
@@ -118,7 +118,7 @@ pub fn block_line_with(
     out.push_str(&certificate.to_string());
     let fields = HeaderFields {
         hash: header.hash().to_hex(),
-        header_bytes: hex::encode(header.to_bytes()),
+        header_bytes: navchain_core::ids::to_hex(&header.to_bytes()),
         height: header.height,
         parent: header.parent.to_hex(),
         proposer: header.proposer,
@@ -175,7 +175,7 @@ fn tx_text(
                     reason: format!("transaction {index}: no public key for signer robot {robot}"),
                 })?;
                 Ok(SignatureText {
-                    message: hex::encode(message),
+                    message: navchain_core::ids::to_hex(&message),
                     namespace: namespace.name(),
                     public_key: key.to_hex(),
                     robot,
@@ -187,7 +187,7 @@ fn tx_text(
     match &tx.body {
         TxBody::Observe(o) => serde_json::to_string(&ObserveText {
             author: tx.author(),
-            bytes: hex::encode(stx.to_bytes()),
+            bytes: navchain_core::ids::to_hex(&stx.to_bytes()),
             id: id.to_hex(),
             kind: tx.kind().name(),
             nonce: tx.nonce,
@@ -206,7 +206,7 @@ fn tx_text(
         .map_err(fail),
         TxBody::Assist(a) => serde_json::to_string(&AssistText {
             author: tx.author(),
-            bytes: hex::encode(stx.to_bytes()),
+            bytes: navchain_core::ids::to_hex(&stx.to_bytes()),
             helped: a.helped,
             helper: a.helper,
             id: id.to_hex(),
@@ -282,14 +282,14 @@ fn tx_json(
                 "robot": robot,
                 "namespace": namespace.name(),
                 "public_key": key.to_hex(),
-                "message": hex::encode(message),
+                "message": navchain_core::ids::to_hex(&message),
                 "signature": signature.to_hex(),
             }))
         })
         .collect::<Result<Vec<Value>>>()?;
     let mut object = json!({
         "id": stx.id().to_hex(),
-        "bytes": hex::encode(stx.to_bytes()),
+        "bytes": navchain_core::ids::to_hex(&stx.to_bytes()),
         "kind": tx.kind().name(),
         "nonce": tx.nonce,
         "author": tx.author(),
@@ -373,7 +373,7 @@ fn equivocation_json(e: &Equivocation) -> Value {
             "height": p.id.height,
             "round": p.id.round,
             "block_hash": p.id.block_hash.to_hex(),
-            "message_bytes": hex::encode(p.id.to_bytes()),
+            "message_bytes": navchain_core::ids::to_hex(&p.id.to_bytes()),
             "signature": p.signature.to_hex(),
         })
     };
@@ -383,7 +383,7 @@ fn equivocation_json(e: &Equivocation) -> Value {
             "height": v.vote.height,
             "round": v.vote.round,
             "block_hash": v.vote.block.map(|h| h.to_hex()),
-            "message": hex::encode(v.signed_message()),
+            "message": navchain_core::ids::to_hex(&v.signed_message()),
             "signature": v.signature.to_hex(),
         })
     };
@@ -412,7 +412,7 @@ fn certificate_json(certificate: &Certificate, committee: &Committee) -> Result<
                 "voter": v.vote.voter,
                 "public_key": member.key.to_hex(),
                 "stake": member.power,
-                "message": hex::encode(v.signed_message()),
+                "message": navchain_core::ids::to_hex(&v.signed_message()),
                 "signature": v.signature.to_hex(),
             }))
         })
