@@ -51,7 +51,10 @@ fn run<P: TxPool>(
         pool.remove_stale_after(block, state);
     }
     let clearing = started.elapsed();
-    assert!(pools.iter().all(|p| p.is_empty()), "the block clears every pool");
+    assert!(
+        pools.iter().all(|p| p.is_empty()),
+        "the block clears every pool"
+    );
     (arrivals, clearing)
 }
 
@@ -71,7 +74,8 @@ fn main() {
                 recognitions: Vec::new(),
             });
             let tx = Transaction { nonce, body }.sign(&team_key(robot), None);
-            let Ok(verified): Result<Verified<SignedTx>, _> = state.keys().verify(tx.clone()) else {
+            let Ok(verified): Result<Verified<SignedTx>, _> = state.keys().verify(tx.clone())
+            else {
                 eprintln!("a signature failed");
                 return;
             };
