@@ -17,11 +17,12 @@
 //!
 //! Each view answers exactly as a `Mempool` of its own would (`TxPool`): the same capacity,
 //! `DuplicateTx` and `MempoolFull` refusals, arrival order, and removal of the included and the
-//! stale; `a_view_answers_as_a_mempool` (below) drives both with the same operations. A slot
-//! leaves the store when no view holds it any more, and is reused.
+//! stale; `a_view_answers_as_a_mempool` (crates/simnet/tests/pool.rs) drives both with the same
+//! operations. A slot leaves the store when no view holds it any more, and is reused.
 //!
 //! Only the simulated network shares a pool: a real node keeps its own `Mempool`. The store is
-//! behind a mutex only because engines are `Send`; the simnet calls it from one thread.
+//! behind a mutex, as the shared verdicts are, so that an app holding a view stays `Send`; the
+//! simnet calls it from one thread, so the lock is never contended.
 
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, VecDeque};
