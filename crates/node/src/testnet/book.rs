@@ -491,7 +491,10 @@ mod tests {
         book.spent(0, 2);
         book.spent(7, 0);
         let due = book.due(RESUBMIT_AFTER_MS, 1_000);
-        assert_eq!(due, vec![vec![0, 3], vec![1, 0], vec![1, 1], vec![1, 2], vec![1, 3]]);
+        assert_eq!(
+            due,
+            vec![vec![0, 3], vec![1, 0], vec![1, 1], vec![1, 2], vec![1, 3]]
+        );
         for nonce in 0..3 {
             book.finalized(0, nonce);
         }
