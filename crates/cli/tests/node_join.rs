@@ -26,33 +26,6 @@ fn a_robot_that_joined_runs_a_node_and_votes() {
     // The new identity, and its join sponsored by r0 with a bond of 50 of its 100.
     let key = files::generate_keypair();
     files::write_key_file(&team.dir.join("joined.key"), &key).unwrap();
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(1)
-        .enable_all()
-        .build()
-        .unwrap();
-    let endpoint = format!("unixsock-stream/{}", team.dir.join("r0.api.sock").display());
-    let reply: Result<serde_json::Value, ErrorReply> = runtime.block_on(async {
-        let api = ApiClient::connect(&endpoint, "testnet", "r0", Duration::from_secs(10))
-            .await
-            .unwrap();
-        let request = serde_json::json!({"op": "join", "key": key.public().to_hex(), "bond": 50.0});
-        api.call_json(ApiOp::Member, &request, Duration::from_secs(5))
-            .await
-            .unwrap()
-    });
-    let reply = reply.unwrap_or_else(|e| panic!("join refused: {e:?}"));
-    assert!(
-        reply["tx"].as_str().is_some_and(|t| t.len() == 64),
-        "{reply}"
-    );
-    // A few blocks on, the join is final everywhere; node 1 stops cleanly and its store is
-    // copied for the new robot (a store in use is never copied), then node 1 runs on.
-    let height = team.height(0);
-    team.wait_height(0, height + 5, Duration::from_secs(30));
-    assert!(team.stop(1), "node 1 did not stop cleanly");
-    std::fs::copy(team.store(1), team.store(4)).unwrap();
-    team.start(1);
     // Its config: node 1's, with its own key, store, API socket and listen port, and node 1
     // among the peers it connects to.
     let r1 = std::fs::read_to_string(team.config(1)).unwrap();
@@ -85,6 +58,50 @@ fn a_robot_that_joined_runs_a_node_and_votes() {
         config.push('\n');
     }
     std::fs::write(team.config(4), config).unwrap();
+    // Before its join, the key is no robot of the team: the node refuses to start (exit 2),
+    // naming the key, the genesis and the store, and makes no store.
+    let refused = std::process::Command::new(node_support::navchain())
+        .args(["node", "--config"])
+        .arg(team.config(4))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&key.public().to_hex()) && stderr.contains("nor of the chain in store"),
+        "{stderr}"
+    );
+    assert!(
+        !team.store(4).exists(),
+        "a store was made for a key of no robot"
+    );
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()
+        .unwrap();
+    let endpoint = format!("unixsock-stream/{}", team.dir.join("r0.api.sock").display());
+    let reply: Result<serde_json::Value, ErrorReply> = runtime.block_on(async {
+        let api = ApiClient::connect(&endpoint, "testnet", "r0", Duration::from_secs(10))
+            .await
+            .unwrap();
+        let request = serde_json::json!({"op": "join", "key": key.public().to_hex(), "bond": 50.0});
+        api.call_json(ApiOp::Member, &request, Duration::from_secs(5))
+            .await
+            .unwrap()
+    });
+    let reply = reply.unwrap_or_else(|e| panic!("join refused: {e:?}"));
+    assert!(
+        reply["tx"].as_str().is_some_and(|t| t.len() == 64),
+        "{reply}"
+    );
+    // A few blocks on, the join is final everywhere; node 1 stops cleanly and its store is
+    // copied for the new robot (a store in use is never copied), then node 1 runs on.
+    let height = team.height(0);
+    team.wait_height(0, height + 5, Duration::from_secs(30));
+    assert!(team.stop(1), "node 1 did not stop cleanly");
+    std::fs::copy(team.store(1), team.store(4)).unwrap();
+    team.start(1);
     let joined = team.add_slot();
     team.start(joined);
     // It found its id in the chain (64 robots in the genesis: it is r64), and follows.

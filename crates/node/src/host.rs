@@ -99,6 +99,11 @@ pub fn run(
         .robots
         .iter()
         .any(|robot| robot.key == keypair.public());
+    // A key that is not in the genesis can only be a robot that joined, which starts from a
+    // store holding its join: without a store there is nothing to look in, and none is made.
+    if !in_genesis && !config.store_path.exists() {
+        return Err(not_a_robot(&config, &keypair, 0));
+    }
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -114,13 +119,7 @@ pub fn run(
         let me = (0..state.robot_count())
             .map(RobotId)
             .find(|&robot| state.public_key(robot) == Some(keypair.public()))
-            .ok_or_else(|| NodeError::NotInGenesis {
-                public_key: keypair.public().to_hex(),
-                key_path: config.key_file.clone(),
-                genesis_path: config.genesis_file.clone(),
-                store_path: config.store_path.clone(),
-                height: state.height(),
-            })?;
+            .ok_or_else(|| not_a_robot(&config, &keypair, state.height()))?;
         if !in_genesis {
             log_line(&format!(
                 "joined robot={} height={}: this key joined the team after the genesis",
@@ -133,6 +132,18 @@ pub fn run(
         )
         .await
     })
+}
+
+/// The key is neither a genesis robot's nor, in the chain of the store at `height`, a joined
+/// robot's.
+fn not_a_robot(config: &NodeConfig, keypair: &Keypair, height: u64) -> NodeError {
+    NodeError::NotInGenesis {
+        public_key: keypair.public().to_hex(),
+        key_path: config.key_file.clone(),
+        genesis_path: config.genesis_file.clone(),
+        store_path: config.store_path.clone(),
+        height,
+    }
 }
 
 /// A store path whose directory is missing, or that is a directory, is a config error (exit 2),
