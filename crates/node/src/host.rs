@@ -298,6 +298,9 @@ struct Host {
     /// While a gossiped transaction is in the engine: its sender's key chunk, author and
     /// nonce, so that a refusal of it goes back to that sender.
     gossiped: Option<(String, RobotId, u64)>,
+    /// The state after the last block stored, while the engine's state is ahead of the store
+    /// (several blocks finalized in one input; see `persist`).
+    behind: Option<State>,
 }
 
 /// The next request of the robot API, or never when the node has none.
@@ -440,6 +443,7 @@ async fn serve(
         rewrite,
         ask_results,
         gossiped: None,
+        behind: None,
     };
     log_line(&format!(
         "started robot={robot} height={tip} store={} restored={} snapshot={} api={}{}",
@@ -947,13 +951,33 @@ impl Host {
     }
 
     fn persist(&mut self, certified: &Verified<CertifiedBlock>) -> Result<(), NodeError> {
-        if certified.block.height() <= self.store.tip().height {
+        let height = certified.block.height();
+        if height <= self.store.tip().height {
             // Already stored; the store's own checks would refuse it, and it is final either way.
             return Ok(());
         }
-        let state = self.engine.app().state();
         let started = std::time::Instant::now();
-        chain::persist(&mut self.store, certified, state)?;
+        let current = self.engine.app().state();
+        if current.height() == height {
+            self.behind = None;
+            chain::persist(&mut self.store, certified, current)?;
+        } else {
+            // The engine finalized several blocks in one input (a sync response), so its state
+            // is already past this block: the digest (and every FULL_SNAPSHOT_EVERY-th block's
+            // snapshot) must be of the state after *this* block, or a restart from a store
+            // whose tip is this block finds its digest wrong and refuses the store. That state
+            // is the stored tip's with this block applied.
+            let mut state = match self.behind.take() {
+                Some(state) if state.height() + 1 == height => state,
+                _ => chain::replay(&self.store, &self.team)?.0,
+            };
+            state
+                .apply_certified(certified)
+                .map_err(|source| NodeError::Ledger { height, source })?;
+            chain::persist(&mut self.store, certified, &state)?;
+            self.behind = Some(state);
+        }
+        let state = self.engine.app().state();
         self.timing.persist_us = u64::try_from(started.elapsed().as_micros()).unwrap_or(u64::MAX);
         // A block with a join adds a key: check the newcomer's signatures from now on.
         if let Ok(mut verifier) = self.verifier.lock()
