@@ -154,6 +154,21 @@ impl TxPool for Mempool {
     }
 }
 
+/// The authors whose nonce `block` moves (every transaction's but an `Evidence`'s), sorted,
+/// each once: after the block, only their waiting transactions (and waiting `Evidence`) can
+/// have turned stale.
+pub fn nonce_authors(block: &Block) -> Vec<RobotId> {
+    let mut authors: Vec<RobotId> = block
+        .txs
+        .iter()
+        .filter(|stx| !matches!(stx.tx.body, TxBody::Evidence(_)))
+        .map(|stx| stx.tx.author())
+        .collect();
+    authors.sort_unstable();
+    authors.dedup();
+    authors
+}
+
 /// A bounded transaction pool.
 #[derive(Clone, Debug, Default)]
 pub struct Mempool {
@@ -294,14 +309,7 @@ impl Mempool {
     /// only those are looked at. Work: the waiting transactions of the block's authors, not the
     /// whole pool.
     pub fn remove_stale_after(&mut self, block: &Block, state: &State) {
-        let mut authors: Vec<RobotId> = block
-            .txs
-            .iter()
-            .filter(|stx| !matches!(stx.tx.body, TxBody::Evidence(_)))
-            .map(|stx| stx.tx.author())
-            .collect();
-        authors.sort_unstable();
-        authors.dedup();
+        let authors = nonce_authors(block);
         let mut stale: Vec<u64> = Vec::new();
         let candidates = authors
             .iter()

@@ -31,7 +31,7 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use navchain_core::{Hash, RobotId};
 use navchain_ledger::block::Block;
 use navchain_ledger::error::{LedgerError, Result};
-use navchain_ledger::mempool::{IdMap, Pooled, TxPool};
+use navchain_ledger::mempool::{IdMap, Pooled, TxPool, nonce_authors};
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{SignedTx, TxBody};
 use navchain_ledger::verify::Verified;
@@ -194,14 +194,7 @@ impl Store {
                 (*id, slot.map(|s| (s, self.generation(s))))
             })
             .collect();
-        let mut authors: Vec<RobotId> = block
-            .txs
-            .iter()
-            .filter(|stx| !matches!(stx.tx.body, TxBody::Evidence(_)))
-            .map(|stx| stx.tx.author())
-            .collect();
-        authors.sort_unstable();
-        authors.dedup();
+        let authors = nonce_authors(block);
         let resolved = Arc::new(Resolved {
             header,
             slots,
