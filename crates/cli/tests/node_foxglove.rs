@@ -61,10 +61,7 @@ fn foxglove_websocket_client_sees_a_nodes_team() {
         .args(["--team", "testnet", "--schemas"])
         .arg(repo_root().join("tests/foxglove_schemas"));
     for node in 0..4 {
-        let socket = team.dir.join(format!("r{node}.api.sock"));
-        client
-            .arg("--api")
-            .arg(format!("unixsock-stream/{}", socket.display()));
+        client.arg("--api").arg(team.api_endpoint(node));
     }
     let output = output_within(&mut client, PYTHON_TIMEOUT, "the Python Foxglove client");
     let stdout = String::from_utf8_lossy(&output.stdout);

@@ -29,14 +29,7 @@ fn a_robot_that_joined_runs_a_node_and_votes() {
     // Its config: node 1's, with its own key, store, API socket and listen port, and node 1
     // among the peers it connects to.
     let r1 = std::fs::read_to_string(team.config(1)).unwrap();
-    let listen1 = r1
-        .lines()
-        .find(|l| l.starts_with("listen = [\"tcp/"))
-        .unwrap()
-        .split('"')
-        .nth(1)
-        .unwrap()
-        .to_string();
+    let listen1 = team.team_endpoint(1);
     let port = navchain_node::testnet::free_ports(1).unwrap()[0];
     let mut config = String::new();
     for line in r1.lines() {
@@ -80,7 +73,7 @@ fn a_robot_that_joined_runs_a_node_and_votes() {
         .enable_all()
         .build()
         .unwrap();
-    let endpoint = format!("unixsock-stream/{}", team.dir.join("r0.api.sock").display());
+    let endpoint = team.api_endpoint(0);
     let reply: Result<serde_json::Value, ErrorReply> = runtime.block_on(async {
         let api = ApiClient::connect(&endpoint, "testnet", "r0", Duration::from_secs(10))
             .await

@@ -16,23 +16,6 @@ use python_support::{output_within, python, repo_root, skip_or_fail};
 /// Longest the Python client may run.
 const PYTHON_TIMEOUT: Duration = Duration::from_secs(150);
 
-/// The `listen` endpoint of node `node`'s team network, from its config.
-fn team_endpoint(team: &Team, node: usize) -> String {
-    let text = std::fs::read_to_string(team.config(node)).unwrap();
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("listen = [\"tcp/"))
-        .unwrap();
-    line.split('"').nth(1).unwrap().to_string()
-}
-
-fn api_endpoint(team: &Team, node: usize) -> String {
-    format!(
-        "unixsock-stream/{}",
-        team.dir.join(format!("r{node}.api.sock")).display()
-    )
-}
-
 #[test]
 fn a_python_robot_drives_its_node_and_a_hostile_client_gets_nothing_signed() {
     // Proves the robot API end to end over real processes: what a robot reports is signed and
@@ -56,11 +39,11 @@ fn a_python_robot_drives_its_node_and_a_hostile_client_gets_nothing_signed() {
         Command::new(&python)
             .arg(repo_root().join("tests/python/test_robot_api.py"))
             .args(["--team", "testnet", "--api0"])
-            .arg(api_endpoint(&team, 0))
+            .arg(team.api_endpoint(0))
             .arg("--api1")
-            .arg(api_endpoint(&team, 1))
+            .arg(team.api_endpoint(1))
             .arg("--team-endpoint")
-            .arg(team_endpoint(&team, 0)),
+            .arg(team.team_endpoint(0)),
         PYTHON_TIMEOUT,
         "the Python robot client",
     );

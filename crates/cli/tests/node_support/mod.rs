@@ -88,6 +88,24 @@ impl Team {
         self.dir.join(format!("r{node}.redb"))
     }
 
+    /// The `listen` endpoint of node `node`'s team network, from its config.
+    pub fn team_endpoint(&self, node: usize) -> String {
+        let text = std::fs::read_to_string(self.config(node)).unwrap();
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("listen = [\"tcp/"))
+            .unwrap();
+        line.split('"').nth(1).unwrap().to_string()
+    }
+
+    /// Node `node`'s robot API endpoint (its Unix socket in the testnet directory).
+    pub fn api_endpoint(&self, node: usize) -> String {
+        format!(
+            "unixsock-stream/{}",
+            self.dir.join(format!("r{node}.api.sock")).display()
+        )
+    }
+
     pub fn log(&self, node: usize) -> PathBuf {
         self.dir.join(format!("r{node}.log"))
     }
