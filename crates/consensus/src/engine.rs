@@ -492,6 +492,16 @@ impl<A: App> Engine<A> {
             }
             Input::SubmitTx(tx) => self.on_submit(tx, &mut out),
             Input::Timeout(timer) => self.on_timeout(timer, &mut out),
+            // A peer's transaction changes only the pool, and no rule reads the pool: the
+            // rules stood at their fixed point after the last input, so they are not run
+            // again. A team at full load hands every engine one of these per transaction.
+            Input::Message {
+                from,
+                message: VerifiedMessage::Tx(tx),
+            } => {
+                self.on_peer_tx(from, tx, &mut out);
+                return out;
+            }
             Input::Message { from, message } => self.on_message(from, message, &mut out),
         }
         self.advance(&mut out);
@@ -885,17 +895,20 @@ impl<A: App> Engine<A> {
             } => self.on_gossip(proposals, votes, out),
             VerifiedMessage::SyncRequest(request) => self.on_sync_request(request, out),
             VerifiedMessage::SyncResponse(blocks) => self.on_sync_response(blocks, out),
-            VerifiedMessage::Tx(tx) => {
-                // A peer already broadcast it; do not echo it.
-                let id = tx.id;
-                if let Err(reason) = self.app.submit_tx(tx) {
-                    out.push(Effect::TxRejected {
-                        tx: id,
-                        from: Some(from),
-                        reason,
-                    });
-                }
-            }
+            VerifiedMessage::Tx(tx) => self.on_peer_tx(from, tx, out),
+        }
+    }
+
+    /// A transaction a peer gossiped: into the pool. A peer already broadcast it, so it is not
+    /// echoed.
+    fn on_peer_tx(&mut self, from: RobotId, tx: Pooled, out: &mut Vec<Effect>) {
+        let id = tx.id;
+        if let Err(reason) = self.app.submit_tx(tx) {
+            out.push(Effect::TxRejected {
+                tx: id,
+                from: Some(from),
+                reason,
+            });
         }
     }
 
