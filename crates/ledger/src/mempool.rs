@@ -24,7 +24,7 @@
 //! at the price of a signature per try; each such entry costs its look-ups a probe, and the
 //! pool's capacity bounds them.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::hash::{BuildHasherDefault, Hasher};
 use std::sync::Arc;
 
@@ -102,6 +102,9 @@ impl Hasher for IdHasher {
 
 /// A hash map with the keyless [`IdHasher`] (for ids and robot ids; no order is read from it).
 pub type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
+
+/// A hash set with the keyless [`IdHasher`] (for ids; no order is read from it).
+pub type IdSet<K> = HashSet<K, BuildHasherDefault<IdHasher>>;
 
 /// What a ledger app needs of its pool of waiting transactions: the operations of
 /// [`Mempool`], with its meaning (arrival order, capacity, duplicates, removal of the included

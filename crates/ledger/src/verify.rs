@@ -22,7 +22,7 @@
 //! the same verdict on the same batch; a batch that fails is checked value by value, so one bad
 //! signature costs only its own value.
 
-use std::collections::{BTreeSet, VecDeque};
+use std::collections::VecDeque;
 use std::fmt;
 use std::sync::Arc;
 
@@ -34,6 +34,7 @@ use crate::block::{Block, CertifiedBlock, Header, Txs};
 use crate::codec::Encode;
 use crate::crypto::{Keypair, Namespace, PublicKey, Signature, signed_message, verify_tagged};
 use crate::error::{LedgerError, Result};
+use crate::mempool::IdSet;
 use crate::tx::{SignedTx, TxBody};
 use crate::votes::{Certificate, Equivocation, ProposalId, SignedProposalId, SignedVote, Vote};
 
@@ -492,10 +493,16 @@ impl<'a> Batch<'a> {
 /// message), the whole statement "this key signed these bytes with this signature". A hit is as
 /// good as a verification because verification is a pure function of those bytes. Bounded
 /// (FIFO eviction).
+///
+/// `known` is a hash set with the keyless [`crate::mempool::IdHasher`]: its keys are blake3
+/// outputs, so they spread evenly, only checked statements are inserted (a key that collides on
+/// purpose costs its maker a valid signature), and no order is read from the set (`order` keeps
+/// the eviction order). A B-tree of 32-byte keys cost a saturated node about 6 % of its CPU in
+/// comparisons.
 #[derive(Debug, Clone)]
 struct SigCache {
     capacity: usize,
-    known: BTreeSet<Hash>,
+    known: IdSet<Hash>,
     order: VecDeque<Hash>,
     checks: u64,
     hits: u64,
@@ -505,7 +512,7 @@ impl SigCache {
     fn new(capacity: usize) -> SigCache {
         SigCache {
             capacity: capacity.max(1),
-            known: BTreeSet::new(),
+            known: IdSet::default(),
             order: VecDeque::new(),
             checks: 0,
             hits: 0,
