@@ -45,6 +45,35 @@ pub fn team_genesis_file(run: &RunResult) -> Result<TeamGenesis, SimError> {
     Ok(team)
 }
 
+/// chain.jsonl.
+fn write_chain(run: &RunResult, dir: &Path) -> Result<(), SimError> {
+    let path = dir.join("chain.jsonl");
+    let file = std::fs::File::create(&path).map_err(|error| SimError::output(&path, error))?;
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+    run.ledger.write_chain_jsonl(&mut out, &path)?;
+    std::io::Write::flush(&mut out).map_err(|error| SimError::output(&path, error))
+}
+
+/// run.mcap and run.ros2.mcap, those the scenario asks for: each file's name and the wall time
+/// it took.
+fn write_recordings(
+    run: &RunResult,
+    dir: &Path,
+) -> Result<Vec<(&'static str, Duration)>, SimError> {
+    let mut parts = Vec::new();
+    if run.scenario.output.mcap {
+        let clock = Instant::now();
+        crate::mcap_out::write_mcap(run, &dir.join("run.mcap"))?;
+        parts.push(("run.mcap", clock.elapsed()));
+    }
+    if run.scenario.output.ros2_mcap {
+        let clock = Instant::now();
+        crate::mcap_ros2::write_mcap_ros2(run, &dir.join("run.ros2.mcap"))?;
+        parts.push(("run.ros2.mcap", clock.elapsed()));
+    }
+    Ok(parts)
+}
+
 /// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, run.ros2.mcap, the plots and
 /// timings.json.
 pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
@@ -64,22 +93,28 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     part("report.json", &mut files);
     report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
     part("metrics.csv", &mut files);
-    {
-        let path = dir.join("chain.jsonl");
-        let file = std::fs::File::create(&path).map_err(|error| SimError::output(&path, error))?;
-        let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
-        run.ledger.write_chain_jsonl(&mut out, &path)?;
-        std::io::Write::flush(&mut out).map_err(|error| SimError::output(&path, error))?;
-    }
-    part("chain.jsonl", &mut files);
-    if run.scenario.output.mcap {
-        crate::mcap_out::write_mcap(run, &dir.join("run.mcap"))?;
-        part("run.mcap", &mut files);
-    }
-    if run.scenario.output.ros2_mcap {
-        let path = dir.join("run.ros2.mcap");
-        crate::mcap_ros2::write_mcap_ros2(run, &path)?;
-        files.push(path);
+    // The recordings are written on a thread of their own while chain.jsonl is written here:
+    // both only read the finished run, and each file's bytes are the same as one after the
+    // other. Each part's time is its own wall time, so the parts overlap.
+    let recordings = std::thread::scope(|scope| {
+        let recorder = scope.spawn(|| write_recordings(run, dir));
+        let clock = Instant::now();
+        let chain = write_chain(run, dir);
+        let chain_time = clock.elapsed();
+        let recorded = recorder.join().unwrap_or_else(|_| {
+            Err(SimError::output(
+                dir,
+                "the thread writing the recordings stopped",
+            ))
+        });
+        chain.and(recorded).map(|parts| (chain_time, parts))
+    });
+    let (chain_time, recorded) = recordings?;
+    io_parts.push(("chain.jsonl", chain_time));
+    files.push(dir.join("chain.jsonl"));
+    for (name, time) in recorded {
+        io_parts.push((name, time));
+        files.push(dir.join(name));
     }
     let mut plots = Duration::ZERO;
     if run.scenario.output.plots {
