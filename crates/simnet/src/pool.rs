@@ -84,6 +84,20 @@ struct Store {
     last: Option<(Hash, Option<Slot>)>,
     /// The last block resolved.
     block: Option<Arc<Resolved>>,
+    /// The store's stale entries after the last block cleared, found once for every view.
+    stale: Option<Stale>,
+    /// Slots (with their generations) that took an entry since `stale` was found.
+    recent: Vec<(Slot, u32)>,
+}
+
+/// The entries a block made stale, as found in the store when the first view cleared it. The
+/// state after a block is the same for every view (the verdicts are shared by block hash, and
+/// execution is deterministic), so whether an entry is stale depends only on the entry and the
+/// block; an entry that arrived later is in [`Store::recent`] and is looked at by itself.
+#[derive(Debug)]
+struct Stale {
+    header: Hash,
+    slots: Vec<(Slot, u32)>,
 }
 
 impl Store {
@@ -102,9 +116,10 @@ impl Store {
         self.entries.get(slot as usize).and_then(Option::as_ref)
     }
 
-    /// The slot of `pooled` with one more holder: its existing one, or a new entry.
-    fn hold(&mut self, pooled: Pooled) -> Slot {
-        if let Some(slot) = self.slot_of(&pooled.id)
+    /// The slot of `pooled` with one more holder: its existing one (`held`, from
+    /// [`Store::slot_of`]), or a new entry.
+    fn hold(&mut self, pooled: Pooled, held: Option<Slot>) -> Slot {
+        if let Some(slot) = held
             && let Some(meta) = self.meta.get_mut(slot as usize)
         {
             meta.holders = meta.holders.saturating_add(1);
@@ -135,6 +150,9 @@ impl Store {
         match author {
             Some(author) => self.by_author.entry(author).or_default().push(slot),
             None => self.evidence.push(slot),
+        }
+        if self.stale.is_some() {
+            self.recent.push((slot, self.generation(slot)));
         }
         self.by_id.insert(id, slot);
         self.last = Some((id, Some(slot)));
@@ -204,6 +222,55 @@ impl Store {
         resolved
     }
 
+    /// The entries of the store that `resolved`'s block made stale under `state` (the state after
+    /// it), each with its slot's generation: those found when the first view cleared the block,
+    /// then those that arrived since. Only the block's authors' entries and the `Evidence`
+    /// can be stale (a nonce moves only when its robot's transaction applies; only a slashing
+    /// makes an `Evidence` stale).
+    fn stale_after(&mut self, resolved: &Resolved, state: &State) -> Vec<(Slot, u32)> {
+        let is_stale =
+            |store: &Store, slot: Slot| store.entry(slot).is_some_and(|e| state.is_spent(&e.tx));
+        if self
+            .stale
+            .as_ref()
+            .is_none_or(|stale| stale.header != resolved.header)
+        {
+            let slots = resolved
+                .authors
+                .iter()
+                .filter_map(|author| self.by_author.get(author))
+                .flatten()
+                .chain(&self.evidence)
+                .copied()
+                .filter(|slot| is_stale(self, *slot))
+                .map(|slot| (slot, self.generation(slot)))
+                .collect();
+            self.stale = Some(Stale {
+                header: resolved.header,
+                slots,
+            });
+            self.recent.clear();
+        }
+        let mut found: Vec<(Slot, u32)> = self
+            .stale
+            .as_ref()
+            .map(|stale| stale.slots.clone())
+            .unwrap_or_default();
+        for &(slot, generation) in &self.recent {
+            let Some(entry) = self.entry(slot) else {
+                continue;
+            };
+            let candidate = match entry.author {
+                Some(author) => resolved.authors.binary_search(&author).is_ok(),
+                None => true,
+            };
+            if candidate && self.generation(slot) == generation && is_stale(self, slot) {
+                found.push((slot, generation));
+            }
+        }
+        found
+    }
+
     fn generation(&self, slot: Slot) -> u32 {
         self.meta.get(slot as usize).map_or(0, |m| m.generation)
     }
@@ -266,9 +333,14 @@ pub struct PoolView {
     stamps: Vec<u64>,
 }
 
+/// Whether a view with these stamps holds `slot`.
+fn stamped(stamps: &[u64], slot: Slot) -> bool {
+    stamps.get(slot as usize).is_some_and(|s| *s != 0)
+}
+
 impl PoolView {
     fn holds(&self, slot: Slot) -> bool {
-        self.stamps.get(slot as usize).is_some_and(|s| *s != 0)
+        stamped(&self.stamps, slot)
     }
 
     fn live(&self, (slot, arrival): (Slot, u64)) -> bool {
@@ -353,9 +425,11 @@ impl TxPool for PoolView {
             "the id handed in is the transaction's"
         );
         let id = pooled.id;
-        let store = self.store.clone();
-        let mut store = store.lock();
-        if store.slot_of(&id).is_some_and(|slot| self.holds(slot)) {
+        // The lock borrows only the `store` field, so the view's own fields stay writable (no
+        // reference count moves per arrival).
+        let mut store = self.store.lock();
+        let held = store.slot_of(&id);
+        if held.is_some_and(|slot| stamped(&self.stamps, slot)) {
             return Err(LedgerError::DuplicateTx { id });
         }
         if self.len >= self.capacity {
@@ -363,7 +437,7 @@ impl TxPool for PoolView {
                 capacity: self.capacity,
             });
         }
-        let slot = store.hold(pooled);
+        let slot = store.hold(pooled, held);
         let index = slot as usize;
         if self.stamps.len() <= index {
             self.stamps.resize(index + 1, 0);
@@ -405,19 +479,11 @@ impl TxPool for PoolView {
         let store = self.store.clone();
         let mut store = store.lock();
         let resolved = store.resolve(block);
-        let candidates = resolved
-            .authors
-            .iter()
-            .filter_map(|author| store.by_author.get(author))
-            .flatten()
-            .chain(&store.evidence);
-        let stale: Vec<Slot> = candidates
-            .filter(|slot| self.holds(**slot))
-            .filter(|slot| store.entry(**slot).is_some_and(|e| state.is_spent(&e.tx)))
-            .copied()
-            .collect();
-        for slot in stale {
-            self.drop_slot(&mut store, slot);
+        for (slot, generation) in store.stale_after(&resolved, state) {
+            // A slot freed and taken again since holds another entry, judged by itself.
+            if store.generation(slot) == generation {
+                self.drop_slot(&mut store, slot);
+            }
         }
         drop(store);
         self.tidy();
