@@ -27,6 +27,7 @@ pub mod crypto;
 pub mod error;
 pub mod export;
 pub mod genesis;
+pub mod id_hash;
 pub mod mempool;
 pub mod merkle;
 pub mod scoring;

@@ -24,14 +24,14 @@
 //! at the price of a signature per try; each such entry costs its look-ups a probe, and the
 //! pool's capacity bounds them.
 
-use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
-use std::hash::{BuildHasherDefault, Hasher};
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use navchain_core::{Hash, RobotId};
 
 use crate::block::Block;
 use crate::error::{LedgerError, Result};
+pub use crate::id_hash::{IdHasher, IdMap, IdSet};
 use crate::state::State;
 use crate::tx::{SignedTx, TxBody};
 use crate::verify::Verified;
@@ -53,58 +53,6 @@ impl Pooled {
         }
     }
 }
-
-/// A fast keyless hasher for values that are already uniform (blake3 ids) or small dense
-/// integers (robot ids): each 8-byte word is folded in with a multiply (the Fx scheme).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct IdHasher(u64);
-
-impl IdHasher {
-    const K: u64 = 0x517c_c1b7_2722_0a95;
-
-    fn add(&mut self, word: u64) {
-        self.0 = (self.0.rotate_left(5) ^ word).wrapping_mul(Self::K);
-    }
-}
-
-impl Hasher for IdHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for chunk in &mut chunks {
-            let mut word = [0u8; 8];
-            word.copy_from_slice(chunk);
-            self.add(u64::from_le_bytes(word));
-        }
-        let rest = chunks.remainder();
-        if !rest.is_empty() {
-            let mut word = [0u8; 8];
-            word[..rest.len()].copy_from_slice(rest);
-            self.add(u64::from_le_bytes(word));
-        }
-    }
-
-    fn write_u32(&mut self, value: u32) {
-        self.add(u64::from(value));
-    }
-
-    fn write_u64(&mut self, value: u64) {
-        self.add(value);
-    }
-
-    fn write_usize(&mut self, value: usize) {
-        self.add(value as u64);
-    }
-
-    fn finish(&self) -> u64 {
-        self.0
-    }
-}
-
-/// A hash map with the keyless [`IdHasher`] (for ids and robot ids; no order is read from it).
-pub type IdMap<K, V> = HashMap<K, V, BuildHasherDefault<IdHasher>>;
-
-/// A hash set with the keyless [`IdHasher`] (for ids; no order is read from it).
-pub type IdSet<K> = HashSet<K, BuildHasherDefault<IdHasher>>;
 
 /// What a ledger app needs of its pool of waiting transactions: the operations of
 /// [`Mempool`], with its meaning (arrival order, capacity, duplicates, removal of the included

@@ -34,7 +34,7 @@ use crate::block::{Block, CertifiedBlock, Header, Txs};
 use crate::codec::Encode;
 use crate::crypto::{Keypair, Namespace, PublicKey, Signature, signed_message, verify_tagged};
 use crate::error::{LedgerError, Result};
-use crate::mempool::IdSet;
+use crate::id_hash::IdSet;
 use crate::tx::{SignedTx, TxBody};
 use crate::votes::{Certificate, Equivocation, ProposalId, SignedProposalId, SignedVote, Vote};
 
@@ -494,7 +494,7 @@ impl<'a> Batch<'a> {
 /// good as a verification because verification is a pure function of those bytes. Bounded
 /// (FIFO eviction).
 ///
-/// `known` is a hash set with the keyless [`crate::mempool::IdHasher`]: its keys are blake3
+/// `known` is a hash set with the keyless [`crate::id_hash::IdHasher`]: its keys are blake3
 /// outputs, so they spread evenly, only checked statements are inserted (a key that collides on
 /// purpose costs its maker a valid signature), and no order is read from the set (`order` keeps
 /// the eviction order). A B-tree of 32-byte keys cost a saturated node about 6 % of its CPU in

@@ -14,8 +14,9 @@ pub struct Written {
     pub files: Vec<PathBuf>,
     pub io: Duration,
     pub plots: Duration,
-    /// Wall time of each file of the I/O phase (making its bytes and writing them), in the
-    /// order written.
+    /// Wall time of each file of the I/O phase (making its bytes and writing them): genesis.json,
+    /// report.json and metrics.csv one after the other, then chain.jsonl and the recordings,
+    /// which are written at the same time (their times overlap).
     pub io_parts: Vec<(&'static str, Duration)>,
 }
 
