@@ -33,8 +33,8 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 
 use navchain_core::{Hash, RobotId};
-use navchain_ledger::block::Block;
 use navchain_ledger::block::CertifiedBlock;
+use navchain_ledger::block::{Block, Txs};
 use navchain_ledger::codec::{Decode, Encode, Reader, put_list, put_u32, put_u64, put_version};
 use navchain_ledger::committee::Committee;
 use navchain_ledger::committee::{is_one_third, is_quorum};
@@ -399,6 +399,9 @@ pub struct Engine<A: App> {
     once: BTreeSet<(u32, Once)>,
     own_votes: BTreeMap<(u32, VoteKind), SignedVote>,
     own_proposal: Option<SignedProposal>,
+    /// `own_proposal` in its checked form: its id signed here, its block built from the pool's
+    /// checked transactions (see [`Engine::own_proposal_checked`]).
+    own_checked: Option<VerifiedProposal>,
     /// Our proposal ids of this height by round (also those restored after a restart, whose
     /// block we may no longer hold).
     own_proposal_ids: BTreeMap<u32, SignedProposalId>,
@@ -445,6 +448,7 @@ impl<A: App> Engine<A> {
             once: BTreeSet::new(),
             own_votes: BTreeMap::new(),
             own_proposal: None,
+            own_checked: None,
             own_proposal_ids: BTreeMap::new(),
             restored: None,
             future: VecDeque::new(),
@@ -597,6 +601,7 @@ impl<A: App> Engine<A> {
         self.once.clear();
         self.own_votes.clear();
         self.own_proposal = None;
+        self.own_checked = None;
         self.own_proposal_ids.clear();
     }
 
@@ -801,13 +806,26 @@ impl<A: App> Engine<A> {
             out.push(Effect::Broadcast(Message::Gossip(gossip)));
         }
         self.own_proposal = Some(signed);
-        self.on_proposal(
-            VerifiedProposal {
-                id: signed_id,
-                block,
-            },
-            out,
-        );
+        let proposal = VerifiedProposal {
+            id: signed_id,
+            block,
+        };
+        self.own_checked = Some(proposal.clone());
+        self.on_proposal(proposal, out);
+    }
+
+    /// `signed` in its checked form, when it is exactly this engine's own proposal of this
+    /// height as it broadcast it (same signed id and signature, same header, the same shared
+    /// transaction list): its id was signed here and its block was built from transactions the
+    /// pool holds checked, so checking it again would only repeat those checks. The simulated
+    /// network uses it at its door; anything else (another proposal, a changed copy) is `None`
+    /// and is checked as usual.
+    pub fn own_proposal_checked(&self, signed: &SignedProposal) -> Option<VerifiedProposal> {
+        let own = self.own_checked.as_ref()?;
+        let same = *own.id.get() == signed.signed_id()
+            && own.block.header == signed.proposal.block.header
+            && Txs::ptr_eq(&own.block.txs, &signed.proposal.block.txs);
+        same.then(|| own.clone())
     }
 
     fn set_timer(&self, kind: TimerKind, duration_ticks: u64, out: &mut Vec<Effect>) {

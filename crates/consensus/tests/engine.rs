@@ -814,38 +814,45 @@ fn a_polka_seen_late_makes_the_block_valid_and_the_leader_re_proposes_it() {
     assert_eq!(proposals[0].pol_round, Some(0));
 }
 
+/// The leader of round 0, its cadence far away (T = 1,000,000 ticks), handed one transaction
+/// by its robot and then a tick: the engine and every effect it gave.
+fn leader_with_one_tx(eager: bool) -> (Engine<LedgerApp>, Vec<Effect>) {
+    use navchain_core::{LandmarkId, Quality, Recognition};
+    use navchain_ledger::mempool::Pooled;
+    use navchain_ledger::tx::{Observe, Transaction, TxBody};
+    let me = leader(0);
+    let config = ConsensusConfig {
+        block_interval_ticks: 1_000_000,
+        propose_eagerly: eager,
+        ..ConsensusConfig::default()
+    };
+    let mut engine = Engine::new(LedgerApp::new(genesis_state()), key(me), me, config);
+    let mut effects = engine.start(100, None);
+    let tx = Transaction {
+        nonce: 0,
+        body: TxBody::Observe(Observe {
+            robot: me,
+            tick: 1,
+            recognitions: vec![Recognition {
+                landmark: LandmarkId(3),
+                quality: Quality(9_000),
+            }],
+        }),
+    }
+    .sign(&key(me), None);
+    let mut verifier = Verifier::new(genesis_state().keys().clone(), 64);
+    let tx = verifier.verify(tx).unwrap();
+    effects.extend(engine.handle(Input::SubmitTx(Pooled::new(tx))));
+    effects.extend(engine.handle(Input::Tick(101)));
+    (engine, effects)
+}
+
 /// A leader whose cadence has not come (T far away) and one transaction waiting: with
 /// `propose_eagerly` it proposes at once; without, it waits for T (or B).
 #[test]
 fn an_eager_leader_proposes_as_soon_as_a_transaction_waits() {
-    use navchain_core::{LandmarkId, Quality, Recognition};
-    use navchain_ledger::mempool::Pooled;
-    use navchain_ledger::tx::{Observe, Transaction, TxBody};
     let proposals = |eager: bool| {
-        let me = leader(0);
-        let config = ConsensusConfig {
-            block_interval_ticks: 1_000_000,
-            propose_eagerly: eager,
-            ..ConsensusConfig::default()
-        };
-        let mut engine = Engine::new(LedgerApp::new(genesis_state()), key(me), me, config);
-        let mut effects = engine.start(100, None);
-        let tx = Transaction {
-            nonce: 0,
-            body: TxBody::Observe(Observe {
-                robot: me,
-                tick: 1,
-                recognitions: vec![Recognition {
-                    landmark: LandmarkId(3),
-                    quality: Quality(9_000),
-                }],
-            }),
-        }
-        .sign(&key(me), None);
-        let mut verifier = Verifier::new(genesis_state().keys().clone(), 64);
-        let tx = verifier.verify(tx).unwrap();
-        effects.extend(engine.handle(Input::SubmitTx(Pooled::new(tx))));
-        effects.extend(engine.handle(Input::Tick(101)));
+        let (_, effects) = leader_with_one_tx(eager);
         effects
             .iter()
             .filter_map(|e| match e {
@@ -864,4 +871,43 @@ fn an_eager_leader_proposes_as_soon_as_a_transaction_waits() {
         Vec::<usize>::new(),
         "cadence: it waits for T"
     );
+}
+
+/// An engine's own proposal, exactly as it broadcast it, comes back in the checked form the
+/// network's door would give it (the simulated network then skips that check); a copy with
+/// another signature or another (equal) transaction list, and another engine, give nothing.
+#[test]
+fn an_engines_own_proposal_comes_back_checked_and_nothing_else() {
+    use navchain_ledger::block::Txs;
+    use navchain_ledger::crypto::Signature;
+    let (leader_engine, effects) = leader_with_one_tx(true);
+    let own = effects
+        .iter()
+        .find_map(|e| match e {
+            Effect::Broadcast(Message::Proposal(p)) => Some(p.clone()),
+            _ => None,
+        })
+        .expect("the eager leader proposed");
+    let checked = leader_engine
+        .own_proposal_checked(&own)
+        .expect("its own proposal, as broadcast");
+    assert_eq!(checked.block.txs.len(), 1);
+    assert_eq!(
+        Some(VerifiedMessage::Proposal(Box::new(checked))),
+        verified(Message::Proposal(own.clone())),
+        "the same as the door's check"
+    );
+
+    let mut resigned = own.clone();
+    resigned.signature = Signature([7; 64]);
+    assert!(leader_engine.own_proposal_checked(&resigned).is_none());
+    let mut copied = own.clone();
+    copied.proposal.block.txs = Txs::new(own.proposal.block.txs.to_vec());
+    assert_eq!(copied, own, "equal contents");
+    assert!(
+        leader_engine.own_proposal_checked(&copied).is_none(),
+        "another list is checked as usual"
+    );
+    let (other, _) = engine(non_leader(0));
+    assert!(other.own_proposal_checked(&own).is_none());
 }

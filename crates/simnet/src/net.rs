@@ -745,6 +745,12 @@ impl Simnet {
                 }
                 Effect::Broadcast(message) => {
                     let targets = self.engine_nodes.clone();
+                    // An engine's own proposal enters the network checked: its id was signed
+                    // there and its block is made of transactions checked when they entered.
+                    if let Some(checked) = self.own_proposal_checked(index, &message) {
+                        self.send_all(index, robot, checked, targets);
+                        continue;
+                    }
                     self.send_message(index, robot, message, targets);
                 }
                 Effect::SetTimer {
@@ -778,6 +784,23 @@ impl Simnet {
                 Effect::TxRejected { .. } | Effect::Halted { .. } => {}
             }
         }
+    }
+
+    /// `message` as a checked payload when it is node `index`'s engine's own proposal, exactly
+    /// as the engine made it (`Engine::own_proposal_checked`); `None` for anything else, and
+    /// when messages travel as bytes (each receiver then decodes and checks them).
+    fn own_proposal_checked(&self, index: usize, message: &Message) -> Option<Payload> {
+        let Message::Proposal(signed) = message else {
+            return None;
+        };
+        if self.setup.net.encode_messages {
+            return None;
+        }
+        let node = self.slots.get(index)?.node.as_ref()?;
+        let checked = node.engine().own_proposal_checked(signed)?;
+        Some(Payload::Checked(Arc::new(VerifiedMessage::Proposal(
+            Box::new(checked),
+        ))))
     }
 
     /// Node `index` answers robot `to` from its disk, as many blocks as one response holds.
