@@ -612,8 +612,13 @@ impl Simnet {
     /// admission checked once, at submission, against the follower state).
     pub fn submit(&mut self, index: usize, tx: Verified<SignedTx>) {
         self.start();
-        // Its statements are verified: a block that carries it later costs a look-up.
-        self.verifier.remember(&tx);
+        // Its statements are verified. When messages travel as bytes, every receiver checks the
+        // blocks that carry it, and the cache makes that a look-up; otherwise an honest engine's
+        // proposal enters the network checked (`own_proposal_checked`), and only another
+        // proposal (a Byzantine node's) is checked again, in full.
+        if self.setup.net.encode_messages {
+            self.verifier.remember(&tx);
+        }
         let Some(slot) = self.slots.get(index) else {
             return;
         };
