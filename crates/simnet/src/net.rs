@@ -612,21 +612,24 @@ impl Simnet {
     /// admission checked once, at submission, against the follower state).
     pub fn submit(&mut self, index: usize, tx: Verified<SignedTx>) {
         self.start();
-        // Its statements are verified. When messages travel as bytes, every receiver checks the
-        // blocks that carry it, and the cache makes that a look-up; otherwise an honest engine's
-        // proposal enters the network checked (`own_proposal_checked`), and only another
-        // proposal (a Byzantine node's) is checked again, in full.
-        if self.setup.net.encode_messages {
-            self.verifier.remember(&tx);
-        }
         let Some(slot) = self.slots.get(index) else {
             return;
         };
         let robot = slot.robot;
+        let engine = slot.node.is_some();
+        // Its statements are verified, so meeting them again costs a look-up: an engine
+        // broadcasts the transaction (checked at the door), and when messages travel as bytes
+        // every receiver checks the blocks that carry it. A follower's transaction reaches the
+        // engines checked, and an honest engine's proposal enters the network checked
+        // (`own_proposal_checked`): there only a Byzantine node's proposal would meet it again,
+        // and is checked in full.
+        if engine || self.setup.net.encode_messages {
+            self.verifier.remember(&tx);
+        }
         if slot.down {
             return;
         }
-        if slot.node.is_some() {
+        if engine {
             self.deliver_input(index, Input::SubmitTx(Pooled::new(tx)), true);
             return;
         }
