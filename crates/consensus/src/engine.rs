@@ -398,10 +398,9 @@ pub struct Engine<A: App> {
     votes: VoteKeeper<Verified<SignedVote>>,
     once: BTreeSet<(u32, Once)>,
     own_votes: BTreeMap<(u32, VoteKind), SignedVote>,
-    own_proposal: Option<SignedProposal>,
-    /// `own_proposal` in its checked form: its id signed here, its block built from the pool's
-    /// checked transactions (see [`Engine::own_proposal_checked`]).
-    own_checked: Option<VerifiedProposal>,
+    /// Our proposal of this height: its id signed here, its block built from the pool's checked
+    /// transactions (see [`Engine::own_proposal_checked`]); broadcast as `signed()`.
+    own_proposal: Option<VerifiedProposal>,
     /// Our proposal ids of this height by round (also those restored after a restart, whose
     /// block we may no longer hold).
     own_proposal_ids: BTreeMap<u32, SignedProposalId>,
@@ -448,7 +447,6 @@ impl<A: App> Engine<A> {
             once: BTreeSet::new(),
             own_votes: BTreeMap::new(),
             own_proposal: None,
-            own_checked: None,
             own_proposal_ids: BTreeMap::new(),
             restored: None,
             future: VecDeque::new(),
@@ -601,7 +599,6 @@ impl<A: App> Engine<A> {
         self.once.clear();
         self.own_votes.clear();
         self.own_proposal = None;
-        self.own_checked = None;
         self.own_proposal_ids.clear();
     }
 
@@ -789,28 +786,17 @@ impl<A: App> Engine<A> {
         self.once.insert((self.round, Once::Proposed));
         self.own_proposal_ids.insert(self.round, *signed_id);
         out.push(Effect::RecordSigned(self.signed_record()));
-        let signed = SignedProposal {
-            proposal: Proposal {
-                height: self.height,
-                round: self.round,
-                block: Block::clone(&block),
-                pol_round: id.pol_round,
-                proposer: self.me,
-            },
-            signature: signed_id.signature,
+        let proposal = VerifiedProposal {
+            id: signed_id,
+            block,
         };
-        out.push(Effect::Broadcast(Message::Proposal(signed.clone())));
+        out.push(Effect::Broadcast(Message::Proposal(proposal.signed())));
         // A re-proposal carries its justification: the polka of `pol_round`, which nodes that
         // missed it need before they may prevote for a block they are not locked on (l.28).
         if let Some(gossip) = self.polka_bundle() {
             out.push(Effect::Broadcast(Message::Gossip(gossip)));
         }
-        self.own_proposal = Some(signed);
-        let proposal = VerifiedProposal {
-            id: signed_id,
-            block,
-        };
-        self.own_checked = Some(proposal.clone());
+        self.own_proposal = Some(proposal.clone());
         self.on_proposal(proposal, out);
     }
 
@@ -821,7 +807,7 @@ impl<A: App> Engine<A> {
     /// network uses it at its door; anything else (another proposal, a changed copy) is `None`
     /// and is checked as usual.
     pub fn own_proposal_checked(&self, signed: &SignedProposal) -> Option<VerifiedProposal> {
-        let own = self.own_checked.as_ref()?;
+        let own = self.own_proposal.as_ref()?;
         let same = *own.id.get() == signed.signed_id()
             && own.block.header == signed.proposal.block.header
             && Txs::ptr_eq(&own.block.txs, &signed.proposal.block.txs);
@@ -1493,10 +1479,10 @@ impl<A: App> Engine<A> {
             return;
         }
         if let Some(own) = &self.own_proposal
-            && own.proposal.round == self.round
-            && own.proposal.height == self.height
+            && own.id.id.round == self.round
+            && own.id.id.height == self.height
         {
-            out.push(Effect::Broadcast(Message::Proposal(own.clone())));
+            out.push(Effect::Broadcast(Message::Proposal(own.signed())));
         }
         for kind in [VoteKind::Prevote, VoteKind::Precommit] {
             if let Some(vote) = self.own_votes.get(&(self.round, kind)) {

@@ -430,6 +430,24 @@ pub struct VerifiedProposal {
     pub block: Verified<Block>,
 }
 
+impl VerifiedProposal {
+    /// The wire form: the id's fields around the block, with the id's signature (the block is
+    /// shared, not copied).
+    pub fn signed(&self) -> SignedProposal {
+        let id = &self.id.id;
+        SignedProposal {
+            proposal: Proposal {
+                height: id.height,
+                round: id.round,
+                block: Block::clone(&self.block),
+                pol_round: id.pol_round,
+                proposer: id.proposer,
+            },
+            signature: self.id.signature,
+        }
+    }
+}
+
 /// A message whose every signature was checked where it entered the node (the only form in
 /// which the engine takes a message).
 #[derive(Debug, Clone, PartialEq, Eq)]
