@@ -23,6 +23,7 @@ use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use navchain_core::Point;
 use navchain_ledger::block::Block;
 use navchain_ledger::tx::{MemberOp, NavResult, TxBody};
+use serde::Serialize;
 use serde_json::{Value, json};
 
 /// Foxglove's `foxglove.SceneUpdate` JSON schema (tests/foxglove_schemas/SOURCE.md).
@@ -132,12 +133,140 @@ impl Topic {
 }
 
 /// One message: its channel, its time (ns since the Unix epoch; for run.mcap, since the
-/// run's start) and its JSON payload.
+/// run's start) and its JSON payload, as text: it is written as it is (into run.mcap, or to
+/// each live client), so it is made once, and the largest (the world's landmarks, the robots'
+/// transforms) are written from typed structs without a `Value` tree.
 #[derive(Clone, Debug)]
 pub struct Message {
     pub topic: Topic,
     pub time_ns: u64,
-    pub value: Value,
+    pub json: String,
+}
+
+impl Message {
+    /// The payload parsed (for a test or a tool that reads it back).
+    pub fn value(&self) -> serde_json::Result<Value> {
+        serde_json::from_str(&self.json)
+    }
+}
+
+/// The JSON text of a typed payload. Every payload here is made of structs with string keys,
+/// numbers and strings, which serde_json always writes.
+fn text_of(value: &impl Serialize) -> String {
+    serde_json::to_string(value).unwrap_or_default()
+}
+
+// The typed forms of the largest payloads. Their fields are in sorted key order, the order in
+// which serde_json writes a `json!` map, so the bytes are those the `Value` forms wrote.
+
+/// `{sec, nsec}`.
+#[derive(Serialize)]
+struct Time {
+    nsec: u64,
+    sec: u64,
+}
+
+impl Time {
+    fn of(ns: u64) -> Time {
+        Time {
+            nsec: ns % 1_000_000_000,
+            sec: ns / 1_000_000_000,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Xyz {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Quaternion {
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Rgba {
+    a: f64,
+    b: f64,
+    g: f64,
+    r: f64,
+}
+
+/// A pose with no rotation.
+#[derive(Serialize)]
+struct Placed {
+    orientation: Quaternion,
+    position: Xyz,
+}
+
+impl Placed {
+    fn at(x: f64, y: f64, z: f64) -> Placed {
+        Placed {
+            orientation: Quaternion {
+                w: 1.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            position: Xyz { x, y, z },
+        }
+    }
+}
+
+/// A `foxglove.SpherePrimitive`.
+#[derive(Serialize)]
+struct Sphere {
+    color: Rgba,
+    pose: Placed,
+    size: Xyz,
+}
+
+/// A `foxglove.FrameTransform`.
+#[derive(Serialize)]
+struct Transform {
+    child_frame_id: String,
+    parent_frame_id: &'static str,
+    rotation: Quaternion,
+    timestamp: Time,
+    translation: Xyz,
+}
+
+/// A `foxglove.FrameTransforms`.
+#[derive(Serialize)]
+struct Transforms<'a> {
+    transforms: &'a [Transform],
+}
+
+/// The landmarks' `foxglove.SceneEntity` (as [`entity`] makes it, with its spheres and texts).
+#[derive(Serialize)]
+struct LandmarkEntity {
+    arrows: [Value; 0],
+    cubes: [Value; 0],
+    cylinders: [Value; 0],
+    frame_id: &'static str,
+    frame_locked: bool,
+    id: &'static str,
+    lifetime: Time,
+    lines: [Value; 0],
+    metadata: [Value; 0],
+    models: [Value; 0],
+    spheres: Vec<Sphere>,
+    texts: Vec<Value>,
+    timestamp: Time,
+    triangles: [Value; 0],
+}
+
+/// A `foxglove.SceneUpdate` with no deletions.
+#[derive(Serialize)]
+struct Update<E> {
+    deletions: [Value; 0],
+    entities: E,
 }
 
 /// A finalized block as the scene needs it.
@@ -328,29 +457,51 @@ impl Scene {
     pub fn world(&self, outline: &Outline, tick: u64) -> Message {
         let ns = self.time(tick);
         let s = self.size;
-        let mut landmarks = entity(ns, WORLD_FRAME, "landmarks", 0, self.tick_ns);
         let known = self.landmarks.iter().flatten().count();
+        let mut spheres = Vec::with_capacity(known);
+        let mut texts = Vec::new();
         for (id, p) in self.landmarks.iter().enumerate() {
             let Some(p) = p else { continue };
-            push(
-                &mut landmarks,
-                "spheres",
-                json!({"pose": pose(p.x, p.y, 0.0), "size": {"x": s * 0.6, "y": s * 0.6, "z": s * 0.6}, "color": color(0.55, 0.55, 0.6, 1.0)}),
-            );
+            spheres.push(Sphere {
+                color: Rgba {
+                    a: 1.0,
+                    b: 0.6,
+                    g: 0.55,
+                    r: 0.55,
+                },
+                pose: Placed::at(p.x, p.y, 0.0),
+                size: Xyz {
+                    x: s * 0.6,
+                    y: s * 0.6,
+                    z: s * 0.6,
+                },
+            });
             if known > LANDMARK_LABELS_MAX {
                 continue;
             }
-            push(
-                &mut landmarks,
-                "texts",
-                text(
-                    pose(p.x, p.y, s * 0.8),
-                    11.0,
-                    color(0.8, 0.8, 0.85, 1.0),
-                    format!("l{id}"),
-                ),
-            );
+            texts.push(text(
+                pose(p.x, p.y, s * 0.8),
+                11.0,
+                color(0.8, 0.8, 0.85, 1.0),
+                format!("l{id}"),
+            ));
         }
+        let landmarks = LandmarkEntity {
+            arrows: [],
+            cubes: [],
+            cylinders: [],
+            frame_id: WORLD_FRAME,
+            frame_locked: false,
+            id: "landmarks",
+            lifetime: Time::of(0),
+            lines: [],
+            metadata: [],
+            models: [],
+            spheres,
+            texts,
+            timestamp: Time::of(ns),
+            triangles: [],
+        };
         let mut walls = entity(ns, WORLD_FRAME, "walls", 0, self.tick_ns);
         let points: Vec<Value> = outline
             .walls
@@ -386,7 +537,10 @@ impl Scene {
         Message {
             topic: Topic::SceneWorld,
             time_ns: ns,
-            value: json!({"deletions": [], "entities": [landmarks, walls, bounds]}),
+            json: text_of(&Update {
+                deletions: [],
+                entities: (landmarks, walls, bounds),
+            }),
         }
     }
 
@@ -417,7 +571,7 @@ impl Scene {
             .resize(positions.len().max(self.kinds.len()), (0, "robot".into()));
         // The heading comes from the previous row, read in place before this one is kept.
         let previous = self.history.back().map(|(_, row)| row);
-        let built: Vec<Value> = positions
+        let built: Vec<Transform> = positions
             .iter()
             .take(if transforms { usize::MAX } else { 0 })
             .enumerate()
@@ -428,13 +582,22 @@ impl Scene {
                     .and_then(|prev| prev.get(id).copied().flatten())
                     .filter(|q| (q.x - p.x).abs() + (q.y - p.y).abs() > 1e-9)
                     .map_or(0.0, |q| (p.y - q.y).atan2(p.x - q.x));
-                json!({
-                    "timestamp": stamp(ns),
-                    "parent_frame_id": WORLD_FRAME,
-                    "child_frame_id": format!("robot/{id}"),
-                    "translation": {"x": p.x, "y": p.y, "z": 0.0},
-                    "rotation": {"x": 0.0, "y": 0.0, "z": (yaw / 2.0).sin(), "w": (yaw / 2.0).cos()},
-                })
+                Transform {
+                    child_frame_id: format!("robot/{id}"),
+                    parent_frame_id: WORLD_FRAME,
+                    rotation: Quaternion {
+                        w: (yaw / 2.0).cos(),
+                        x: 0.0,
+                        y: 0.0,
+                        z: (yaw / 2.0).sin(),
+                    },
+                    timestamp: Time::of(ns),
+                    translation: Xyz {
+                        x: p.x,
+                        y: p.y,
+                        z: 0.0,
+                    },
+                }
             })
             .collect();
         self.history.push_back((tick, positions.to_vec()));
@@ -446,7 +609,7 @@ impl Scene {
             out.push(Message {
                 topic: Topic::Transforms,
                 time_ns: ns,
-                value: json!({"transforms": built}),
+                json: text_of(&Transforms { transforms: &built }),
             });
         }
         if !self.robots_sent {
@@ -533,7 +696,7 @@ impl Scene {
         Message {
             topic: Topic::SceneRobots,
             time_ns: ns,
-            value: json!({"deletions": [], "entities": entities}),
+            json: json!({"deletions": [], "entities": entities}).to_string(),
         }
     }
 
@@ -570,7 +733,7 @@ impl Scene {
         Message {
             topic: Topic::SceneLinks,
             time_ns: ns,
-            value: json!({"deletions": [], "entities": [e]}),
+            json: json!({"deletions": [], "entities": [e]}).to_string(),
         }
     }
 
@@ -581,10 +744,12 @@ impl Scene {
         let block = fin.block;
         let height = block.header.height;
         let mut out = Vec::new();
-        let log = |level: u8, name: &str, message: String| Message {
+        let log = |level: u8, name: &str, message: String| {
+            Message {
             topic: Topic::Log,
             time_ns: ns,
-            value: json!({"timestamp": stamp(ns), "level": level, "message": message, "name": name, "file": "", "line": 0}),
+            json: json!({"timestamp": stamp(ns), "level": level, "message": message, "name": name, "file": "", "line": 0}).to_string(),
+        }
         };
         let mut counts: BTreeMap<&str, u32> = BTreeMap::new();
         for tx in &block.txs {
@@ -694,7 +859,7 @@ impl Scene {
             out.push(Message {
                 topic: Topic::SceneRoutes,
                 time_ns: ns,
-                value: json!({"deletions": [], "entities": routes}),
+                json: json!({"deletions": [], "entities": routes}).to_string(),
             });
         }
         let stakes: serde_json::Map<String, Value> = fin
@@ -706,12 +871,13 @@ impl Scene {
         out.push(Message {
             topic: Topic::Stakes,
             time_ns: ns,
-            value: json!({"timestamp": stamp(ns), "height": height, "total": fin.stakes.iter().sum::<f64>(), "stakes": stakes}),
+            json: json!({"timestamp": stamp(ns), "height": height, "total": fin.stakes.iter().sum::<f64>(), "stakes": stakes}).to_string(),
         });
         out.push(Message {
             topic: Topic::Navigability,
             time_ns: ns,
-            value: json!({"timestamp": stamp(ns), "height": height, "mean": fin.navigability_mean}),
+            json: json!({"timestamp": stamp(ns), "height": height, "mean": fin.navigability_mean})
+                .to_string(),
         });
         if with_outcomes {
             let done = self.reached + self.failed;
@@ -723,7 +889,7 @@ impl Scene {
             out.push(Message {
                 topic: Topic::Success,
                 time_ns: ns,
-                value: json!({"timestamp": stamp(ns), "height": height, "reached": self.reached, "failed": self.failed, "rate": rate}),
+                json: json!({"timestamp": stamp(ns), "height": height, "reached": self.reached, "failed": self.failed, "rate": rate}).to_string(),
             });
         }
         out

@@ -358,7 +358,7 @@ fn client_op(text: &str, by_channel: &mut BTreeMap<Topic, u32>) -> Vec<Reply> {
 
 /// A Message Data frame: 0x01, subscription id (u32 LE), time ns (u64 LE), JSON payload.
 pub fn data_frame(subscription: u32, message: &Message) -> WsMessage {
-    let payload = message.value.to_string();
+    let payload = &message.json;
     let mut frame = Vec::with_capacity(13 + payload.len());
     frame.push(0x01);
     frame.extend_from_slice(&subscription.to_le_bytes());
@@ -376,7 +376,7 @@ mod tests {
         let m = Message {
             topic: Topic::Log,
             time_ns: 0x0102_0304_0506_0708,
-            value: json!({"a": 1}),
+            json: json!({"a": 1}).to_string(),
         };
         let WsMessage::Binary(bytes) = data_frame(7, &m) else {
             panic!("not binary")

@@ -298,11 +298,18 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
         channel: u16,
         value: &T,
     ) -> Result<(), SimError> {
+        let mut buffer = std::mem::take(&mut self.buffer);
+        buffer.clear();
+        serde_json::to_writer(&mut buffer, value).map_err(|e| SimError::output(self.path, e))?;
+        let written = self.put_json(time, channel, &buffer);
+        self.buffer = buffer;
+        written
+    }
+
+    /// One message of JSON text `json` at `time` ns.
+    fn put_json(&mut self, time: u64, channel: u16, json: &[u8]) -> Result<(), SimError> {
         let sequence = self.sequences.entry(channel).or_insert(0);
         *sequence += 1;
-        self.buffer.clear();
-        serde_json::to_writer(&mut self.buffer, value)
-            .map_err(|e| SimError::output(self.path, e))?;
         self.writer
             .write_to_known_channel(
                 &MessageHeader {
@@ -311,7 +318,7 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
                     log_time: time,
                     publish_time: time,
                 },
-                &self.buffer,
+                json,
             )
             .map_err(|e| SimError::output(self.path, e))
     }
@@ -324,7 +331,7 @@ impl<W: std::io::Write + std::io::Seek> Out<'_, W> {
     ) -> Result<(), SimError> {
         for m in messages {
             if let Some(&channel) = channels.get(&m.topic) {
-                self.put(m.time_ns, channel, &m.value)?;
+                self.put_json(m.time_ns, channel, m.json.as_bytes())?;
             }
         }
         Ok(())
