@@ -59,14 +59,20 @@ pub const HASH_LEN: usize = 32;
 /// into one buffer (`hex::encode` collects a `String` one `char` at a time, which was most of
 /// writing a large run's chain.jsonl).
 pub fn to_hex(bytes: &[u8]) -> String {
-    const DIGITS: &[u8; 16] = b"0123456789abcdef";
     let mut out = Vec::with_capacity(bytes.len() * 2);
+    push_hex(&mut out, bytes);
+    // Only ASCII digits were pushed.
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// Appends the lowercase hex digits of `bytes` to `out` (ASCII only).
+pub fn push_hex(out: &mut Vec<u8>, bytes: &[u8]) {
+    const DIGITS: &[u8; 16] = b"0123456789abcdef";
+    out.reserve(bytes.len() * 2);
     for b in bytes {
         out.push(DIGITS[usize::from(b >> 4)]);
         out.push(DIGITS[usize::from(b & 0x0f)]);
     }
-    // Only ASCII digits were pushed.
-    String::from_utf8(out).unwrap_or_default()
 }
 
 /// A blake3-256 digest.

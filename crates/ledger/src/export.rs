@@ -113,9 +113,15 @@ pub fn block_line_with(
     let json_err = |e: serde_json::Error| LedgerError::Export {
         reason: format!("block {}: {e}", header.height),
     };
-    let mut out = String::new();
+    let certificate = certificate.to_string();
+    // Sized once: a block's line is tens of megabytes at 10,000 robots.
+    let texts_len: usize = texts
+        .iter()
+        .map(|t| t.as_ref().map_or(0, |t| t.len() + 1))
+        .sum();
+    let mut out = String::with_capacity(certificate.len() + texts_len + 1024);
     out.push_str("{\"certificate\":");
-    out.push_str(&certificate.to_string());
+    out.push_str(&certificate);
     let fields = HeaderFields {
         hash: header.hash().to_hex(),
         header_bytes: navchain_core::ids::to_hex(&header.to_bytes()),
@@ -156,7 +162,10 @@ struct HeaderFields {
     timestamp: u64,
 }
 
-/// The JSON text of one transaction, exactly `tx_json(..).to_string()`; `id` is its id.
+/// The JSON text of one transaction, exactly `tx_json(..).to_string()`; `id` is its id. The
+/// two kinds a chain is made of (`Observe`, `Assist`) are written field by field in key order,
+/// their hex straight into the text (a chain line is mostly hex, which needs no escaping); the
+/// others go through the JSON value.
 fn tx_text(
     stx: &SignedTx,
     id: &Hash,
@@ -164,105 +173,150 @@ fn tx_text(
     index: usize,
 ) -> Result<String> {
     let tx = &stx.tx;
-    let fail = |e: serde_json::Error| LedgerError::Export {
-        reason: format!("transaction {index}: {e}"),
-    };
-    let signatures = || {
-        stx.signed_messages()
-            .into_iter()
-            .map(|(robot, namespace, message, signature)| {
-                let key = key_of(robot).ok_or_else(|| LedgerError::Export {
-                    reason: format!("transaction {index}: no public key for signer robot {robot}"),
-                })?;
-                Ok(SignatureText {
-                    message: navchain_core::ids::to_hex(&message),
-                    namespace: namespace.name(),
-                    public_key: key.to_hex(),
-                    robot,
-                    signature: signature.to_hex(),
-                })
-            })
-            .collect::<Result<Vec<SignatureText>>>()
-    };
+    let mut out = Text::default();
     match &tx.body {
-        TxBody::Observe(o) => serde_json::to_string(&ObserveText {
-            author: tx.author(),
-            bytes: navchain_core::ids::to_hex(&stx.to_bytes()),
-            id: id.to_hex(),
-            kind: tx.kind().name(),
-            nonce: tx.nonce,
-            recognitions: o
-                .recognitions
-                .iter()
-                .map(|r| RecognitionText {
-                    landmark: r.landmark,
-                    quality_bps: r.quality.0,
-                })
-                .collect(),
-            robot: o.robot,
-            signatures: signatures()?,
-            tick: o.tick,
-        })
-        .map_err(fail),
-        TxBody::Assist(a) => serde_json::to_string(&AssistText {
-            author: tx.author(),
-            bytes: navchain_core::ids::to_hex(&stx.to_bytes()),
-            helped: a.helped,
-            helper: a.helper,
-            id: id.to_hex(),
-            kind: tx.kind().name(),
-            landmarks: &a.landmarks,
-            nonce: tx.nonce,
-            signatures: signatures()?,
-            tick: a.tick,
-        })
-        .map_err(fail),
+        TxBody::Observe(o) => {
+            out.field_first("author", tx.author().0);
+            out.hex_field("bytes", &stx.to_bytes());
+            out.hex_field("id", &id.0);
+            out.str_field("kind", tx.kind().name());
+            out.field("nonce", tx.nonce);
+            out.raw(",\"recognitions\":[");
+            for (i, r) in o.recognitions.iter().enumerate() {
+                if i > 0 {
+                    out.raw(",");
+                }
+                out.field_first("landmark", r.landmark.0);
+                out.field("quality_bps", r.quality.0);
+                out.raw("}");
+            }
+            out.raw("]");
+            out.field("robot", o.robot.0);
+            out.signatures(stx, key_of, index)?;
+            out.field("tick", o.tick);
+        }
+        TxBody::Assist(a) => {
+            out.field_first("author", tx.author().0);
+            out.hex_field("bytes", &stx.to_bytes());
+            out.field("helped", a.helped.0);
+            out.field("helper", a.helper.0);
+            out.hex_field("id", &id.0);
+            out.str_field("kind", tx.kind().name());
+            out.raw(",\"landmarks\":[");
+            for (i, landmark) in a.landmarks.iter().enumerate() {
+                if i > 0 {
+                    out.raw(",");
+                }
+                out.uint(landmark.0);
+            }
+            out.raw("]");
+            out.field("nonce", tx.nonce);
+            out.signatures(stx, key_of, index)?;
+            out.field("tick", a.tick);
+        }
         TxBody::NavOutcome(_) | TxBody::Evidence(_) | TxBody::Member(_) => {
-            Ok(tx_json(stx, key_of, index)?.to_string())
+            return Ok(tx_json(stx, key_of, index)?.to_string());
         }
     }
+    out.raw("}");
+    out.finish(index)
 }
 
-#[derive(Serialize)]
-struct SignatureText {
-    message: String,
-    namespace: &'static str,
-    public_key: String,
-    robot: RobotId,
-    signature: String,
-}
+/// JSON text written piece by piece, as serde_json writes it: no spaces, keys as given (the
+/// callers give them in sorted order), integers in decimal.
+#[derive(Default)]
+struct Text(Vec<u8>);
 
-#[derive(Serialize)]
-struct RecognitionText {
-    landmark: navchain_core::LandmarkId,
-    quality_bps: u16,
-}
+impl Text {
+    fn raw(&mut self, text: &str) {
+        self.0.extend_from_slice(text.as_bytes());
+    }
 
-#[derive(Serialize)]
-struct ObserveText {
-    author: RobotId,
-    bytes: String,
-    id: String,
-    kind: &'static str,
-    nonce: u64,
-    recognitions: Vec<RecognitionText>,
-    robot: RobotId,
-    signatures: Vec<SignatureText>,
-    tick: u64,
-}
+    fn uint(&mut self, n: impl Into<u64>) {
+        let mut n: u64 = n.into();
+        let mut digits = [0u8; 20];
+        let mut at = digits.len();
+        loop {
+            at -= 1;
+            digits[at] = b'0' + (n % 10) as u8;
+            n /= 10;
+            if n == 0 {
+                break;
+            }
+        }
+        self.0.extend_from_slice(&digits[at..]);
+    }
 
-#[derive(Serialize)]
-struct AssistText<'a> {
-    author: RobotId,
-    bytes: String,
-    helped: RobotId,
-    helper: RobotId,
-    id: String,
-    kind: &'static str,
-    landmarks: &'a [navchain_core::LandmarkId],
-    nonce: u64,
-    signatures: Vec<SignatureText>,
-    tick: u64,
+    /// `{"key":n`: the object's first field.
+    fn field_first(&mut self, key: &str, n: impl Into<u64>) {
+        self.raw("{\"");
+        self.raw(key);
+        self.raw("\":");
+        self.uint(n);
+    }
+
+    /// `,"key":n`.
+    fn field(&mut self, key: &str, n: impl Into<u64>) {
+        self.key(key);
+        self.uint(n);
+    }
+
+    fn key(&mut self, key: &str) {
+        self.raw(",\"");
+        self.raw(key);
+        self.raw("\":");
+    }
+
+    /// `,"key":"hex"`.
+    fn hex_field(&mut self, key: &str, bytes: &[u8]) {
+        self.key(key);
+        self.0.push(b'"');
+        navchain_core::ids::push_hex(&mut self.0, bytes);
+        self.0.push(b'"');
+    }
+
+    /// `,"key":"text"`, escaped as serde_json escapes it.
+    fn str_field(&mut self, key: &str, text: &str) {
+        self.key(key);
+        // Writing a string into a byte vector cannot fail.
+        let _ = serde_json::to_writer(&mut self.0, text);
+    }
+
+    /// `,"signatures":[...]`: each signer's message, namespace, key, robot and signature.
+    fn signatures(
+        &mut self,
+        stx: &SignedTx,
+        key_of: &impl Fn(RobotId) -> Option<PublicKey>,
+        index: usize,
+    ) -> Result<()> {
+        self.raw(",\"signatures\":[");
+        for (i, (robot, namespace, message, signature)) in
+            stx.signed_messages().into_iter().enumerate()
+        {
+            let key = key_of(robot).ok_or_else(|| LedgerError::Export {
+                reason: format!("transaction {index}: no public key for signer robot {robot}"),
+            })?;
+            if i > 0 {
+                self.raw(",");
+            }
+            self.raw("{\"message\":\"");
+            navchain_core::ids::push_hex(&mut self.0, &message);
+            self.raw("\"");
+            self.str_field("namespace", namespace.name());
+            self.hex_field("public_key", &key.0);
+            self.field("robot", robot.0);
+            self.hex_field("signature", &signature.0);
+            self.raw("}");
+        }
+        self.raw("]");
+        Ok(())
+    }
+
+    fn finish(self, index: usize) -> Result<String> {
+        String::from_utf8(self.0).map_err(|_| LedgerError::Export {
+            reason: format!("transaction {index}: its text is not UTF-8"),
+        })
+    }
 }
 
 fn tx_json(

@@ -16,12 +16,16 @@ fn written_lines_are_the_json_values_text() {
     let batches = vec![
         vec![
             observe(0, 0, 1, &[(1, 9000), (3, 4000)]),
-            observe(1, 0, 1, &[(3, 10_000)]),
+            observe(1, 0, 1, &[(1, 5_000), (3, 10_000)]),
             observe(3, 0, 1, &[]),
         ],
-        vec![assist(1, 0, 1, &[3]), observe(2, 0, 2, &[(9, 1)])],
         vec![
-            nav(0, 1, 9, &[1], &[3], NavResult::Reached),
+            assist(1, 0, 1, &[3]),
+            assist(0, 1, 1, &[1, 3]),
+            observe(2, 0, 2, &[(9, 1)]),
+        ],
+        vec![
+            nav(0, 2, 9, &[1], &[3], NavResult::Reached),
             nav(
                 3,
                 1,
@@ -63,5 +67,5 @@ fn written_lines_are_the_json_values_text() {
         assert_eq!(backwards, exported);
         s.apply_block(&block).unwrap();
     }
-    assert_eq!(kinds, 7, "every transaction made it into a block");
+    assert_eq!(kinds, 8, "every transaction made it into a block");
 }
