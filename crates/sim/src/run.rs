@@ -129,6 +129,10 @@ pub struct RunResult {
     /// navigability plot draws it beside this run, so an event's valley shows against what
     /// the team would have had. Empty otherwise.
     pub baseline_navigability: Vec<(u64, f64)>,
+    /// chain.jsonl as it was written while the run went (`navchain sim`, see
+    /// [`crate::chain_stream`]): [`crate::output::write_all`] finishes it in place of writing
+    /// the chain again. `None` otherwise.
+    pub chain_stream: Option<crate::chain_stream::ChainStream>,
 }
 
 /// Run a scenario with hooks, reporting progress, on the team's engines in this process.
@@ -322,6 +326,7 @@ pub fn run_with(
         timings,
         hook_reports,
         baseline_navigability: Vec::new(),
+        chain_stream: None,
     })
 }
 
@@ -356,28 +361,71 @@ fn submit_assists(
 /// Pairs (a < b) that claim at least `min_common` (>= 1) common landmarks, by an inverted index
 /// landmark -> robots; sorted by (a, b), landmarks sorted.
 pub fn shared_pairs(claimed: &[Vec<Recognition>], min_common: u32) -> Vec<SharedPair> {
-    let mut by_landmark: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
-    for (robot, row) in claimed.iter().enumerate() {
-        for r in row {
-            by_landmark
-                .entry(r.landmark.0)
-                .or_default()
-                .push(robot as u32);
+    use rayon::prelude::*;
+    // Each landmark's sightings in robot order (a robot listed once per time its row names the
+    // landmark), as one list cut by landmark; and where each row entry sits in its landmark's.
+    let landmarks = claimed
+        .iter()
+        .flatten()
+        .map(|r| r.landmark.0 as usize + 1)
+        .max()
+        .unwrap_or(0);
+    let mut start = vec![0usize; landmarks + 1];
+    for r in claimed.iter().flatten() {
+        if let Some(count) = start.get_mut(r.landmark.0 as usize + 1) {
+            *count += 1;
         }
     }
-    let mut pairs: BTreeMap<(u32, u32), Vec<u32>> = BTreeMap::new();
-    for (landmark, robots) in &by_landmark {
-        for (i, &a) in robots.iter().enumerate() {
-            for &b in robots.get(i + 1..).unwrap_or(&[]) {
-                pairs.entry((a, b)).or_default().push(*landmark);
+    for l in 1..start.len() {
+        start[l] += start[l - 1];
+    }
+    let mut fill = start.clone();
+    let mut sighted = vec![0u32; start.last().copied().unwrap_or(0)];
+    let places: Vec<Vec<usize>> = claimed
+        .iter()
+        .enumerate()
+        .map(|(robot, row)| {
+            row.iter()
+                .filter_map(|r| {
+                    let at = fill.get_mut(r.landmark.0 as usize)?;
+                    let place = *at;
+                    *at += 1;
+                    *sighted.get_mut(place)? = robot as u32;
+                    Some(place)
+                })
+                .collect()
+        })
+        .collect();
+    // Robot a's pairs: the robots after each of its sightings, per landmark; by (b, landmark),
+    // the order of a walk of every landmark in order. Robots are independent, so in parallel,
+    // concatenated in robot order.
+    let min = min_common.max(1) as usize;
+    let per_robot: Vec<Vec<SharedPair>> = (0..claimed.len())
+        .into_par_iter()
+        .map(|a| {
+            let (Some(row), Some(places)) = (claimed.get(a), places.get(a)) else {
+                return Vec::new();
+            };
+            let mut others: Vec<(u32, u32)> = Vec::new();
+            for (r, &place) in row.iter().zip(places) {
+                let landmark = r.landmark.0;
+                let end = start.get(landmark as usize + 1).copied().unwrap_or(place);
+                let after = sighted.get(place + 1..end).unwrap_or(&[]);
+                others.extend(after.iter().map(|&b| (b, landmark)));
             }
-        }
-    }
-    pairs
-        .into_iter()
-        .filter(|(_, landmarks)| landmarks.len() as u32 >= min_common.max(1))
-        .map(|((a, b), landmarks)| SharedPair { a, b, landmarks })
-        .collect()
+            others.sort_unstable();
+            others
+                .chunk_by(|x, y| x.0 == y.0)
+                .filter(|group| group.len() >= min)
+                .map(|group| SharedPair {
+                    a: a as u32,
+                    b: group.first().map_or(0, |g| g.0),
+                    landmarks: group.iter().map(|g| g.1).collect(),
+                })
+                .collect()
+        })
+        .collect();
+    per_robot.into_iter().flatten().collect()
 }
 
 /// Fewest and most common landmarks over every pair of `n` robots (pairs not listed share 0).
@@ -524,5 +572,66 @@ mod tests {
         }
         assert_eq!(common_range(4, &pairs), (0, 2));
         assert_eq!(shared_pairs(&claimed, 2).len(), 2);
+    }
+
+    /// Every pair of robots and its landmarks, by a walk of every landmark in order through a
+    /// map of pairs: the plain form `shared_pairs` must equal.
+    fn pairs_by_map(claimed: &[Vec<Recognition>], min_common: u32) -> Vec<SharedPair> {
+        let mut by_landmark: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+        for (robot, row) in claimed.iter().enumerate() {
+            for r in row {
+                by_landmark
+                    .entry(r.landmark.0)
+                    .or_default()
+                    .push(robot as u32);
+            }
+        }
+        let mut pairs: BTreeMap<(u32, u32), Vec<u32>> = BTreeMap::new();
+        for (landmark, robots) in &by_landmark {
+            for (i, &a) in robots.iter().enumerate() {
+                for &b in &robots[i + 1..] {
+                    pairs.entry((a, b)).or_default().push(*landmark);
+                }
+            }
+        }
+        pairs
+            .into_iter()
+            .filter(|(_, landmarks)| landmarks.len() as u32 >= min_common.max(1))
+            .map(|((a, b), landmarks)| SharedPair { a, b, landmarks })
+            .collect()
+    }
+
+    // On random rows (unsorted, with repeats, empty ones), at every threshold.
+    #[test]
+    fn shared_pairs_equal_a_walk_of_every_landmark() {
+        use rand::RngCore;
+        let mut rng = crate::rng::stream(7, crate::rng::Purpose::World, 0, 0);
+        for case in 0..200u64 {
+            let robots = 1 + (rng.next_u64() % 40) as usize;
+            let landmarks = 1 + rng.next_u64() % 30;
+            let claimed: Vec<Vec<Recognition>> = (0..robots)
+                .map(|_| {
+                    let len = rng.next_u64() % 8;
+                    (0..len)
+                        .map(|_| {
+                            let l = navchain_core::LandmarkId((rng.next_u64() % landmarks) as u32);
+                            Recognition::new(l, navchain_core::Quality(5000))
+                        })
+                        .collect()
+                })
+                .collect();
+            for min in 0..4 {
+                let fast = shared_pairs(&claimed, min);
+                let plain = pairs_by_map(&claimed, min);
+                assert_eq!(fast.len(), plain.len(), "case {case}, min {min}");
+                for (f, p) in fast.iter().zip(&plain) {
+                    assert_eq!(
+                        (f.a, f.b, &f.landmarks),
+                        (p.a, p.b, &p.landmarks),
+                        "case {case}"
+                    );
+                }
+            }
+        }
     }
 }
