@@ -29,6 +29,7 @@ use navchain_simnet::{BlockStat, NetConfig, SafetyViolation, Simnet, SimnetSetup
 use rand::RngCore;
 use rayon::prelude::*;
 
+use crate::chain_stream::ChainStream;
 use crate::error::SimError;
 use crate::recognition::QUALITY_UNITS;
 use crate::rng::{Purpose, stream};
@@ -67,6 +68,8 @@ pub struct LedgerHost {
     /// The robots each navigator caught lying itself, which its routes avoid (as a node's
     /// robot agent does for its robot).
     first_hand: FirstHand,
+    /// chain.jsonl being written while the run goes (`navchain sim`), handed each final block.
+    chain_stream: Option<ChainStream>,
 }
 
 /// The team's keys (drawn from the seed), genesis (their stakes, the world's landmarks and
@@ -196,6 +199,7 @@ impl LedgerHost {
             signing: Duration::ZERO,
             routes: None,
             first_hand: FirstHand::default(),
+            chain_stream: None,
         })
     }
 
@@ -274,6 +278,8 @@ impl LedgerHost {
             *slot = nonce + 1;
             unsigned.push((author, Transaction { nonce, body }));
         }
+        // The chain's writer waits while the robots sign on every core (the crypto floor).
+        let paused = self.chain_stream.as_ref().map(ChainStream::pause);
         let clock = Instant::now();
         let keys = &self.keys;
         let (authors, signed): (Vec<u32>, Vec<SignedTx>) = unsigned
@@ -298,6 +304,7 @@ impl LedgerHost {
             .flat_map_iter(|chunk| keys.verify_all(chunk))
             .collect();
         self.signing += clock.elapsed();
+        drop(paused);
         for (author, tx) in authors.into_iter().zip(verified) {
             let Ok(tx) = tx else {
                 continue;
@@ -314,11 +321,26 @@ impl LedgerHost {
         self.net.run_until_tick(tick);
     }
 
+    /// Hands `stream` the genesis state and, from now on, every block as it becomes final
+    /// (see [`crate::chain_stream`]).
+    pub fn stream_chain(&mut self, stream: ChainStream) {
+        stream.genesis(self.net.genesis_state());
+        for certified in self.net.follower_chain() {
+            stream.block(certified);
+        }
+        self.chain_stream = Some(stream);
+    }
+
     /// The finalized blocks not handed out yet, in height order.
     pub fn new_blocks(&mut self) -> Vec<Verified<CertifiedBlock>> {
         let chain = self.net.follower_chain();
         let fresh: Vec<Verified<CertifiedBlock>> =
             chain.get(self.seen_height..).unwrap_or(&[]).to_vec();
+        if let Some(stream) = &self.chain_stream {
+            for certified in &fresh {
+                stream.block(certified);
+            }
+        }
         self.seen_height = chain.len();
         for certified in &fresh {
             for id in certified.block.txs.ids() {

@@ -7,6 +7,7 @@
 
 pub mod attack;
 pub mod attacks;
+pub mod chain_stream;
 pub mod error;
 pub mod events;
 pub mod experiment;

@@ -97,10 +97,16 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     // The recordings are written on a thread of their own while chain.jsonl is written here:
     // both only read the finished run, and each file's bytes are the same as one after the
     // other. Each part's time is its own wall time, so the parts overlap.
+    let mut streamed = None;
     let recordings = std::thread::scope(|scope| {
         let recorder = scope.spawn(|| write_recordings(run, dir));
         let clock = Instant::now();
-        let chain = write_chain(run, dir);
+        let chain = match &run.chain_stream {
+            Some(stream) => stream
+                .finish(&run.ledger.genesis, &run.ledger.chain)
+                .map(|s| streamed = Some(s)),
+            None => write_chain(run, dir),
+        };
         let chain_time = clock.elapsed();
         let recorded = recorder.join().unwrap_or_else(|_| {
             Err(SimError::output(
@@ -140,6 +146,15 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
             .map(|(name, d)| (name.to_string(), serde_json::json!(d.as_secs_f64())))
             .collect::<serde_json::Map<_, _>>(),
     });
+    let mut timings = timings;
+    if let (Some(s), Some(map)) = (streamed, timings.as_object_mut()) {
+        // chain.jsonl was written while the run went: io_parts holds the wait for its last
+        // blocks at the end, and this the writer's own time over the run.
+        map.insert(
+            "chain_jsonl_during_run".into(),
+            serde_json::json!(s.busy.as_secs_f64()),
+        );
+    }
     report::write(dir, "timings.json", &format!("{timings:#}\n"))?;
     files.push(dir.join("timings.json"));
     Ok(Written {

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use navchain_sim::chain_stream::ChainStream;
+use navchain_sim::ledger_host::LedgerHost;
 use navchain_sim::report::Report;
 use navchain_sim::run::Progress;
 use navchain_sim::scenario::{self, BUILTINS, DEFAULT_SCENARIO};
@@ -106,7 +108,26 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             args.quiet,
             &mut on_progress,
         )?,
-        None => run::run(&scenario, &source, seed, &mut [], &mut on_progress).map_err(cli_error)?,
+        None => {
+            // chain.jsonl is written while the run goes, on the core the ledger leaves idle
+            // (crates/sim/src/chain_stream.rs).
+            let stream = ChainStream::create(&args.out).map_err(cli_error)?;
+            let mut result = run::run_with(
+                &scenario,
+                &source,
+                seed,
+                &mut |team, world| {
+                    let mut host = LedgerHost::new(&scenario, team, world, seed)?;
+                    host.stream_chain(stream.clone());
+                    Ok(Box::new(host))
+                },
+                &mut [],
+                &mut on_progress,
+            )
+            .map_err(cli_error)?;
+            result.chain_stream = Some(stream);
+            result
+        }
     };
     if !scenario.events.is_empty() && scenario.output.plots {
         // The same seed without the scripted events, for the navigability plot only: a

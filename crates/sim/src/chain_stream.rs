@@ -1,0 +1,346 @@
+//! chain.jsonl written while a run goes, on a thread of its own.
+//!
+//! The simulated ledger runs on one thread, so while it works the other cores are idle; the
+//! export of the chain (replaying each block, rendering its transactions' text, writing
+//! hundreds of megabytes at 10,000 robots) fits in that idle time. `navchain sim` starts a
+//! [`ChainStream`] before its run, the in-process ledger hands it each block as the block
+//! becomes final, and [`crate::output::write_all`] waits for the rest at the end instead of
+//! writing the whole chain then. The file's bytes are those of
+//! [`crate::team_ledger::LedgerRecord::write_chain_jsonl`].
+//!
+//! The writer pauses while the robots sign ([`ChainStream::pause`]): the signing runs on every
+//! core, and it is the run's crypto floor (timings.json `signing`), so the writer must not take
+//! a core from it. It renders one transaction at a time, checking the pause every
+//! [`PAUSE_EVERY`] transactions.
+//!
+//! The lines go to `chain.jsonl.partial`, renamed `chain.jsonl` once the last block is written:
+//! a run that fails midway leaves no chain.jsonl that looks complete.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, PoisonError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use navchain_core::Hash;
+use navchain_ledger::block::CertifiedBlock;
+use navchain_ledger::export::Exporter;
+use navchain_ledger::state::State;
+use navchain_ledger::verify::Verified;
+
+use crate::error::SimError;
+
+/// Transactions the writer renders between two looks at the pause.
+pub const PAUSE_EVERY: usize = 512;
+
+/// What the writer is handed.
+enum Input {
+    Genesis(Box<State>),
+    Block(Verified<CertifiedBlock>),
+}
+
+/// How many pauses are held; the writer waits while any is.
+#[derive(Default)]
+struct Gate {
+    paused: Mutex<u32>,
+    opened: Condvar,
+    /// Set when the stream is dropped unfinished (the run failed): the writer stops.
+    abandoned: AtomicBool,
+}
+
+impl Gate {
+    fn lock(&self) -> MutexGuard<'_, u32> {
+        self.paused.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Waits while a pause is held; returns how long it waited.
+    fn wait_open(&self) -> Duration {
+        let clock = Instant::now();
+        let mut paused = self.lock();
+        while *paused > 0 {
+            paused = self
+                .opened
+                .wait(paused)
+                .unwrap_or_else(PoisonError::into_inner);
+        }
+        clock.elapsed()
+    }
+}
+
+/// The writer's side that the run holds: cheap to clone, every clone feeds the same file.
+#[derive(Clone)]
+pub struct ChainStream {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    gate: Arc<Gate>,
+    /// Cleared by [`ChainStream::finish`].
+    input: Mutex<Option<Sender<Input>>>,
+    handed: Mutex<Handed>,
+    worker: Mutex<Option<JoinHandle<Result<Duration, SimError>>>>,
+    partial: PathBuf,
+    path: PathBuf,
+}
+
+impl Drop for Inner {
+    /// A stream dropped unfinished (the run failed): the writer stops, and its partial file
+    /// goes.
+    fn drop(&mut self) {
+        let worker = self
+            .worker
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        let Some(worker) = worker else {
+            return;
+        };
+        self.gate.abandoned.store(true, Ordering::Relaxed);
+        self.input
+            .get_mut()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        let _ = worker.join();
+        let _ = std::fs::remove_file(&self.partial);
+    }
+}
+
+/// What the run's side handed the writer so far.
+#[derive(Default)]
+struct Handed {
+    genesis: bool,
+    blocks: usize,
+    /// The hash of the last block.
+    last: Option<Hash>,
+}
+
+/// While held, the writer renders nothing (see [`ChainStream::pause`]).
+pub struct Paused {
+    gate: Arc<Gate>,
+}
+
+impl Drop for Paused {
+    fn drop(&mut self) {
+        let mut paused = self.gate.lock();
+        *paused = paused.saturating_sub(1);
+        if *paused == 0 {
+            self.gate.opened.notify_all();
+        }
+    }
+}
+
+/// What the writer did, for timings.json.
+#[derive(Clone, Copy, Debug)]
+pub struct Streamed {
+    /// Time the writer spent rendering and writing, over the whole run.
+    pub busy: Duration,
+    /// Time [`ChainStream::finish`] waited for the blocks still queued at the end.
+    pub wait: Duration,
+}
+
+impl ChainStream {
+    /// Creates `dir` (if needed) and `dir/chain.jsonl.partial`, and starts the writer. The
+    /// ledger hands it the genesis state ([`ChainStream::genesis`]) and then every final
+    /// block in order ([`ChainStream::block`]).
+    pub fn create(dir: &Path) -> Result<ChainStream, SimError> {
+        std::fs::create_dir_all(dir).map_err(|error| SimError::output(dir, error))?;
+        let path = dir.join("chain.jsonl");
+        let partial = dir.join("chain.jsonl.partial");
+        let file =
+            std::fs::File::create(&partial).map_err(|error| SimError::output(&partial, error))?;
+        let gate = Arc::new(Gate::default());
+        let (sender, inbox) = channel();
+        let worker = {
+            let gate = Arc::clone(&gate);
+            let partial = partial.clone();
+            std::thread::Builder::new()
+                .name("chain.jsonl".into())
+                .spawn(move || write_lines(&partial, file, &inbox, &gate))
+                .map_err(|error| SimError::output(dir, error))?
+        };
+        Ok(ChainStream {
+            inner: Arc::new(Inner {
+                gate,
+                input: Mutex::new(Some(sender)),
+                handed: Mutex::new(Handed::default()),
+                worker: Mutex::new(Some(worker)),
+                partial,
+                path,
+            }),
+        })
+    }
+
+    fn send(&self, input: Input) {
+        let sender = self
+            .inner
+            .input
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner);
+        // A writer that stopped on an error reports it at `finish`.
+        if let Some(sender) = sender.as_ref() {
+            let _ = sender.send(input);
+        }
+    }
+
+    fn handed(&self) -> MutexGuard<'_, Handed> {
+        self.inner
+            .handed
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// The state the chain starts from (once, before the first block; later calls are
+    /// ignored).
+    pub fn genesis(&self, state: &State) {
+        {
+            let mut handed = self.handed();
+            if handed.genesis {
+                return;
+            }
+            handed.genesis = true;
+        }
+        self.send(Input::Genesis(Box::new(state.clone())));
+    }
+
+    /// The next final block (shares its transactions; nothing large is copied).
+    pub fn block(&self, certified: &Verified<CertifiedBlock>) {
+        {
+            let mut handed = self.handed();
+            handed.blocks += 1;
+            handed.last = Some(certified.block.hash());
+        }
+        self.send(Input::Block(certified.clone()));
+    }
+
+    /// Holds the writer until the returned guard drops.
+    pub fn pause(&self) -> Paused {
+        *self.inner.gate.lock() += 1;
+        Paused {
+            gate: Arc::clone(&self.inner.gate),
+        }
+    }
+
+    /// Hands in what of the run's final chain (`genesis`, then `chain`) was not handed in
+    /// yet, waits for the writer, and renames the file chain.jsonl. Fails if the blocks handed
+    /// in are not the start of `chain`, or on the writer's first error.
+    pub fn finish(
+        &self,
+        genesis: &State,
+        chain: &[Verified<CertifiedBlock>],
+    ) -> Result<Streamed, SimError> {
+        self.genesis(genesis);
+        let (handed, last) = {
+            let handed = self.handed();
+            (handed.blocks, handed.last)
+        };
+        let matches = match handed.checked_sub(1) {
+            None => true,
+            Some(at) => chain.get(at).map(|c| c.block.hash()) == last,
+        };
+        if !matches {
+            return Err(SimError::output(
+                &self.inner.path,
+                format!("the {handed} blocks written while the run went are not its chain's"),
+            ));
+        }
+        for certified in chain.get(handed..).unwrap_or(&[]) {
+            self.block(certified);
+        }
+        let clock = Instant::now();
+        self.inner
+            .input
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        let worker = self
+            .inner
+            .worker
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .take();
+        let busy = match worker {
+            Some(worker) => worker.join().unwrap_or_else(|_| {
+                Err(SimError::output(
+                    &self.inner.partial,
+                    "the thread writing it stopped",
+                ))
+            })?,
+            None => {
+                return Err(SimError::output(
+                    &self.inner.path,
+                    "its writer was finished already",
+                ));
+            }
+        };
+        std::fs::rename(&self.inner.partial, &self.inner.path)
+            .map_err(|error| SimError::output(&self.inner.path, error))?;
+        Ok(Streamed {
+            busy,
+            wait: clock.elapsed(),
+        })
+    }
+}
+
+/// The writer: the genesis state, then one line per block until the run's side hangs up.
+/// After an error it only drains its inbox, and returns the error.
+fn write_lines(
+    path: &Path,
+    file: std::fs::File,
+    inbox: &Receiver<Input>,
+    gate: &Gate,
+) -> Result<Duration, SimError> {
+    let mut out = std::io::BufWriter::with_capacity(1 << 20, file);
+    let mut exporter: Option<Exporter> = None;
+    let mut busy = Duration::ZERO;
+    let mut failed: Option<SimError> = None;
+    for input in inbox {
+        if gate.abandoned.load(Ordering::Relaxed) {
+            return Ok(busy);
+        }
+        if failed.is_some() {
+            continue;
+        }
+        match input {
+            Input::Genesis(state) => exporter = Some(Exporter::new(*state)),
+            Input::Block(certified) => {
+                let Some(exporter) = exporter.as_mut() else {
+                    failed = Some(SimError::output(path, "a block came before the genesis"));
+                    continue;
+                };
+                gate.wait_open();
+                let clock = Instant::now();
+                let waited = std::cell::Cell::new(Duration::ZERO);
+                let written = crate::team_ledger::write_line(
+                    &mut out,
+                    path,
+                    exporter,
+                    &certified,
+                    &|count, text| {
+                        (0..count)
+                            .map(|index| {
+                                if index % PAUSE_EVERY == 0 {
+                                    waited.set(waited.get() + gate.wait_open());
+                                }
+                                if gate.abandoned.load(Ordering::Relaxed) {
+                                    return Err(navchain_ledger::error::LedgerError::Export {
+                                        reason: "the run stopped".into(),
+                                    });
+                                }
+                                text(index)
+                            })
+                            .collect()
+                    },
+                );
+                busy += clock.elapsed().saturating_sub(waited.get());
+                failed = written.err();
+            }
+        }
+    }
+    if let Some(error) = failed {
+        return Err(error);
+    }
+    out.flush().map_err(|error| SimError::output(path, error))?;
+    Ok(busy)
+}
