@@ -175,14 +175,14 @@ impl Time {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Xyz {
     x: f64,
     y: f64,
     z: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Quaternion {
     w: f64,
     x: f64,
@@ -190,7 +190,7 @@ struct Quaternion {
     z: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Rgba {
     a: f64,
     b: f64,
@@ -199,7 +199,7 @@ struct Rgba {
 }
 
 /// A pose with no rotation.
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Placed {
     orientation: Quaternion,
     position: Xyz,
@@ -219,14 +219,6 @@ impl Placed {
     }
 }
 
-/// A `foxglove.SpherePrimitive`.
-#[derive(Serialize)]
-struct Sphere {
-    color: Rgba,
-    pose: Placed,
-    size: Xyz,
-}
-
 /// A `foxglove.FrameTransform`.
 #[derive(Serialize)]
 struct Transform {
@@ -243,23 +235,84 @@ struct Transforms<'a> {
     transforms: &'a [Transform],
 }
 
-/// The landmarks' `foxglove.SceneEntity` (as [`entity`] makes it, with its spheres and texts).
+/// A `foxglove.SceneEntity` (models and triangles are never drawn).
 #[derive(Serialize)]
-struct LandmarkEntity {
-    arrows: [Value; 0],
-    cubes: [Value; 0],
-    cylinders: [Value; 0],
-    frame_id: &'static str,
+struct Entity {
+    arrows: Vec<Arrow>,
+    cubes: Vec<Shape>,
+    cylinders: Vec<Cylinder>,
+    frame_id: String,
     frame_locked: bool,
-    id: &'static str,
+    id: String,
     lifetime: Time,
-    lines: [Value; 0],
-    metadata: [Value; 0],
+    lines: Vec<Line>,
+    metadata: Vec<KeyValue>,
     models: [Value; 0],
-    spheres: Vec<Sphere>,
-    texts: Vec<Value>,
+    spheres: Vec<Shape>,
+    texts: Vec<Label>,
     timestamp: Time,
     triangles: [Value; 0],
+}
+
+/// A `foxglove.CubePrimitive` or `foxglove.SpherePrimitive`.
+#[derive(Serialize)]
+struct Shape {
+    color: Rgba,
+    pose: Placed,
+    size: Xyz,
+}
+
+/// A `foxglove.CylinderPrimitive`.
+#[derive(Serialize)]
+struct Cylinder {
+    bottom_scale: f64,
+    color: Rgba,
+    pose: Placed,
+    size: Xyz,
+    top_scale: f64,
+}
+
+/// A `foxglove.ArrowPrimitive`.
+#[derive(Serialize)]
+struct Arrow {
+    color: Rgba,
+    head_diameter: f64,
+    head_length: f64,
+    pose: Placed,
+    shaft_diameter: f64,
+    shaft_length: f64,
+}
+
+/// A `foxglove.TextPrimitive`.
+#[derive(Serialize)]
+struct Label {
+    billboard: bool,
+    color: Rgba,
+    font_size: f64,
+    pose: Placed,
+    scale_invariant: bool,
+    text: String,
+}
+
+/// A `foxglove.LinePrimitive` (one color for all its points).
+#[derive(Serialize)]
+struct Line {
+    color: Rgba,
+    colors: [Value; 0],
+    indices: [Value; 0],
+    points: Vec<Xyz>,
+    pose: Placed,
+    scale_invariant: bool,
+    thickness: f64,
+    #[serde(rename = "type")]
+    kind: u8,
+}
+
+/// A `foxglove.KeyValuePair`.
+#[derive(Serialize)]
+struct KeyValue {
+    key: &'static str,
+    value: String,
 }
 
 /// A `foxglove.SceneUpdate` with no deletions.
@@ -300,47 +353,59 @@ pub fn stamp(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
 }
 
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
-    json!({"r": r, "g": g, "b": b, "a": a})
+fn color(r: f64, g: f64, b: f64, a: f64) -> Rgba {
+    Rgba { a, b, g, r }
 }
 
-fn pose(x: f64, y: f64, z: f64) -> Value {
-    json!({"position": {"x": x, "y": y, "z": z}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}})
+fn pose(x: f64, y: f64, z: f64) -> Placed {
+    Placed::at(x, y, z)
 }
 
-fn point(p: Point, z: f64) -> Value {
-    json!({"x": p.x, "y": p.y, "z": z})
+fn point(p: Point, z: f64) -> Xyz {
+    Xyz { x: p.x, y: p.y, z }
 }
 
 /// A `foxglove.SceneEntity` with every list empty; the caller fills the ones it draws.
-fn entity(ns: u64, frame: &str, id: &str, lifetime_ticks: u64, tick_ns: u64) -> Value {
-    let life = lifetime_ticks.saturating_mul(tick_ns);
-    json!({
-        "timestamp": stamp(ns),
-        "frame_id": frame,
-        "id": id,
-        "lifetime": {"sec": life / 1_000_000_000, "nsec": life % 1_000_000_000},
-        "frame_locked": frame != WORLD_FRAME,
-        "metadata": [],
-        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
-        "triangles": [], "texts": [], "models": [],
-    })
+fn entity(ns: u64, frame: &str, id: &str, lifetime_ticks: u64, tick_ns: u64) -> Entity {
+    Entity {
+        arrows: Vec::new(),
+        cubes: Vec::new(),
+        cylinders: Vec::new(),
+        frame_id: frame.to_string(),
+        frame_locked: frame != WORLD_FRAME,
+        id: id.to_string(),
+        lifetime: Time::of(lifetime_ticks.saturating_mul(tick_ns)),
+        lines: Vec::new(),
+        metadata: Vec::new(),
+        models: [],
+        spheres: Vec::new(),
+        texts: Vec::new(),
+        timestamp: Time::of(ns),
+        triangles: [],
+    }
 }
 
-fn text(at: Value, size: f64, rgba: Value, text: String) -> Value {
-    json!({"pose": at, "billboard": true, "font_size": size, "scale_invariant": true, "color": rgba, "text": text})
+fn text(at: Placed, size: f64, rgba: Rgba, text: String) -> Label {
+    Label {
+        billboard: true,
+        color: rgba,
+        font_size: size,
+        pose: at,
+        scale_invariant: true,
+        text,
+    }
 }
 
-fn line(kind: u8, points: Vec<Value>, thickness: f64, rgba: Value) -> Value {
-    json!({
-        "type": kind, "pose": pose(0.0, 0.0, 0.0), "thickness": thickness,
-        "scale_invariant": false, "points": points, "color": rgba, "colors": [], "indices": [],
-    })
-}
-
-fn push(entity: &mut Value, list: &str, item: Value) {
-    if let Some(items) = entity.get_mut(list).and_then(Value::as_array_mut) {
-        items.push(item);
+fn line(kind: u8, points: Vec<Xyz>, thickness: f64, rgba: Rgba) -> Line {
+    Line {
+        color: rgba,
+        colors: [],
+        indices: [],
+        points,
+        pose: pose(0.0, 0.0, 0.0),
+        scale_invariant: false,
+        thickness,
+        kind,
     }
 }
 
@@ -458,18 +523,13 @@ impl Scene {
         let ns = self.time(tick);
         let s = self.size;
         let known = self.landmarks.iter().flatten().count();
-        let mut spheres = Vec::with_capacity(known);
-        let mut texts = Vec::new();
+        let mut landmarks = entity(ns, WORLD_FRAME, "landmarks", 0, self.tick_ns);
+        landmarks.spheres.reserve(known);
         for (id, p) in self.landmarks.iter().enumerate() {
             let Some(p) = p else { continue };
-            spheres.push(Sphere {
-                color: Rgba {
-                    a: 1.0,
-                    b: 0.6,
-                    g: 0.55,
-                    r: 0.55,
-                },
-                pose: Placed::at(p.x, p.y, 0.0),
+            landmarks.spheres.push(Shape {
+                color: color(0.55, 0.55, 0.6, 1.0),
+                pose: pose(p.x, p.y, 0.0),
                 size: Xyz {
                     x: s * 0.6,
                     y: s * 0.6,
@@ -479,67 +539,45 @@ impl Scene {
             if known > LANDMARK_LABELS_MAX {
                 continue;
             }
-            texts.push(text(
+            landmarks.texts.push(text(
                 pose(p.x, p.y, s * 0.8),
                 11.0,
                 color(0.8, 0.8, 0.85, 1.0),
                 format!("l{id}"),
             ));
         }
-        let landmarks = LandmarkEntity {
-            arrows: [],
-            cubes: [],
-            cylinders: [],
-            frame_id: WORLD_FRAME,
-            frame_locked: false,
-            id: "landmarks",
-            lifetime: Time::of(0),
-            lines: [],
-            metadata: [],
-            models: [],
-            spheres,
-            texts,
-            timestamp: Time::of(ns),
-            triangles: [],
-        };
         let mut walls = entity(ns, WORLD_FRAME, "walls", 0, self.tick_ns);
-        let points: Vec<Value> = outline
+        let points: Vec<Xyz> = outline
             .walls
             .iter()
             .flat_map(|(a, b)| [point(*a, 0.0), point(*b, 0.0)])
             .collect();
         if !points.is_empty() {
-            push(
-                &mut walls,
-                "lines",
-                line(2, points, s * 0.4, color(0.9, 0.3, 0.25, 1.0)),
-            );
+            walls
+                .lines
+                .push(line(2, points, s * 0.4, color(0.9, 0.3, 0.25, 1.0)));
         }
         let mut bounds = entity(ns, WORLD_FRAME, "bounds", 0, self.tick_ns);
         let corner = |x: f64, y: f64| point(Point { x, y }, 0.0);
         if let Some((width, height)) = outline.bounds {
-            push(
-                &mut bounds,
-                "lines",
-                line(
-                    1,
-                    vec![
-                        corner(0.0, 0.0),
-                        corner(width, 0.0),
-                        corner(width, height),
-                        corner(0.0, height),
-                    ],
-                    s * 0.15,
-                    color(0.5, 0.5, 0.5, 0.6),
-                ),
-            );
+            bounds.lines.push(line(
+                1,
+                vec![
+                    corner(0.0, 0.0),
+                    corner(width, 0.0),
+                    corner(width, height),
+                    corner(0.0, height),
+                ],
+                s * 0.15,
+                color(0.5, 0.5, 0.5, 0.6),
+            ));
         }
         Message {
             topic: Topic::SceneWorld,
             time_ns: ns,
             json: text_of(&Update {
                 deletions: [],
-                entities: (landmarks, walls, bounds),
+                entities: [landmarks, walls, bounds],
             }),
         }
     }
@@ -630,7 +668,7 @@ impl Scene {
             Some(robots) => robots.iter().map(|&r| r as usize).collect(),
             None => (0..self.kinds.len()).collect(),
         };
-        let entities: Vec<Value> = ids
+        let entities: Vec<Entity> = ids
             .into_iter()
             .map(|id| {
                 let (kind, name) = self.kinds.get(id).cloned().unwrap_or_default();
@@ -647,48 +685,52 @@ impl Scene {
                 };
                 let rgba = color(r, g, b, 1.0);
                 let body = pose(0.0, 0.0, s * 0.5);
-                let size = json!({"x": s, "y": s, "z": s});
+                let size = Xyz { x: s, y: s, z: s };
+                let shape = |top_scale: f64| Cylinder {
+                    bottom_scale: 1.0,
+                    color: rgba,
+                    pose: body,
+                    size: Xyz { x: s, y: s, z: s },
+                    top_scale,
+                };
                 match kind % 4 {
-                    0 => push(
-                        &mut e,
-                        "cubes",
-                        json!({"pose": body, "size": size, "color": rgba}),
-                    ),
-                    1 => push(
-                        &mut e,
-                        "spheres",
-                        json!({"pose": body, "size": size, "color": rgba}),
-                    ),
-                    2 => push(
-                        &mut e,
-                        "cylinders",
-                        json!({"pose": body, "size": size, "bottom_scale": 1.0, "top_scale": 0.0, "color": rgba}),
-                    ),
-                    _ => push(
-                        &mut e,
-                        "cylinders",
-                        json!({"pose": body, "size": size, "bottom_scale": 1.0, "top_scale": 1.0, "color": rgba}),
-                    ),
+                    0 => e.cubes.push(Shape {
+                        color: rgba,
+                        pose: body,
+                        size,
+                    }),
+                    1 => e.spheres.push(Shape {
+                        color: rgba,
+                        pose: body,
+                        size,
+                    }),
+                    2 => e.cylinders.push(shape(0.0)),
+                    _ => e.cylinders.push(shape(1.0)),
                 }
                 // Heading: an arrow along the frame's x axis.
-                push(
-                    &mut e,
-                    "arrows",
-                    json!({"pose": pose(0.0, 0.0, s * 0.5), "shaft_length": s, "shaft_diameter": s * 0.15, "head_length": s * 0.4, "head_diameter": s * 0.35, "color": rgba}),
-                );
+                e.arrows.push(Arrow {
+                    color: rgba,
+                    head_diameter: s * 0.35,
+                    head_length: s * 0.4,
+                    pose: pose(0.0, 0.0, s * 0.5),
+                    shaft_diameter: s * 0.15,
+                    shaft_length: s,
+                });
                 let label = match found {
                     Some(why) => format!("r{id} {name}: FOUND OUT ({why})"),
                     None => format!("r{id} {name}"),
                 };
-                push(
-                    &mut e,
-                    "texts",
-                    text(pose(0.0, 0.0, s * 1.6), 12.0, color(r, g, b, 1.0), label),
-                );
-                if let Some(why) = found
-                    && let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut)
-                {
-                    items.push(json!({"key": "found_out", "value": why}));
+                e.texts.push(text(
+                    pose(0.0, 0.0, s * 1.6),
+                    12.0,
+                    color(r, g, b, 1.0),
+                    label,
+                ));
+                if let Some(why) = found {
+                    e.metadata.push(KeyValue {
+                        key: "found_out",
+                        value: why.clone(),
+                    });
                 }
                 e
             })
@@ -696,7 +738,10 @@ impl Scene {
         Message {
             topic: Topic::SceneRobots,
             time_ns: ns,
-            json: json!({"deletions": [], "entities": entities}).to_string(),
+            json: text_of(&Update {
+                deletions: [],
+                entities,
+            }),
         }
     }
 
@@ -709,7 +754,7 @@ impl Scene {
         shared: &BTreeSet<(u32, u32)>,
     ) -> Message {
         let ns = self.time(tick);
-        let points: Vec<Value> = shared
+        let points: Vec<Xyz> = shared
             .iter()
             .take(LINKS_MAX)
             .filter_map(|&(robot, l)| {
@@ -721,19 +766,20 @@ impl Scene {
             .collect();
         let mut e = entity(ns, WORLD_FRAME, "links", 0, self.tick_ns);
         if !points.is_empty() {
-            push(
-                &mut e,
-                "lines",
-                line(2, points, self.size * 0.08, color(0.4, 0.9, 1.0, 0.5)),
-            );
+            e.lines
+                .push(line(2, points, self.size * 0.08, color(0.4, 0.9, 1.0, 0.5)));
         }
-        if let Some(items) = e.get_mut("metadata").and_then(Value::as_array_mut) {
-            items.push(json!({"key": "robot_landmark_links", "value": shared.len().to_string()}));
-        }
+        e.metadata.push(KeyValue {
+            key: "robot_landmark_links",
+            value: shared.len().to_string(),
+        });
         Message {
             topic: Topic::SceneLinks,
             time_ns: ns,
-            json: json!({"deletions": [], "entities": [e]}).to_string(),
+            json: text_of(&Update {
+                deletions: [],
+                entities: [e],
+            }),
         }
     }
 
@@ -859,7 +905,10 @@ impl Scene {
             out.push(Message {
                 topic: Topic::SceneRoutes,
                 time_ns: ns,
-                json: json!({"deletions": [], "entities": routes}).to_string(),
+                json: text_of(&Update {
+                    deletions: [],
+                    entities: routes,
+                }),
             });
         }
         let stakes: serde_json::Map<String, Value> = fin
@@ -897,7 +946,7 @@ impl Scene {
 
     /// A route entity: navigator's start, the landmarks homed to, the goal; green when it
     /// reached, red when it failed (the failed hop's segment thicker).
-    fn route(&self, ns: u64, o: &navchain_ledger::tx::NavOutcome) -> Value {
+    fn route(&self, ns: u64, o: &navchain_ledger::tx::NavOutcome) -> Entity {
         // The outcome's tick is a run tick (the in-process ledger counts ticks from 0).
         let start = self.position_at(o.robot.0, o.tick);
         let mut stops: Vec<Point> = start.into_iter().collect();
@@ -918,29 +967,21 @@ impl Scene {
         let id = format!("route/r{}/t{}", o.robot.0, o.tick);
         let mut e = entity(ns, WORLD_FRAME, &id, ROUTE_TICKS, self.tick_ns);
         let z = self.size * 0.3;
-        push(
-            &mut e,
-            "lines",
-            line(
-                0,
-                stops.iter().map(|p| point(*p, z)).collect(),
-                self.size * 0.2,
-                rgba.clone(),
-            ),
-        );
+        e.lines.push(line(
+            0,
+            stops.iter().map(|p| point(*p, z)).collect(),
+            self.size * 0.2,
+            rgba,
+        ));
         if let NavResult::Failed { hop, .. } = o.result {
             let h = hop as usize;
             if let (Some(a), Some(b)) = (stops.get(h), stops.get(h + 1)) {
-                push(
-                    &mut e,
-                    "lines",
-                    line(
-                        0,
-                        vec![point(*a, z), point(*b, z)],
-                        self.size * 0.5,
-                        color(1.0, 0.0, 0.0, 1.0),
-                    ),
-                );
+                e.lines.push(line(
+                    0,
+                    vec![point(*a, z), point(*b, z)],
+                    self.size * 0.5,
+                    color(1.0, 0.0, 0.0, 1.0),
+                ));
             }
         }
         let label = if reached {
@@ -949,11 +990,12 @@ impl Scene {
             format!("r{} failed to reach l{}", o.robot.0, o.goal.0)
         };
         if let Some(goal) = stops.last() {
-            push(
-                &mut e,
-                "texts",
-                text(pose(goal.x, goal.y, self.size * 1.5), 12.0, rgba, label),
-            );
+            e.texts.push(text(
+                pose(goal.x, goal.y, self.size * 1.5),
+                12.0,
+                rgba,
+                label,
+            ));
         }
         e
     }
