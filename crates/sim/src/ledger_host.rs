@@ -17,6 +17,7 @@ use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
+use navchain_ledger::mempool::Pooled;
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
     ASSIST_LANDMARKS_MAX, Assist, NavOutcome, Observe, RECOGNITIONS_MAX, SignedTx, Transaction,
@@ -309,10 +310,10 @@ impl LedgerHost {
             let Ok(tx) = tx else {
                 continue;
             };
-            let id = tx.id();
-            self.submitted.insert(id);
-            self.in_flight.insert(id, (author, tx.tx.nonce));
-            self.net.submit(author as usize, tx);
+            let tx = Pooled::new(tx);
+            self.submitted.insert(tx.id);
+            self.in_flight.insert(tx.id, (author, tx.tx.tx.nonce));
+            self.net.submit_pooled(author as usize, tx);
         }
     }
 

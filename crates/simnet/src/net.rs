@@ -611,6 +611,11 @@ impl Simnet {
     /// gossips it); a follower sends it to every engine over the simulated network (its
     /// admission checked once, at submission, against the follower state).
     pub fn submit(&mut self, index: usize, tx: Verified<SignedTx>) {
+        self.submit_pooled(index, Pooled::new(tx));
+    }
+
+    /// [`Simnet::submit`] of a transaction whose id the caller computed already.
+    pub fn submit_pooled(&mut self, index: usize, tx: Pooled) {
         self.start();
         let Some(slot) = self.slots.get(index) else {
             return;
@@ -624,35 +629,41 @@ impl Simnet {
         // (`own_proposal_checked`): there only a Byzantine node's proposal would meet it again,
         // and is checked in full.
         if engine || self.setup.net.encode_messages {
-            self.verifier.remember(&tx);
+            self.verifier.remember(&tx.tx);
         }
         if slot.down {
             return;
         }
         if engine {
-            self.deliver_input(index, Input::SubmitTx(Pooled::new(tx)), true);
+            self.deliver_input(index, Input::SubmitTx(tx), true);
             return;
         }
-        if admission(self.follower.state(), &tx).is_err() {
+        if admission(self.follower.state(), &tx.tx).is_err() {
             return;
         }
-        let tx = Pooled::new(tx);
         // Members grouped by arrival tick, each group in member order (as one event per
-        // member, scheduled in this order, would run).
-        let mut arrivals: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
-        for to in self.engine_nodes.clone() {
-            if let Some(at) = self.transit(index, to) {
-                arrivals.entry(at).or_default().push(to);
+        // member, scheduled in this order, would run): the draws in member order, then a
+        // stable sort by tick.
+        let mut arrivals: Vec<(u64, usize)> = Vec::with_capacity(self.engine_nodes.len());
+        for at in 0..self.engine_nodes.len() {
+            let Some(&to) = self.engine_nodes.get(at) else {
+                break;
+            };
+            if let Some(tick) = self.transit(index, to) {
+                arrivals.push((tick, to));
             }
         }
-        for (at, to) in arrivals {
-            let tx = tx.clone();
+        arrivals.sort_by_key(|&(tick, _)| tick);
+        for group in arrivals.chunk_by(|a, b| a.0 == b.0) {
+            let Some(&(at, _)) = group.first() else {
+                continue;
+            };
             self.schedule(
                 at,
                 Event::Transaction {
-                    to,
+                    to: group.iter().map(|&(_, to)| to).collect(),
                     from: robot,
-                    tx,
+                    tx: tx.clone(),
                 },
             );
         }
