@@ -208,12 +208,10 @@ impl<V: Verdicts, P: TxPool> App for LedgerApp<V, P> {
     }
 
     fn submit_tx(&mut self, pooled: Pooled) -> Result<()> {
-        if self.mempool.contains(&pooled.id) {
-            return Err(LedgerError::DuplicateTx { id: pooled.id });
-        }
-        self.verdicts
-            .admission(&self.state, &pooled.id, &pooled.tx)?;
-        self.mempool.insert(pooled).map(|_| ())
+        let (state, verdicts) = (&self.state, &mut self.verdicts);
+        self.mempool
+            .insert_admitted(pooled, &mut |p| verdicts.admission(state, &p.id, &p.tx))
+            .map(|_| ())
     }
 
     fn pending_txs(&self) -> usize {

@@ -70,6 +70,20 @@ pub trait TxPool {
     /// Adds a transaction at the end of the arrival order; refuses a duplicate (same id,
     /// `DuplicateTx`) and a full pool (`MempoolFull`), checked in that order.
     fn insert(&mut self, pooled: Pooled) -> Result<Hash>;
+    /// [`TxPool::insert`] of a transaction `admit` accepts: a duplicate is refused first,
+    /// before `admit` runs, then `admit`'s refusal, then a full pool. What `contains`, `admit`
+    /// and `insert` in a row do; a shared pool answers it under one lock.
+    fn insert_admitted(
+        &mut self,
+        pooled: Pooled,
+        admit: &mut dyn FnMut(&Pooled) -> Result<()>,
+    ) -> Result<Hash> {
+        if self.contains(&pooled.id) {
+            return Err(LedgerError::DuplicateTx { id: pooled.id });
+        }
+        admit(&pooled)?;
+        self.insert(pooled)
+    }
     /// Copies of the oldest `max` transactions, oldest first; the pool keeps them.
     fn take(&self, max: usize) -> Vec<Verified<SignedTx>>;
     /// Removes every transaction the (finalized) block includes.

@@ -419,6 +419,14 @@ impl TxPool for PoolView {
     }
 
     fn insert(&mut self, pooled: Pooled) -> Result<Hash> {
+        self.insert_admitted(pooled, &mut |_| Ok(()))
+    }
+
+    fn insert_admitted(
+        &mut self,
+        pooled: Pooled,
+        admit: &mut dyn FnMut(&Pooled) -> Result<()>,
+    ) -> Result<Hash> {
         debug_assert_eq!(
             pooled.id,
             pooled.tx.id(),
@@ -426,12 +434,14 @@ impl TxPool for PoolView {
         );
         let id = pooled.id;
         // The lock borrows only the `store` field, so the view's own fields stay writable (no
-        // reference count moves per arrival).
+        // reference count moves per arrival). One lock for the whole arrival: `admit` reads
+        // the engine's state and verdicts, never the pool.
         let mut store = self.store.lock();
         let held = store.slot_of(&id);
         if held.is_some_and(|slot| stamped(&self.stamps, slot)) {
             return Err(LedgerError::DuplicateTx { id });
         }
+        admit(&pooled)?;
         if self.len >= self.capacity {
             return Err(LedgerError::MempoolFull {
                 capacity: self.capacity,

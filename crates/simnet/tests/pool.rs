@@ -37,7 +37,7 @@ fn universe(state: &State) -> Vec<Verified<SignedTx>> {
 
 #[derive(Debug, Clone)]
 enum Op {
-    /// Transaction `tx` arrives at view `view` (admitted against the view's state first).
+    /// Transaction `tx` arrives at view `view` (admitted against the view's state).
     Arrive { view: usize, tx: usize },
     /// View `view` proposes a block on top of the chain from its oldest waiting transactions.
     Propose { view: usize },
@@ -117,7 +117,18 @@ fn run(ops: Vec<Op>) {
                 let pair = &mut pairs[view % count];
                 let tx = &txs[tx % txs.len()];
                 let state = state_of(&chain, pair.height);
-                if admission(&state, tx).is_ok() {
+                // Half the arrivals as an engine admits them (the view under one lock, the
+                // mempool through the trait's plain form), half checked before.
+                if tx.tx.nonce % 2 == 0 {
+                    let mut admit = |p: &Pooled| admission(&state, &p.tx);
+                    let a = pair
+                        .view
+                        .insert_admitted(Pooled::new(tx.clone()), &mut admit);
+                    let b = pair
+                        .mempool
+                        .insert_admitted(Pooled::new(tx.clone()), &mut admit);
+                    assert_eq!(a, b);
+                } else if admission(&state, tx).is_ok() {
                     let a = pair.view.insert(Pooled::new(tx.clone()));
                     let b = pair.mempool.insert(Pooled::new(tx.clone()));
                     assert_eq!(a, b);
