@@ -15,8 +15,9 @@ pub struct Written {
     pub io: Duration,
     pub plots: Duration,
     /// Wall time of each file of the I/O phase (making its bytes and writing them): genesis.json,
-    /// report.json and metrics.csv one after the other, then chain.jsonl and the recordings,
-    /// which are written at the same time (their times overlap).
+    /// report.json, metrics.csv and chain.jsonl one after the other (chain.jsonl's is the wait
+    /// for its last blocks when it was written while the run went), while the recordings are
+    /// written beside them (their times overlap).
     pub io_parts: Vec<(&'static str, Duration)>,
 }
 
@@ -75,6 +76,26 @@ fn write_recordings(
     Ok(parts)
 }
 
+/// genesis.json, report.json and metrics.csv, one after the other: each file's name and the
+/// wall time it took.
+fn write_small(
+    run: &RunResult,
+    report: &Report,
+    dir: &Path,
+) -> Result<Vec<(&'static str, Duration)>, SimError> {
+    let mut parts = Vec::new();
+    let clock = Instant::now();
+    report::write(dir, "genesis.json", &team_genesis_file(run)?.to_json())?;
+    parts.push(("genesis.json", clock.elapsed()));
+    let clock = Instant::now();
+    report::write(dir, "report.json", &report.to_json())?;
+    parts.push(("report.json", clock.elapsed()));
+    let clock = Instant::now();
+    report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
+    parts.push(("metrics.csv", clock.elapsed()));
+    Ok(parts)
+}
+
 /// Write report.json, genesis.json, metrics.csv, chain.jsonl, run.mcap, run.ros2.mcap, the plots and
 /// timings.json.
 pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written, SimError> {
@@ -82,24 +103,13 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     std::fs::create_dir_all(dir).map_err(|error| SimError::output(dir, error))?;
     let mut files = Vec::new();
     let mut io_parts = Vec::new();
-    let mut clock = Instant::now();
-    let mut part = |name: &'static str, files: &mut Vec<PathBuf>| {
-        io_parts.push((name, clock.elapsed()));
-        files.push(dir.join(name));
-        clock = Instant::now();
-    };
-    report::write(dir, "genesis.json", &team_genesis_file(run)?.to_json())?;
-    part("genesis.json", &mut files);
-    report::write(dir, "report.json", &report.to_json())?;
-    part("report.json", &mut files);
-    report::write(dir, "metrics.csv", &report::metrics_csv(run))?;
-    part("metrics.csv", &mut files);
-    // The recordings are written on a thread of their own while chain.jsonl is written here:
-    // both only read the finished run, and each file's bytes are the same as one after the
-    // other. Each part's time is its own wall time, so the parts overlap.
+    // The recordings are written on a thread of their own while the other files are written
+    // here: all only read the finished run, and each file's bytes are the same as one after
+    // the other. Each part's time is its own wall time, so the parts overlap.
     let mut streamed = None;
     let recordings = std::thread::scope(|scope| {
         let recorder = scope.spawn(|| write_recordings(run, dir));
+        let small = write_small(run, report, dir);
         let clock = Instant::now();
         let chain = match &run.chain_stream {
             Some(stream) => stream
@@ -114,9 +124,13 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
                 "the thread writing the recordings stopped",
             ))
         });
-        chain.and(recorded).map(|parts| (chain_time, parts))
+        small.and_then(|small| chain.and(recorded).map(|parts| (small, chain_time, parts)))
     });
-    let (chain_time, recorded) = recordings?;
+    let (small, chain_time, recorded) = recordings?;
+    for (name, time) in small {
+        io_parts.push((name, time));
+        files.push(dir.join(name));
+    }
     io_parts.push(("chain.jsonl", chain_time));
     files.push(dir.join("chain.jsonl"));
     for (name, time) in recorded {
