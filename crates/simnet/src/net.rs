@@ -267,6 +267,8 @@ pub struct Simnet {
     now: u64,
     seq: u64,
     events: BTreeMap<(u64, u64), Event>,
+    /// Whether a node may be waiting for [`Simnet::start`] (one was added or replaced).
+    unstarted: bool,
     slots: Vec<Slot>,
     robot_nodes: BTreeMap<RobotId, Vec<usize>>,
     engine_nodes: Vec<usize>,
@@ -307,6 +309,7 @@ impl Simnet {
             now: 0,
             seq: 0,
             events: BTreeMap::new(),
+            unstarted: true,
             slots: Vec::new(),
             robot_nodes: BTreeMap::new(),
             engine_nodes: Vec::new(),
@@ -351,6 +354,7 @@ impl Simnet {
             started: false,
         });
         self.robot_nodes.entry(robot).or_default().push(index);
+        self.unstarted = true;
         index
     }
 
@@ -383,6 +387,7 @@ impl Simnet {
             slot.restartable = node.is_honest();
             slot.node = Some(node);
         }
+        self.unstarted = true;
     }
 
     /// Adds a second node that holds the same key as `robot` (twins): both run honest engines,
@@ -540,8 +545,16 @@ impl Simnet {
 
     /// Starts every node (idempotent).
     pub fn start(&mut self) {
-        for index in self.engine_nodes.clone() {
-            self.start_node(index);
+        // Called at every submission and every run: only a node added or replaced since the
+        // last call can be waiting (a restarted one is started by `restart`).
+        if !self.unstarted {
+            return;
+        }
+        self.unstarted = false;
+        for at in 0..self.engine_nodes.len() {
+            if let Some(&index) = self.engine_nodes.get(at) {
+                self.start_node(index);
+            }
         }
     }
 
