@@ -7,7 +7,6 @@
 //! `Assist` (co-signed by the helped robot) each loop, and whatever a [`crate::hooks::LoopHook`]
 //! asks for (`NavOutcome` from the navigation module). Nonces are counted per robot here.
 
-use std::collections::{BTreeMap, BTreeSet};
 use std::time::{Duration, Instant};
 
 use navchain_consensus::ConsensusConfig;
@@ -17,6 +16,7 @@ use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
+use navchain_ledger::id_hash::{IdMap, IdSet};
 use navchain_ledger::mempool::Pooled;
 use navchain_ledger::state::State;
 use navchain_ledger::tx::{
@@ -54,9 +54,9 @@ pub struct LedgerHost {
     /// The nonce each robot's next transaction carries.
     nonces: Vec<u64>,
     /// Ids of every transaction submitted.
-    submitted: BTreeSet<Hash>,
+    submitted: IdSet<Hash>,
     /// Submitted and not yet in a final block: id -> (author, nonce).
-    in_flight: BTreeMap<Hash, (u32, u64)>,
+    in_flight: IdMap<Hash, (u32, u64)>,
     /// Final blocks already handed out by [`LedgerHost::new_blocks`].
     seen_height: usize,
     honest_nodes: Vec<usize>,
@@ -192,8 +192,8 @@ impl LedgerHost {
             net,
             nonces: vec![0; keys.len()],
             keys,
-            submitted: BTreeSet::new(),
-            in_flight: BTreeMap::new(),
+            submitted: IdSet::default(),
+            in_flight: IdMap::default(),
             seen_height: 0,
             honest_nodes,
             config,
@@ -306,11 +306,15 @@ impl LedgerHost {
             .collect();
         self.signing += clock.elapsed();
         drop(paused);
-        for (author, tx) in authors.into_iter().zip(verified) {
-            let Ok(tx) = tx else {
+        // Their ids, on every core too (the ledger's work, not the floor's).
+        let pooled: Vec<Option<Pooled>> = verified
+            .into_par_iter()
+            .map(|tx| tx.ok().map(Pooled::new))
+            .collect();
+        for (author, tx) in authors.into_iter().zip(pooled) {
+            let Some(tx) = tx else {
                 continue;
             };
-            let tx = Pooled::new(tx);
             self.submitted.insert(tx.id);
             self.in_flight.insert(tx.id, (author, tx.tx.tx.nonce));
             self.net.submit_pooled(author as usize, tx);
