@@ -523,6 +523,20 @@ impl Exporter {
         certificate: Option<&Verified<Certificate>>,
         render: &RenderTxs<'_>,
     ) -> Result<String> {
+        let line = self.render_with(block, certificate, render)?;
+        self.apply(block)?;
+        Ok(line)
+    }
+
+    /// The first half of [`Exporter::line_with`]: the checks and the line, on top of the
+    /// blocks exported so far, without applying `block` (a host that spreads the work, or
+    /// pauses between its parts, calls [`Exporter::apply`] next).
+    pub fn render_with(
+        &self,
+        block: &Verified<Block>,
+        certificate: Option<&Verified<Certificate>>,
+        render: &RenderTxs<'_>,
+    ) -> Result<String> {
         if let Some(c) = certificate {
             if c.block_hash != block.hash() || c.height != block.height() {
                 return Err(LedgerError::Export {
@@ -537,18 +551,19 @@ impl Exporter {
             }
             c.check_quorum(self.state.committee())?;
         }
-        let line = {
-            let state = &self.state;
-            block_line_with(
-                block,
-                certificate.map(|c| c.get()),
-                state.committee(),
-                |r| state.public_key(r),
-                render,
-            )?
-        };
-        self.state.apply_block(block)?;
-        Ok(line)
+        let state = &self.state;
+        block_line_with(
+            block,
+            certificate.map(|c| c.get()),
+            state.committee(),
+            |r| state.public_key(r),
+            render,
+        )
+    }
+
+    /// The second half of [`Exporter::line_with`]: `block` applied, after its line.
+    pub fn apply(&mut self, block: &Verified<Block>) -> Result<()> {
+        self.state.apply_block(block)
     }
 
     /// [`Exporter::line`] for a block and its certificate as the consensus engine hands them

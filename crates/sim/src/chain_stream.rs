@@ -10,8 +10,9 @@
 //!
 //! The writer pauses while the robots sign ([`ChainStream::pause`]): the signing runs on every
 //! core, and it is the run's crypto floor (timings.json `signing`), so the writer must not take
-//! a core from it. It renders one transaction at a time, checking the pause every
-//! [`PAUSE_EVERY`] transactions.
+//! a core from it. Its work comes in short units (the text of [`PAUSE_EVERY`] transactions,
+//! the replay of a block, a megabyte of writing); a pause waits for the unit under way to end
+//! (before the signing's clock starts) and holds the next one back until it is dropped.
 //!
 //! The lines go to `chain.jsonl.partial`, renamed `chain.jsonl` once the last block is written:
 //! a run that fails midway leaves no chain.jsonl that looks complete.
@@ -32,8 +33,11 @@ use navchain_ledger::verify::Verified;
 
 use crate::error::SimError;
 
-/// Transactions the writer renders between two looks at the pause.
+/// Transactions the writer renders in one unit of work (between two looks at the pause).
 pub const PAUSE_EVERY: usize = 512;
+
+/// Bytes the writer writes in one unit of work.
+const WRITE_UNIT: usize = 1 << 20;
 
 /// What the writer is handed.
 enum Input {
@@ -41,31 +45,50 @@ enum Input {
     Block(Verified<CertifiedBlock>),
 }
 
-/// How many pauses are held; the writer waits while any is.
+/// The pauses held, and whether the writer is in a unit of work.
 #[derive(Default)]
 struct Gate {
-    paused: Mutex<u32>,
-    opened: Condvar,
+    state: Mutex<GateState>,
+    changed: Condvar,
     /// Set when the stream is dropped unfinished (the run failed): the writer stops.
     abandoned: AtomicBool,
 }
 
+#[derive(Default)]
+struct GateState {
+    paused: u32,
+    working: bool,
+}
+
 impl Gate {
-    fn lock(&self) -> MutexGuard<'_, u32> {
-        self.paused.lock().unwrap_or_else(PoisonError::into_inner)
+    fn lock(&self) -> MutexGuard<'_, GateState> {
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
     }
 
-    /// Waits while a pause is held; returns how long it waited.
-    fn wait_open(&self) -> Duration {
-        let clock = Instant::now();
-        let mut paused = self.lock();
-        while *paused > 0 {
-            paused = self
-                .opened
-                .wait(paused)
+    fn wait_while<'a>(
+        &'a self,
+        mut state: MutexGuard<'a, GateState>,
+        blocked: impl Fn(&GateState) -> bool,
+    ) -> MutexGuard<'a, GateState> {
+        while blocked(&state) {
+            state = self
+                .changed
+                .wait(state)
                 .unwrap_or_else(PoisonError::into_inner);
         }
-        clock.elapsed()
+        state
+    }
+
+    /// Runs one unit of work once no pause is held; returns its result and how long it
+    /// waited first.
+    fn work<T>(&self, unit: impl FnOnce() -> T) -> (T, Duration) {
+        let clock = Instant::now();
+        self.wait_while(self.lock(), |s| s.paused > 0).working = true;
+        let waited = clock.elapsed();
+        let done = unit();
+        self.lock().working = false;
+        self.changed.notify_all();
+        (done, waited)
     }
 }
 
@@ -123,11 +146,10 @@ pub struct Paused {
 
 impl Drop for Paused {
     fn drop(&mut self) {
-        let mut paused = self.gate.lock();
-        *paused = paused.saturating_sub(1);
-        if *paused == 0 {
-            self.gate.opened.notify_all();
-        }
+        let mut state = self.gate.lock();
+        state.paused = state.paused.saturating_sub(1);
+        drop(state);
+        self.gate.changed.notify_all();
     }
 }
 
@@ -214,11 +236,15 @@ impl ChainStream {
         self.send(Input::Block(certified.clone()));
     }
 
-    /// Holds the writer until the returned guard drops.
+    /// Holds the writer until the returned guard drops: waits for its unit of work under way
+    /// to end, and keeps it from starting another.
     pub fn pause(&self) -> Paused {
-        *self.inner.gate.lock() += 1;
+        let gate = &self.inner.gate;
+        let mut state = gate.lock();
+        state.paused += 1;
+        drop(gate.wait_while(state, |s| s.working));
         Paused {
-            gate: Arc::clone(&self.inner.gate),
+            gate: Arc::clone(gate),
         }
     }
 
@@ -283,6 +309,53 @@ impl ChainStream {
     }
 }
 
+/// One block's line and newline, unit by unit; returns the time spent in its units.
+fn write_block(
+    out: &mut impl Write,
+    path: &Path,
+    exporter: &mut Exporter,
+    certified: &Verified<CertifiedBlock>,
+    gate: &Gate,
+) -> (Result<(), SimError>, Duration) {
+    let clock = Instant::now();
+    let waited = std::cell::Cell::new(Duration::ZERO);
+    let work = |unit: &mut dyn FnMut() -> Result<(), SimError>| -> Result<(), SimError> {
+        if gate.abandoned.load(Ordering::Relaxed) {
+            return Err(SimError::output(path, "the run stopped"));
+        }
+        let (done, wait) = gate.work(unit);
+        waited.set(waited.get() + wait);
+        done
+    };
+    let (block, certificate) = certified.clone().into_parts();
+    let export = |error: navchain_ledger::error::LedgerError| SimError::Ledger {
+        context: format!("export block {}", certified.block.height()),
+        reason: error.to_string(),
+    };
+    let render =
+        |count: usize, text: &(dyn Fn(usize) -> navchain_ledger::error::Result<String> + Sync)| {
+            let mut texts = Vec::with_capacity(count);
+            for start in (0..count).step_by(PAUSE_EVERY) {
+                let end = count.min(start + PAUSE_EVERY);
+                let (chunk, wait) = gate.work(|| (start..end).map(text).collect::<Vec<_>>());
+                waited.set(waited.get() + wait);
+                texts.extend(chunk);
+            }
+            texts
+        };
+    let written = (|| {
+        let line = exporter
+            .render_with(&block, Some(&certificate), &render)
+            .map_err(export)?;
+        work(&mut || exporter.apply(&block).map_err(export))?;
+        for piece in line.as_bytes().chunks(WRITE_UNIT) {
+            work(&mut || out.write_all(piece).map_err(|e| SimError::output(path, e)))?;
+        }
+        work(&mut || out.write_all(b"\n").map_err(|e| SimError::output(path, e)))
+    })();
+    (written, clock.elapsed().saturating_sub(waited.get()))
+}
+
 /// The writer: the genesis state, then one line per block until the run's side hangs up.
 /// After an error it only drains its inbox, and returns the error.
 fn write_lines(
@@ -309,31 +382,8 @@ fn write_lines(
                     failed = Some(SimError::output(path, "a block came before the genesis"));
                     continue;
                 };
-                gate.wait_open();
-                let clock = Instant::now();
-                let waited = std::cell::Cell::new(Duration::ZERO);
-                let written = crate::team_ledger::write_line(
-                    &mut out,
-                    path,
-                    exporter,
-                    &certified,
-                    &|count, text| {
-                        (0..count)
-                            .map(|index| {
-                                if index % PAUSE_EVERY == 0 {
-                                    waited.set(waited.get() + gate.wait_open());
-                                }
-                                if gate.abandoned.load(Ordering::Relaxed) {
-                                    return Err(navchain_ledger::error::LedgerError::Export {
-                                        reason: "the run stopped".into(),
-                                    });
-                                }
-                                text(index)
-                            })
-                            .collect()
-                    },
-                );
-                busy += clock.elapsed().saturating_sub(waited.get());
+                let (written, spent) = write_block(&mut out, path, exporter, &certified, gate);
+                busy += spent;
                 failed = written.err();
             }
         }

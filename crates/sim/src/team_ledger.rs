@@ -144,7 +144,7 @@ impl LedgerRecord {
 
 /// One chain.jsonl line and its newline: `certified` exported on top of the blocks before it
 /// (`exporter`), its transaction texts rendered by `render`.
-pub(crate) fn write_line(
+fn write_line(
     out: &mut impl std::io::Write,
     path: &std::path::Path,
     exporter: &mut navchain_ledger::export::Exporter,
