@@ -119,7 +119,7 @@ fn run(ops: Vec<Op>) {
                 let state = state_of(&chain, pair.height);
                 // Half the arrivals as an engine admits them (the view under one lock, the
                 // mempool through the trait's plain form), half checked before.
-                if tx.tx.nonce % 2 == 0 {
+                if tx.tx.nonce.is_multiple_of(2) {
                     let mut admit = |p: &Pooled| admission(&state, &p.tx);
                     let a = pair
                         .view
