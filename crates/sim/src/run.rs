@@ -153,6 +153,33 @@ pub fn run(
     )
 }
 
+/// [`run`] with chain.jsonl written while it goes: the in-process ledger hands `stream` each
+/// block as it becomes final, and the result carries the stream for
+/// [`crate::output::write_all`] to finish (see [`crate::chain_stream`]).
+pub fn run_streaming_chain(
+    scenario: &Scenario,
+    source: &ScenarioSource,
+    seed: u64,
+    stream: &crate::chain_stream::ChainStream,
+    hooks: &mut [&mut dyn LoopHook],
+    progress: &mut dyn FnMut(Progress),
+) -> Result<RunResult, SimError> {
+    let mut result = run_with(
+        scenario,
+        source,
+        seed,
+        &mut |team, world| {
+            let mut host = LedgerHost::new(scenario, team, world, seed)?;
+            host.stream_chain(stream.clone());
+            Ok(Box::new(host))
+        },
+        hooks,
+        progress,
+    )?;
+    result.chain_stream = Some(stream.clone());
+    Ok(result)
+}
+
 /// Makes the ledger a run drives, from the team and the world.
 pub type LedgerMaker<'a> =
     dyn FnMut(&Team, &SimWorld) -> Result<Box<dyn TeamLedger>, SimError> + 'a;

@@ -5,7 +5,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use navchain_sim::chain_stream::ChainStream;
-use navchain_sim::ledger_host::LedgerHost;
 use navchain_sim::output;
 use navchain_sim::report::Report;
 use navchain_sim::run::{self, RunResult};
@@ -21,31 +20,19 @@ fn paper() -> (scenario::Scenario, scenario::ScenarioSource) {
 /// A paper run whose ledger hands its blocks to `stream`.
 fn streamed_run(stream: &ChainStream, seed: u64) -> RunResult {
     let (scenario, source) = paper();
-    run::run_with(
-        &scenario,
-        &source,
-        seed,
-        &mut |team, world| {
-            let mut host = LedgerHost::new(&scenario, team, world, seed)?;
-            host.stream_chain(stream.clone());
-            Ok(Box::new(host))
-        },
-        &mut [],
-        &mut |_| {},
-    )
-    .expect("run")
+    run::run_streaming_chain(&scenario, &source, seed, stream, &mut [], &mut |_| {}).expect("run")
 }
 
 #[test]
 fn a_streamed_chain_is_the_exported_chain() {
     let streamed = tempfile::tempdir().expect("tempdir");
     let stream = ChainStream::create(streamed.path()).expect("stream");
-    let mut result = streamed_run(&stream, 7);
+    let result = streamed_run(&stream, 7);
     assert!(
         streamed.path().join("chain.jsonl.partial").exists(),
         "written to the partial file while the run goes"
     );
-    result.chain_stream = Some(stream);
+    drop(stream);
     output::write_all(&result, &Report::from_run(&result), streamed.path()).expect("write");
     assert!(!streamed.path().join("chain.jsonl.partial").exists());
     let timings: serde_json::Value = serde_json::from_str(

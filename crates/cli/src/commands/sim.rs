@@ -7,7 +7,6 @@ use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use navchain_sim::chain_stream::ChainStream;
-use navchain_sim::ledger_host::LedgerHost;
 use navchain_sim::report::Report;
 use navchain_sim::run::Progress;
 use navchain_sim::scenario::{self, BUILTINS, DEFAULT_SCENARIO};
@@ -112,21 +111,8 @@ pub fn run(args: SimArgs) -> Result<(), CliError> {
             // chain.jsonl is written while the run goes, on the core the ledger leaves idle
             // (crates/sim/src/chain_stream.rs).
             let stream = ChainStream::create(&args.out).map_err(cli_error)?;
-            let mut result = run::run_with(
-                &scenario,
-                &source,
-                seed,
-                &mut |team, world| {
-                    let mut host = LedgerHost::new(&scenario, team, world, seed)?;
-                    host.stream_chain(stream.clone());
-                    Ok(Box::new(host))
-                },
-                &mut [],
-                &mut on_progress,
-            )
-            .map_err(cli_error)?;
-            result.chain_stream = Some(stream);
-            result
+            run::run_streaming_chain(&scenario, &source, seed, &stream, &mut [], &mut on_progress)
+                .map_err(cli_error)?
         }
     };
     if !scenario.events.is_empty() && scenario.output.plots {
