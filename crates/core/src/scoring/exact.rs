@@ -352,8 +352,11 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
     let computed: Vec<Vec<(u32, u32, f64)>> = order
         .par_iter()
         .map_init(
-            || (vec![0u64; n], Vec::<u32>::new()),
-            |(acc, touched), &i| {
+            || (vec![0u64; n], Vec::<u32>::new(), Vec::new()),
+            |(acc, touched, spans), &i| {
+                // First every landmark's list of the row (each a cache miss, and independent of
+                // the others, so the loads overlap), then the scatter over them.
+                spans.clear();
                 for r in rec.row(i) {
                     let k = r.landmark.index();
                     let dq = (u64::from(d.get(k).copied().unwrap_or(0)) * u64::from(r.quality.0))
@@ -362,6 +365,9 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
                     let p = robots.partition_point(|&j| j as usize <= i);
                     let rest = robots.get(p..).unwrap_or(&[]);
                     let rest_q = qualities.get(p..).unwrap_or(&[]);
+                    spans.push((rest, rest_q, dq));
+                }
+                for &(rest, rest_q, dq) in spans.iter() {
                     for (&j, &qj) in rest.iter().zip(rest_q) {
                         if let Some(a) = acc.get_mut(j as usize) {
                             if *a == 0 {
