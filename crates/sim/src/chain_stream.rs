@@ -82,12 +82,20 @@ impl Gate {
     /// Runs one unit of work once no pause is held; returns its result and how long it
     /// waited first.
     fn work<T>(&self, unit: impl FnOnce() -> T) -> (T, Duration) {
+        /// Ends the unit even if it unwinds, so that a pause never waits for a dead writer.
+        struct Working<'a>(&'a Gate);
+        impl Drop for Working<'_> {
+            fn drop(&mut self) {
+                self.0.lock().working = false;
+                self.0.changed.notify_all();
+            }
+        }
         let clock = Instant::now();
         self.wait_while(self.lock(), |s| s.paused > 0).working = true;
+        let working = Working(self);
         let waited = clock.elapsed();
         let done = unit();
-        self.lock().working = false;
-        self.changed.notify_all();
+        drop(working);
         (done, waited)
     }
 }
@@ -156,10 +164,9 @@ impl Drop for Paused {
 /// What the writer did, for timings.json.
 #[derive(Clone, Copy, Debug)]
 pub struct Streamed {
-    /// Time the writer spent rendering and writing, over the whole run.
+    /// Time the writer spent rendering and writing, over the whole run (its waits for pauses
+    /// left out).
     pub busy: Duration,
-    /// Time [`ChainStream::finish`] waited for the blocks still queued at the end.
-    pub wait: Duration,
 }
 
 impl ChainStream {
@@ -250,12 +257,25 @@ impl ChainStream {
 
     /// Hands in what of the run's final chain (`genesis`, then `chain`) was not handed in
     /// yet, waits for the writer, and renames the file chain.jsonl. Fails if the blocks handed
-    /// in are not the start of `chain`, or on the writer's first error.
+    /// in are not the start of `chain`, or on the writer's first error (the partial file is
+    /// then removed).
     pub fn finish(
         &self,
         genesis: &State,
         chain: &[Verified<CertifiedBlock>],
     ) -> Result<Streamed, SimError> {
+        let finished = self
+            .inner
+            .worker
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .is_none();
+        if finished {
+            return Err(SimError::output(
+                &self.inner.path,
+                "its writer was finished already",
+            ));
+        }
         self.genesis(genesis);
         let (handed, last) = {
             let handed = self.handed();
@@ -274,7 +294,6 @@ impl ChainStream {
         for certified in chain.get(handed..).unwrap_or(&[]) {
             self.block(certified);
         }
-        let clock = Instant::now();
         self.inner
             .input
             .lock()
@@ -286,26 +305,28 @@ impl ChainStream {
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .take();
-        let busy = match worker {
-            Some(worker) => worker.join().unwrap_or_else(|_| {
-                Err(SimError::output(
-                    &self.inner.partial,
-                    "the thread writing it stopped",
-                ))
-            })?,
-            None => {
-                return Err(SimError::output(
-                    &self.inner.path,
-                    "its writer was finished already",
-                ));
+        let Some(worker) = worker else {
+            return Err(SimError::output(
+                &self.inner.path,
+                "its writer was finished already",
+            ));
+        };
+        let written = worker.join().unwrap_or_else(|_| {
+            Err(SimError::output(
+                &self.inner.partial,
+                "the thread writing it stopped",
+            ))
+        });
+        let busy = match written {
+            Ok(busy) => busy,
+            Err(error) => {
+                let _ = std::fs::remove_file(&self.inner.partial);
+                return Err(error);
             }
         };
         std::fs::rename(&self.inner.partial, &self.inner.path)
             .map_err(|error| SimError::output(&self.inner.path, error))?;
-        Ok(Streamed {
-            busy,
-            wait: clock.elapsed(),
-        })
+        Ok(Streamed { busy })
     }
 }
 

@@ -82,3 +82,23 @@ fn a_stream_refuses_another_chain() {
         .expect("its own chain");
     assert!(dir.path().join("chain.jsonl").exists());
 }
+
+#[test]
+fn a_chain_that_does_not_apply_fails_and_leaves_no_file() {
+    let (scenario, source) = paper();
+    let one = run::run(&scenario, &source, 3, &mut [], &mut |_| {}).expect("run");
+    let other = run::run(&scenario, &source, 4, &mut [], &mut |_| {}).expect("run");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let stream = ChainStream::create(dir.path()).expect("stream");
+    // Seed 4's blocks on seed 3's genesis: the writer's replay refuses the first one.
+    let error = stream
+        .finish(&one.ledger.genesis, &other.ledger.chain)
+        .expect_err("blocks of another genesis");
+    assert!(error.to_string().contains("export block"), "{error}");
+    assert!(!dir.path().join("chain.jsonl.partial").exists());
+    assert!(!dir.path().join("chain.jsonl").exists());
+    let again = stream
+        .finish(&one.ledger.genesis, &one.ledger.chain)
+        .expect_err("finished once already");
+    assert!(again.to_string().contains("finished already"), "{again}");
+}
