@@ -255,6 +255,10 @@ impl ChainStream {
         }
     }
 
+    fn finished_already(&self) -> SimError {
+        SimError::output(&self.inner.path, "its writer was finished already")
+    }
+
     /// Hands in what of the run's final chain (`genesis`, then `chain`) was not handed in
     /// yet, waits for the writer, and renames the file chain.jsonl. Fails if the blocks handed
     /// in are not the start of `chain`, or on the writer's first error (the partial file is
@@ -271,10 +275,7 @@ impl ChainStream {
             .unwrap_or_else(PoisonError::into_inner)
             .is_none();
         if finished {
-            return Err(SimError::output(
-                &self.inner.path,
-                "its writer was finished already",
-            ));
+            return Err(self.finished_already());
         }
         self.genesis(genesis);
         let (handed, last) = {
@@ -306,10 +307,7 @@ impl ChainStream {
             .unwrap_or_else(PoisonError::into_inner)
             .take();
         let Some(worker) = worker else {
-            return Err(SimError::output(
-                &self.inner.path,
-                "its writer was finished already",
-            ));
+            return Err(self.finished_already());
         };
         let written = worker.join().unwrap_or_else(|_| {
             Err(SimError::output(
