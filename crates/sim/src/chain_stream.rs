@@ -255,6 +255,13 @@ impl ChainStream {
         }
     }
 
+    fn worker(&self) -> MutexGuard<'_, Option<JoinHandle<Result<Duration, SimError>>>> {
+        self.inner
+            .worker
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+    }
+
     fn finished_already(&self) -> SimError {
         SimError::output(&self.inner.path, "its writer was finished already")
     }
@@ -268,13 +275,7 @@ impl ChainStream {
         genesis: &State,
         chain: &[Verified<CertifiedBlock>],
     ) -> Result<Streamed, SimError> {
-        let finished = self
-            .inner
-            .worker
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .is_none();
-        if finished {
+        if self.worker().is_none() {
             return Err(self.finished_already());
         }
         self.genesis(genesis);
@@ -300,12 +301,7 @@ impl ChainStream {
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .take();
-        let worker = self
-            .inner
-            .worker
-            .lock()
-            .unwrap_or_else(PoisonError::into_inner)
-            .take();
+        let worker = self.worker().take();
         let Some(worker) = worker else {
             return Err(self.finished_already());
         };
