@@ -143,13 +143,6 @@ pub struct Message {
     pub json: String,
 }
 
-impl Message {
-    /// The payload parsed (for a test or a tool that reads it back).
-    pub fn value(&self) -> serde_json::Result<Value> {
-        serde_json::from_str(&self.json)
-    }
-}
-
 /// The JSON text of a typed payload. Every payload here is made of structs with string keys,
 /// numbers and strings, which serde_json always writes.
 fn text_of(value: &impl Serialize) -> String {
@@ -198,25 +191,11 @@ struct Rgba {
     r: f64,
 }
 
-/// A pose with no rotation.
+/// A pose with no rotation ([`pose`]).
 #[derive(Serialize, Clone, Copy)]
 struct Placed {
     orientation: Quaternion,
     position: Xyz,
-}
-
-impl Placed {
-    fn at(x: f64, y: f64, z: f64) -> Placed {
-        Placed {
-            orientation: Quaternion {
-                w: 1.0,
-                x: 0.0,
-                y: 0.0,
-                z: 0.0,
-            },
-            position: Xyz { x, y, z },
-        }
-    }
 }
 
 /// A `foxglove.FrameTransform`.
@@ -322,6 +301,18 @@ struct Update<E> {
     entities: E,
 }
 
+/// The `foxglove.SceneUpdate` message of `entities` on `topic` at `ns`.
+fn scene_update(topic: Topic, ns: u64, entities: impl Serialize) -> Message {
+    Message {
+        topic,
+        time_ns: ns,
+        json: text_of(&Update {
+            deletions: [],
+            entities,
+        }),
+    }
+}
+
 /// A finalized block as the scene needs it.
 pub struct FinalBlock<'a> {
     pub block: &'a Block,
@@ -358,7 +349,15 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Rgba {
 }
 
 fn pose(x: f64, y: f64, z: f64) -> Placed {
-    Placed::at(x, y, z)
+    Placed {
+        orientation: Quaternion {
+            w: 1.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        },
+        position: Xyz { x, y, z },
+    }
 }
 
 fn point(p: Point, z: f64) -> Xyz {
@@ -572,14 +571,7 @@ impl Scene {
                 color(0.5, 0.5, 0.5, 0.6),
             ));
         }
-        Message {
-            topic: Topic::SceneWorld,
-            time_ns: ns,
-            json: text_of(&Update {
-                deletions: [],
-                entities: [landmarks, walls, bounds],
-            }),
-        }
+        scene_update(Topic::SceneWorld, ns, [landmarks, walls, bounds])
     }
 
     /// The robots at `tick`: the transforms of those with a position, and at the first call
@@ -690,7 +682,7 @@ impl Scene {
                     bottom_scale: 1.0,
                     color: rgba,
                     pose: body,
-                    size: Xyz { x: s, y: s, z: s },
+                    size,
                     top_scale,
                 };
                 match kind % 4 {
@@ -735,14 +727,7 @@ impl Scene {
                 e
             })
             .collect();
-        Message {
-            topic: Topic::SceneRobots,
-            time_ns: ns,
-            json: text_of(&Update {
-                deletions: [],
-                entities,
-            }),
-        }
+        scene_update(Topic::SceneRobots, ns, entities)
     }
 
     /// Lines from each robot to every landmark it shares with a teammate: `shared` holds the
@@ -773,14 +758,7 @@ impl Scene {
             key: "robot_landmark_links",
             value: shared.len().to_string(),
         });
-        Message {
-            topic: Topic::SceneLinks,
-            time_ns: ns,
-            json: text_of(&Update {
-                deletions: [],
-                entities: [e],
-            }),
-        }
+        scene_update(Topic::SceneLinks, ns, [e])
     }
 
     /// A block final at `tick`: its log lines, the routes of its `NavOutcome`s, the liars it
@@ -902,14 +880,7 @@ impl Scene {
             out.push(self.robots(ns, Some(&newly)));
         }
         if !routes.is_empty() {
-            out.push(Message {
-                topic: Topic::SceneRoutes,
-                time_ns: ns,
-                json: text_of(&Update {
-                    deletions: [],
-                    entities: routes,
-                }),
-            });
+            out.push(scene_update(Topic::SceneRoutes, ns, routes));
         }
         let stakes: serde_json::Map<String, Value> = fin
             .stakes

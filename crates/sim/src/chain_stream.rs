@@ -343,9 +343,8 @@ fn write_block(
         done
     };
     let (block, certificate) = certified.clone().into_parts();
-    let export = |error: navchain_ledger::error::LedgerError| SimError::Ledger {
-        context: format!("export block {}", certified.block.height()),
-        reason: error.to_string(),
+    let export = |error: navchain_ledger::error::LedgerError| {
+        crate::team_ledger::export_failed(certified.block.height(), &error)
     };
     let render =
         |count: usize, text: &(dyn Fn(usize) -> navchain_ledger::error::Result<String> + Sync)| {

@@ -106,7 +106,6 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     // The recordings are written on a thread of their own while the other files are written
     // here: all only read the finished run, and each file's bytes are the same as one after
     // the other. Each part's time is its own wall time, so the parts overlap.
-    let mut streamed = None;
     let recordings = std::thread::scope(|scope| {
         let recorder = scope.spawn(|| write_recordings(run, dir));
         let small = write_small(run, report, dir);
@@ -114,8 +113,8 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
         let chain = match &run.chain_stream {
             Some(stream) => stream
                 .finish(&run.ledger.genesis, &run.ledger.chain)
-                .map(|s| streamed = Some(s)),
-            None => write_chain(run, dir),
+                .map(Some),
+            None => write_chain(run, dir).map(|()| None),
         };
         let chain_time = clock.elapsed();
         let recorded = recorder.join().unwrap_or_else(|_| {
@@ -124,9 +123,10 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
                 "the thread writing the recordings stopped",
             ))
         });
-        small.and_then(|small| chain.and(recorded).map(|parts| (small, chain_time, parts)))
+        let (small, streamed) = (small?, chain?);
+        recorded.map(|parts| (small, streamed, chain_time, parts))
     });
-    let (small, chain_time, recorded) = recordings?;
+    let (small, streamed, chain_time, recorded) = recordings?;
     for (name, time) in small {
         io_parts.push((name, time));
         files.push(dir.join(name));
@@ -145,7 +145,7 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
     }
     let io = started.elapsed().saturating_sub(plots);
     let t = &run.timings;
-    let timings = serde_json::json!({
+    let mut timings = serde_json::json!({
         "note": "wall-clock seconds per phase; not deterministic, so not in report.json",
         "setup": t.setup.as_secs_f64(),
         "recognition": t.recognition.as_secs_f64(),
@@ -160,7 +160,6 @@ pub fn write_all(run: &RunResult, report: &Report, dir: &Path) -> Result<Written
             .map(|(name, d)| (name.to_string(), serde_json::json!(d.as_secs_f64())))
             .collect::<serde_json::Map<_, _>>(),
     });
-    let mut timings = timings;
     if let (Some(s), Some(map)) = (streamed, timings.as_object_mut()) {
         // chain.jsonl was written while the run went: io_parts holds the wait for its last
         // blocks at the end, and this the writer's own time over the run.

@@ -133,31 +133,24 @@ impl LedgerRecord {
         for certified in &self.chain {
             // The transaction texts of a block in parallel on every core (the exporter's replay
             // of the chain stays in order).
-            write_line(out, path, &mut exporter, certified, &|count, text| {
-                use rayon::prelude::*;
-                (0..count).into_par_iter().map(text).collect()
-            })?;
+            let line = exporter
+                .certified_line_with(certified, &|count, text| {
+                    use rayon::prelude::*;
+                    (0..count).into_par_iter().map(text).collect()
+                })
+                .map_err(|error| export_failed(certified.block.height(), &error))?;
+            out.write_all(line.as_bytes())
+                .and_then(|()| out.write_all(b"\n"))
+                .map_err(|error| SimError::output(path, error))?;
         }
         Ok(())
     }
 }
 
-/// One chain.jsonl line and its newline: `certified` exported on top of the blocks before it
-/// (`exporter`), its transaction texts rendered by `render`.
-fn write_line(
-    out: &mut impl std::io::Write,
-    path: &std::path::Path,
-    exporter: &mut navchain_ledger::export::Exporter,
-    certified: &Verified<CertifiedBlock>,
-    render: &navchain_ledger::export::RenderTxs<'_>,
-) -> Result<(), SimError> {
-    let line = exporter
-        .certified_line_with(certified, render)
-        .map_err(|error| SimError::Ledger {
-            context: format!("export block {}", certified.block.height()),
-            reason: error.to_string(),
-        })?;
-    out.write_all(line.as_bytes())
-        .and_then(|()| out.write_all(b"\n"))
-        .map_err(|error| SimError::output(path, error))
+/// The error of exporting block `height` to chain.jsonl.
+pub(crate) fn export_failed(height: u64, error: &impl std::fmt::Display) -> SimError {
+    SimError::Ledger {
+        context: format!("export block {height}"),
+        reason: error.to_string(),
+    }
 }

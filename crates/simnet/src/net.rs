@@ -551,8 +551,8 @@ impl Simnet {
             return;
         }
         self.unstarted = false;
-        for at in 0..self.engine_nodes.len() {
-            if let Some(&index) = self.engine_nodes.get(at) {
+        for member in 0..self.engine_nodes.len() {
+            if let Some(&index) = self.engine_nodes.get(member) {
                 self.start_node(index);
             }
         }
@@ -658,8 +658,8 @@ impl Simnet {
         // member, scheduled in this order, would run): the draws in member order, then a
         // stable sort by tick.
         let mut arrivals: Vec<(u64, usize)> = Vec::with_capacity(self.engine_nodes.len());
-        for at in 0..self.engine_nodes.len() {
-            let Some(&to) = self.engine_nodes.get(at) else {
+        for member in 0..self.engine_nodes.len() {
+            let Some(&to) = self.engine_nodes.get(member) else {
                 break;
             };
             if let Some(tick) = self.transit(index, to) {
