@@ -10,7 +10,8 @@
 #
 # Needs nightly features on the stable toolchain, hence RUSTC_BOOTSTRAP=1, and cargo-fuzz
 # (installed here when missing: cargo install cargo-fuzz --locked). Builds without a sanitizer
-# (--sanitizer none): the code is safe Rust (unsafe is forbidden), so AddressSanitizer finds
+# (--sanitizer none): the code is safe Rust (unsafe is forbidden; navchain-simd only calls its
+# safe AVX2 kernels after detecting the CPU's features), so AddressSanitizer finds
 # nothing more and would only slow every input. One fuzz process at a time: the machine has 2 cores.
 # A crash is kept in fuzz/artifacts/<target>/ and the script exits 1.
 set -euo pipefail

@@ -23,7 +23,7 @@
 //!   dense path is also timed where it fits), or at 10000 robots the sparse pair list
 //!   (`shared_pairs`), since the matrices would take 1.2 GB. These are the exact integer
 //!   kernels (`scoring::exact`); `(sparse float)`, `(dense float)` and `(shared_pairs float)`
-//!   time the float paths they replaced, `(dense kernel)` the dense `PairSums` alone;
+//!   time the float paths they replaced, `(dense kernel)` the dense `PairSums` alone on the widest SIMD path of the CPU, `(dense kernel, baseline)` the same on SSE2 only (navchain-simd);
 //! - `all pairs: numpy dense` / `all pairs: scipy sparse`: the same Q and D scored by numpy's
 //!   `(Q * D) @ Q.T` and scipy's `Q @ diags(D) @ Q.T` (`scoring_baseline.py`, run with the venv
 //!   of `scripts/bench_env.sh` or `NAVCHAIN_BENCH_PYTHON`), wall with the BLAS's default threads
@@ -523,16 +523,28 @@ fn main() {
             let t = time(&single, if quick { 1 } else { 3 }, || {
                 PairSums::new_dense(&input_ones)
             });
-            push(
-                "fast all pairs (dense kernel)",
-                t,
+            let rate = |t: Timing, path: navchain_simd::Path| {
                 format!(
-                    "PairSums::new_dense: {:.1} GMAC/s wall ({:.1} GFLOP/s), {:.1} GMAC/s CPU",
+                    "PairSums::new_dense_on({}): {:.1} GMAC/s wall ({:.1} GFLOP/s), {:.1} GMAC/s CPU",
+                    path.name(),
                     macs / t.wall.as_secs_f64() / 1e9,
                     2.0 * macs / t.wall.as_secs_f64() / 1e9,
                     macs / t.cpu.as_secs_f64() / 1e9
-                ),
+                )
+            };
+            push(
+                "fast all pairs (dense kernel)",
+                t,
+                rate(t, navchain_simd::Path::best()),
             );
+            // The same kernel on the baseline's SSE2, for the ratio in the same run.
+            if navchain_simd::Path::best() != navchain_simd::Path::Baseline {
+                let path = navchain_simd::Path::Baseline;
+                let t = time(&single, if quick { 1 } else { 3 }, || {
+                    PairSums::new_dense_on(&input_ones, path)
+                });
+                push("fast all pairs (dense kernel, baseline)", t, rate(t, path));
+            }
         }
         if n <= 1000 && want("fast all pairs (dense float)") {
             let t = time(&single, 1, || {

@@ -115,6 +115,51 @@ fn pair_sums_equal_literal_integer_loop() {
     assert!(nonzero > 10_000, "the world has pairs ({nonzero})");
 }
 
+// The dense kernel on each SIMD path over several k-blocks (1300 and 1025 landmarks against
+// dense::K_BLOCK = 512) and row blocks, with robot counts that are no multiple of a tile's
+// rows: the same sums as the sparse kernel and the literal loop, bit for bit. Rows that hold
+// only the first or only the last landmarks walk the packing's per-row cursors to their ends.
+#[test]
+fn dense_paths_agree_over_several_k_blocks() {
+    use navchain_simd::Path;
+    for (seed, n, m, p) in [(21, 77, 1300, 0.3), (22, 41, 1025, 0.9), (23, 9, 513, 0.5)] {
+        let mut w = world(seed, n, m, p, false);
+        let mut rows: Vec<Vec<Recognition>> = w.q.rows().to_vec();
+        rows[0] = (0..5)
+            .map(|k| Recognition::new(LandmarkId(k), Quality(10_000)))
+            .collect();
+        rows[1] = (m as u32 - 5..m as u32)
+            .map(|k| Recognition::new(LandmarkId(k), Quality(10_000)))
+            .collect();
+        rows[2].clear();
+        w.q = Recognitions::new(n, m, rows).unwrap();
+        let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+        let d = distinctiveness_units(&w.d).unwrap();
+        let sums = PairSums::new(&input).unwrap();
+        let paths: Vec<Path> = [Path::Baseline, Path::Avx2Fma]
+            .into_iter()
+            .filter_map(Path::available)
+            .collect();
+        for &path in &paths {
+            let dense = PairSums::new_dense_on(&input, path).unwrap();
+            assert!(dense == sums, "{path:?} dense == sparse, {n} x {m}");
+        }
+        for i in 0..n {
+            for j in 0..n {
+                let (s, c) = if i == j {
+                    (0, 0)
+                } else {
+                    literal(&w.q, &d, i, j)
+                };
+                assert_eq!(u128::from(sums.sum(i, j)), s, "S_int[{i}][{j}], {n} x {m}");
+                assert_eq!(sums.count(i, j), c, "count[{i}][{j}], {n} x {m}");
+            }
+        }
+        // Robots 0 and 1 share no landmark (m > 10).
+        assert_eq!(sums.count(0, 1), 0);
+    }
+}
+
 // Sums and every output are bit-identical whatever the number of threads.
 #[test]
 fn exact_paths_are_bit_identical_across_thread_counts() {

@@ -289,14 +289,21 @@ impl PairSums {
 
     /// The same sums by the dense kernel ([`dense`]): `(Q D) Q^T` over dense rows, then the
     /// counts from row bitsets. Same bound, same result bit for bit as [`PairSums::new`]
-    /// (both are exact); it wins only when most entries of `Q` are non-zero.
+    /// (both are exact); it wins only when most entries of `Q` are non-zero. Runs on the
+    /// widest SIMD path of this CPU ([`navchain_simd::Path::best`]).
     pub fn new_dense(input: &ScoreInput<'_>) -> Option<PairSums> {
+        PairSums::new_dense_on(input, navchain_simd::Path::best())
+    }
+
+    /// [`PairSums::new_dense`] on a given SIMD path (a path the CPU lacks runs as the
+    /// baseline): the same result on every path.
+    pub fn new_dense_on(input: &ScoreInput<'_>, path: navchain_simd::Path) -> Option<PairSums> {
         let d = distinctiveness_units(input.distinctiveness())?;
         let rec = input.recognitions();
         let shift = packing_shift(rec, &d)?;
         let n = rec.robots();
-        let mut packed = dense::upper_sums(rec, &d);
-        dense::add_counts(rec, &mut packed, shift);
+        let mut packed = dense::upper_sums(rec, &d, path);
+        dense::add_counts(rec, &mut packed, shift, path);
         super::fast::mirror(&mut packed, n);
         Some(PairSums { n, shift, packed })
     }
@@ -393,6 +400,14 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
     Some(super::fast::assemble_pairs(input, &order, computed))
 }
 
+/// Whether [`PairSums::new`] computes this input's sums (every value on the 1/10000 grid, and
+/// within the bound of the module docs).
+pub fn is_exact(input: &ScoreInput<'_>) -> bool {
+    distinctiveness_units(input.distinctiveness())
+        .and_then(|d| packing_shift(input.recognitions(), &d))
+        .is_some()
+}
+
 /// The bits of the count in the packing, when every pair's `S_int << shift | count` fits a
 /// `u64` (the bound of the module docs, with the actual values); `None` otherwise.
 fn packing_shift(rec: &Recognitions, d: &[u16]) -> Option<u32> {
@@ -465,127 +480,149 @@ pub mod dense {
     //! The dense exact kernel: `S_int = (Q D) Q^T` with every entry an integer held in an
     //! `f64`. A product `(d_k q_ik) q_jk <= 10^12 < 2^53` is exact, and so is any sum of up to
     //! [`K_BLOCK`] of them (`512 * 10^12 < 2^53`) in any order: each k-block is summed in
-    //! floating point (a register tile of [`TILE`] x [`TILE`] pairs) and then added into a
-    //! `u64` as an exact integer. So the kernel is free to tile and to split the work across
-    //! threads, and it still gives the sparse kernel's sums bit for bit. No `unsafe` and no
-    //! target features: the loops are written for the autovectorizer over fixed-width lanes,
-    //! which on the baseline x86-64 target means SSE2 (2 f64 lanes, no FMA).
+    //! floating point (a register tile of [`ROWS`] x [`COLS`] pairs, [`navchain_simd::outer_sums`])
+    //! and then added into a `u64` as an exact integer. So the kernel is free to tile, to use
+    //! fused multiply-adds and to split the work across threads, and it still gives the sparse
+    //! kernel's sums bit for bit, on either of navchain-simd's paths (AVX2 + FMA where the CPU
+    //! has them, found at run time; the baseline's SSE2 otherwise).
     //!
-    //! Both matrices are packed in groups of [`TILE`] rows, landmark-major (`[k][row of the
-    //! group]`), so the tile is an outer product per landmark: two 2-lane loads of `Q D`, one
-    //! broadcast per row of `Q`, 8 multiplies and 8 adds for 16 multiply-adds. (Row-major tiles
-    //! made the vectorizer pack lanes across the tile's columns, with a shuffle per multiply.)
+    //! `Q D` is packed in groups of [`ROWS`] rows and `Q` in groups of [`COLS`] rows, both
+    //! landmark-major (`[k][row of the group]`), so the tile is an outer product per landmark:
+    //! two 4-lane loads of `Q D`, one broadcast per row of `Q`, 8 fused multiply-adds for 32
+    //! multiply-adds. (Row-major tiles made the vectorizer pack lanes across the tile's
+    //! columns, with a shuffle per multiply.)
 
+    use navchain_simd::{COLS, Path, ROWS};
     use rayon::prelude::*;
 
     use crate::recognition::Recognitions;
 
-    /// Landmarks per k-block: the exact-sum bound above, and 16 KiB of a packed group (two
-    /// groups stay in L1).
+    /// Landmarks per k-block: the exact-sum bound above; a group's panel of `Q D` is then
+    /// 32 KiB and one of `Q` 16 KiB, and the panels of one k-block (8 MiB at 1000 robots) stay
+    /// in this machine's L3.
     pub const K_BLOCK: usize = 512;
-    /// Rows of `Q D` and of `Q` per register tile (16 accumulators, 8 SSE2 registers).
-    pub const TILE: usize = 4;
-    /// Rows per parallel task: the task's groups of `Q D` for one k-block (128 KiB) stay in L2
-    /// while every group of `Q` streams past them once.
+    /// Rows per parallel task: the task's panels of `Q D` (128 KiB) stay in L2 while every
+    /// panel of `Q` streams past them once.
     const I_BLOCK: usize = 32;
+    const _: () = assert!(I_BLOCK.is_multiple_of(ROWS) && I_BLOCK.is_multiple_of(COLS));
 
-    /// `Q D` (qualities times d, in units) and `Q`, packed: group g holds rows `4g..4g + 4`
-    /// (zero past n) as `stride` entries of `[f64; TILE]`, one per landmark, `stride` a
-    /// multiple of [`K_BLOCK`].
-    fn packed_groups(
-        rec: &Recognitions,
-        d: &[u16],
-        stride: usize,
-    ) -> (Vec<[f64; TILE]>, Vec<[f64; TILE]>) {
-        let groups = rec.robots().div_ceil(TILE);
-        let mut qd = vec![[0.0; TILE]; groups * stride];
-        let mut q = vec![[0.0; TILE]; groups * stride];
-        qd.par_chunks_mut(stride.max(1))
-            .zip(q.par_chunks_mut(stride.max(1)))
-            .enumerate()
-            .for_each(|(g, (a, b))| {
-                for r in 0..TILE {
-                    for e in rec.row(g * TILE + r) {
-                        let k = e.landmark.index();
-                        let d_k = d.get(k).copied().unwrap_or(0);
-                        if let (Some(x), Some(y)) = (a.get_mut(k), b.get_mut(k)) {
-                            x[r] = f64::from(u32::from(d_k) * u32::from(e.quality.0));
-                            y[r] = f64::from(e.quality.0);
-                        }
-                    }
-                }
-            });
-        (qd, q)
-    }
-
-    /// The strict upper triangle of `S_int` (row-major n x n, zero elsewhere), unpacked.
-    pub fn upper_sums(rec: &Recognitions, d: &[u16]) -> Vec<u64> {
+    /// The strict upper triangle of `S_int` (row-major n x n, zero elsewhere), unpacked, by
+    /// the tiles of `path`. One k-block at a time: its panels are packed (in parallel over
+    /// groups), then every task adds the block's tiles into its rows of the result.
+    pub fn upper_sums(rec: &Recognitions, d: &[u16], path: Path) -> Vec<u64> {
         let n = rec.robots();
-        let stride = rec.landmarks().div_ceil(K_BLOCK) * K_BLOCK;
-        let groups = n.div_ceil(TILE);
-        let (qd, q) = packed_groups(rec, d, stride);
         let mut out = vec![0u64; n * n];
         if n == 0 {
             return out;
         }
-        out.par_chunks_mut(I_BLOCK * n)
-            .enumerate()
-            .for_each(|(b, block)| {
-                let i0 = b * I_BLOCK;
-                let i1 = (i0 + I_BLOCK).min(n);
-                let (g0, g1) = (i0 / TILE, i1.div_ceil(TILE));
-                for k0 in (0..stride).step_by(K_BLOCK) {
-                    // Groups of Q from the block's first group on; groups of Q D inside the
-                    // block. Pairs on or below the diagonal are computed with their tile and
-                    // dropped.
-                    for gj in g0..groups {
-                        let bj = group(&q, stride, gj, k0);
-                        for gi in g0..g1.min(gj + 1) {
-                            let sums = tile(group(&qd, stride, gi, k0), bj);
-                            for (c, sums_c) in sums.iter().enumerate() {
-                                let j = gj * TILE + c;
-                                for (r, &v) in sums_c.iter().enumerate() {
-                                    let i = gi * TILE + r;
-                                    // An exact integer below 2^53: the cast is exact.
-                                    if i < i1
-                                        && j > i
-                                        && j < n
-                                        && let Some(x) = block.get_mut((i - i0) * n + j)
-                                    {
-                                        *x += v as u64;
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
+        let mut qd = Panels::<ROWS>::new(n);
+        let mut q = Panels::<COLS>::new(n);
+        for k0 in (0..rec.landmarks()).step_by(K_BLOCK) {
+            qd.pack(rec, k0, |k, q| {
+                f64::from(u32::from(d.get(k).copied().unwrap_or(0)) * u32::from(q))
             });
+            q.pack(rec, k0, |_, q| f64::from(q));
+            out.par_chunks_mut(I_BLOCK * n)
+                .enumerate()
+                .for_each(|(b, block)| {
+                    add_tiles(path, (&qd.panels, &q.panels), n, b * I_BLOCK, block)
+                });
+        }
         out
     }
 
-    /// Group g's k-block from k0.
-    fn group(m: &[[f64; TILE]], stride: usize, g: usize, k0: usize) -> &[[f64; TILE]] {
-        m.get(g * stride + k0..g * stride + k0 + K_BLOCK)
-            .unwrap_or(&[])
+    /// One matrix's panels for the current k-block: group g holds rows `W g..W g + W` (zero
+    /// past n), [`K_BLOCK`] entries of `[f64; W]`, one per landmark.
+    struct Panels<const W: usize> {
+        panels: Vec<[f64; W]>,
+        /// Per row, where its entries of the next k-block begin. Rows are sorted by landmark
+        /// and the k-blocks come in order, so each row is read once, front to back (binary
+        /// searches per block and row were cache misses: 7 % of the kernel's time).
+        next: Vec<usize>,
     }
 
-    /// The `TILE x TILE` sums `acc[c][r] = sum_k a[k][r] b[k][c]` over one k-block, as outer
-    /// products; exact (see the module docs), so their order is free.
-    fn tile(a: &[[f64; TILE]], b: &[[f64; TILE]]) -> [[f64; TILE]; TILE] {
-        let mut acc = [[0.0; TILE]; TILE];
-        for (x, y) in a.iter().zip(b) {
-            for (acc_c, &y_c) in acc.iter_mut().zip(y) {
-                for (s, &x_r) in acc_c.iter_mut().zip(x) {
-                    *s += x_r * y_c;
+    impl<const W: usize> Panels<W> {
+        fn new(n: usize) -> Panels<W> {
+            Panels {
+                panels: vec![[0.0; W]; n.div_ceil(W) * K_BLOCK],
+                next: vec![0; n.div_ceil(W) * W],
+            }
+        }
+
+        /// Packs the k-block from k0 (the one after the last packed); `value(k, q)` is the
+        /// entry of a recognition of landmark k with quality q (in units).
+        fn pack(
+            &mut self,
+            rec: &Recognitions,
+            k0: usize,
+            value: impl Fn(usize, u16) -> f64 + Sync,
+        ) {
+            self.panels
+                .par_chunks_mut(K_BLOCK)
+                .zip(self.next.par_chunks_mut(W))
+                .enumerate()
+                .for_each(|(g, (panel, next))| {
+                    panel.fill([0.0; W]);
+                    for (r, next) in next.iter_mut().enumerate() {
+                        let row = rec.row(g * W + r);
+                        for e in row.get(*next..).unwrap_or(&[]) {
+                            let k = e.landmark.index();
+                            match panel.get_mut(k.wrapping_sub(k0)) {
+                                Some(x) => x[r] = value(k, e.quality.0),
+                                None => break,
+                            }
+                            *next += 1;
+                        }
+                    }
+                });
+        }
+    }
+
+    /// One task's share of a k-block: the tiles of rows `i0..i0 + I_BLOCK` against every
+    /// group of `Q` from row i0 on, added into `block` (those rows of the result). Pairs on or
+    /// below the diagonal are computed with their tile and dropped.
+    fn add_tiles(
+        path: Path,
+        (qd, q): (&[[f64; ROWS]], &[[f64; COLS]]),
+        n: usize,
+        i0: usize,
+        block: &mut [u64],
+    ) {
+        let i1 = (i0 + I_BLOCK).min(n);
+        for gj in i0 / COLS..n.div_ceil(COLS) {
+            let bj = panel(q, gj);
+            // Groups of Q D up to the last one with a row above the Q group's last.
+            let last = (gj * COLS + COLS - 1).min(i1 - 1);
+            for gi in i0 / ROWS..=last / ROWS {
+                let sums = navchain_simd::outer_sums(path, panel(qd, gi), bj);
+                for (c, sums_c) in sums.iter().enumerate() {
+                    let j = gj * COLS + c;
+                    for (r, &v) in sums_c.iter().enumerate() {
+                        let i = gi * ROWS + r;
+                        // An exact integer below 2^53, so the cast through i64 (one instruction;
+                        // u64 takes several) is exact, and the bound keeps the sum from
+                        // wrapping (module docs).
+                        if i < i1
+                            && j > i
+                            && j < n
+                            && let Some(x) = block.get_mut((i - i0) * n + j)
+                        {
+                            *x = x.wrapping_add(v as i64 as u64);
+                        }
+                    }
                 }
             }
         }
-        acc
+    }
+
+    /// Group g's panel.
+    fn panel<const W: usize>(panels: &[[f64; W]], g: usize) -> &[[f64; W]] {
+        panels.get(g * K_BLOCK..(g + 1) * K_BLOCK).unwrap_or(&[])
     }
 
     /// Packs `S_int << shift | count` in place over the strict upper triangle, the counts from
-    /// popcounts of row bitsets (the AND of two rows).
-    pub fn add_counts(rec: &Recognitions, packed: &mut [u64], shift: u32) {
+    /// popcounts of row bitsets (the AND of two rows), on `path`.
+    pub fn add_counts(rec: &Recognitions, packed: &mut [u64], shift: u32, path: Path) {
         let n = rec.robots();
         let words = rec.landmarks().div_ceil(64);
         let mut bits = vec![0u64; n * words];
@@ -604,12 +641,7 @@ pub mod dense {
             let bi = bits.get(i * words..(i + 1) * words).unwrap_or(&[]);
             for (j, x) in out.iter_mut().enumerate().skip(i + 1) {
                 let bj = bits.get(j * words..(j + 1) * words).unwrap_or(&[]);
-                let count: u64 = bi
-                    .iter()
-                    .zip(bj)
-                    .map(|(a, b)| u64::from((a & b).count_ones()))
-                    .sum();
-                *x = (*x << shift) | count;
+                *x = (*x << shift) | navchain_simd::and_count(path, bi, bj);
             }
         });
     }
