@@ -654,7 +654,7 @@ fn main() {
     }
     // Where the dense path overtakes the sparse one (sets fast::DENSE_DENSITY_MIN).
     if filter.is_none() || filter.as_deref() == Some("crossover") {
-        for range in [50.0, 70.0, 90.0, 120.0, 300.0] {
+        for range in [30.0, 40.0, 50.0, 70.0, 90.0, 120.0, 300.0] {
             let (n, m) = (300, 3000);
             let mut rng = ChaCha8Rng::seed_from_u64(range as u64);
             let robots: Vec<Point> = (0..n).map(|_| point(&mut rng)).collect();

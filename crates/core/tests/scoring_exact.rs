@@ -160,6 +160,34 @@ fn dense_paths_agree_over_several_k_blocks() {
     }
 }
 
+// Between the two crossovers the choice follows the CPU only when the sums are exact (and then
+// both paths give the same bits); off the 1/10000 grid it stays the input's alone.
+#[test]
+fn the_dense_choice_follows_the_cpu_only_for_exact_sums() {
+    use navchain_simd::Path;
+    let mut w = world(31, 60, 300, 0.45, false);
+    let density = w.q.density();
+    assert!(
+        (fast::DENSE_EXACT_DENSITY_MIN..fast::DENSE_DENSITY_MIN).contains(&density),
+        "density {density} lies between the crossovers"
+    );
+    let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+    let want = if Path::best() == Path::Avx2Fma {
+        Strategy::Dense
+    } else {
+        Strategy::Sparse
+    };
+    assert_eq!(fast::choose(&input, Outputs::ALL), want);
+    let chosen = bits(&fast::score(&input, Outputs::ALL));
+    assert!(chosen == bits(&fast::score_with(&input, Outputs::ALL, Strategy::Sparse)));
+    assert!(chosen == bits(&fast::score_with(&input, Outputs::ALL, Strategy::Dense)));
+    for d in &mut w.d {
+        *d *= 1.0 / 3.0;
+    }
+    let input = ScoreInput::new(&w.stakes, &w.d, &w.q, &w.alpha).unwrap();
+    assert_eq!(fast::choose(&input, Outputs::ALL), Strategy::Sparse);
+}
+
 // Sums and every output are bit-identical whatever the number of threads.
 #[test]
 fn exact_paths_are_bit_identical_across_thread_counts() {

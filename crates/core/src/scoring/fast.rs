@@ -24,9 +24,11 @@
 //! the float paths: the exact kernels compute pairs, and N with a sparse alpha needs only the
 //! listed partners.
 //!
-//! [`score`] chooses by alpha, the outputs and the density of `Q` ([`DENSE_DENSITY_MIN`]).
-//! The choice depends only on the input, and every path sums in a fixed order per row, so the
-//! result is bit-identical for any thread count (see the module docs of `scoring`).
+//! [`score`] chooses by alpha, the outputs and the density of `Q` ([`DENSE_DENSITY_MIN`],
+//! [`DENSE_EXACT_DENSITY_MIN`]). Where the float paths would run, the choice depends only on
+//! the input; where the pair sums are exact integers, both paths give the same bits and the
+//! choice may also follow the CPU. Every path sums in a fixed order per row, so the result is
+//! bit-identical for any thread count (see the module docs of `scoring`).
 
 use rayon::prelude::*;
 
@@ -36,10 +38,17 @@ use crate::recognition::Recognition;
 
 /// Density of `Q` from which the dense path beats the sparse one for the pair matrices
 /// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
-/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels, dense/sparse CPU is 2.01
-/// at density 0.42, 1.07 at 0.62 and 0.52 at 1.0; the float paths before them crossed at the
-/// same place, 1.82 / 1.03 / 0.50).
+/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels on SSE2, dense/sparse CPU
+/// was 2.01 at density 0.42, 1.07 at 0.62 and 0.52 at 1.0; the float paths cross at the same
+/// place, 1.82 / 1.03 / 0.50). Used whenever the sums are not exact integers (so the two paths
+/// differ in the last bits, and the choice must not depend on the machine) or the CPU lacks
+/// navchain-simd's AVX2 + FMA path.
 pub const DENSE_DENSITY_MIN: f64 = 0.6;
+
+/// The same crossover for the exact kernels on navchain-simd's AVX2 + FMA path (the same
+/// bench, 2026-12-22: dense/sparse CPU 2.38 at density 0.157, 0.92 at 0.285, 0.53 at 0.424).
+/// Exact sums are the same bits on either path, so only the speed follows this choice.
+pub const DENSE_EXACT_DENSITY_MIN: f64 = 0.3;
 
 /// The dense path keeps a full n x n matrix; above this many robots it is never chosen.
 pub const DENSE_ROBOTS_MAX: usize = 8192;
@@ -77,13 +86,23 @@ pub fn choose(input: &ScoreInput<'_>, outputs: Outputs) -> Strategy {
         // N alone with the ledger's sparse alpha: the sparse path gathers over the listed
         // partners only, while the dense one would form all n^2 / 2 pairs.
         Strategy::Sparse
-    } else if input.robots() <= DENSE_ROBOTS_MAX
-        && input.recognitions().density() >= DENSE_DENSITY_MIN
-    {
+    } else if input.robots() <= DENSE_ROBOTS_MAX && dense_wins(input) {
         Strategy::Dense
     } else {
         Strategy::Sparse
     }
+}
+
+/// Whether the dense path is the faster for the pair matrices: from [`DENSE_DENSITY_MIN`] on
+/// any input, and from [`DENSE_EXACT_DENSITY_MIN`] when the sums are exact integers and the CPU
+/// runs the AVX2 + FMA kernel (the exactness check is one pass over `Q`, made only in that
+/// band of densities).
+fn dense_wins(input: &ScoreInput<'_>) -> bool {
+    let density = input.recognitions().density();
+    density >= DENSE_DENSITY_MIN
+        || (density >= DENSE_EXACT_DENSITY_MIN
+            && navchain_simd::Path::best() == navchain_simd::Path::Avx2Fma
+            && super::exact::is_exact(input))
 }
 
 /// Like [`score`] with a pinned path. [`Strategy::ColumnSums`] only applies to
