@@ -355,6 +355,7 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
     let shift = packing_shift(rec, &d)?;
     let mask = (1u64 << shift) - 1;
     let index = Index::new(rec);
+    let (places, row_start) = list_places(rec);
     let order = super::fast::locality_order(input, &index);
     let computed: Vec<Vec<(u32, u32, f64)>> = order
         .par_iter()
@@ -364,12 +365,17 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
                 // First every landmark's list of the row (each a cache miss, and independent of
                 // the others, so the loads overlap), then the scatter over them.
                 spans.clear();
-                for r in rec.row(i) {
+                let row_places = row_start
+                    .get(i..i + 2)
+                    .and_then(|s| places.get(s[0]..s[1]))
+                    .unwrap_or(&[]);
+                for (r, &place) in rec.row(i).iter().zip(row_places) {
                     let k = r.landmark.index();
                     let dq = (u64::from(d.get(k).copied().unwrap_or(0)) * u64::from(r.quality.0))
                         << shift;
                     let (robots, qualities) = index.of(k);
-                    let p = robots.partition_point(|&j| j as usize <= i);
+                    // The viewers after robot i: robot i is at `place` in the list.
+                    let p = place as usize + 1;
                     let rest = robots.get(p..).unwrap_or(&[]);
                     let rest_q = qualities.get(p..).unwrap_or(&[]);
                     spans.push((rest, rest_q, dq));
@@ -400,6 +406,29 @@ pub fn shared_pairs(input: &ScoreInput<'_>) -> Option<Vec<Vec<super::fast::Share
     Some(super::fast::assemble_pairs(input, &order, computed))
 }
 
+/// For every entry of `Q` (row-major, flat), its place in its landmark's viewer list (the
+/// number of robots before this one that see the landmark, as [`Index`] sorts the lists), and
+/// where each row's entries begin (n + 1 offsets). One pass over `Q` with a counter per
+/// landmark: it replaces a binary search per entry in [`shared_pairs`] (a third of its time).
+fn list_places(rec: &Recognitions) -> (Vec<u32>, Vec<usize>) {
+    let mut seen = vec![0u32; rec.landmarks()];
+    let mut places = Vec::with_capacity(rec.rows().iter().map(Vec::len).sum());
+    let mut row_start = Vec::with_capacity(rec.robots() + 1);
+    row_start.push(0);
+    for row in rec.rows() {
+        for r in row {
+            // Every landmark is in range (`Recognitions` checks it); were one not, its place
+            // would be past every list, and the rows would stay aligned.
+            places.push(seen.get_mut(r.landmark.index()).map_or(u32::MAX, |c| {
+                *c += 1;
+                *c - 1
+            }));
+        }
+        row_start.push(places.len());
+    }
+    (places, row_start)
+}
+
 /// Whether [`PairSums::new`] computes this input's sums (every value on the 1/10000 grid, and
 /// within the bound of the module docs).
 pub fn is_exact(input: &ScoreInput<'_>) -> bool {
@@ -416,24 +445,24 @@ fn packing_shift(rec: &Recognitions, d: &[u16]) -> Option<u32> {
     if shift >= 64 {
         return None;
     }
-    // max_j q_jk per landmark, then T_i per robot, in u128 (no overflow while bounding).
-    let mut qmax = vec![0u128; rec.landmarks()];
+    // max_j q_jk per landmark (2 bytes each, so the table stays in cache), then T_i per robot.
+    // A term is below 2^48; the sum saturates, and a saturated sum is past the limit (at most
+    // 2^63), so no overflow can pass the check.
+    let mut qmax = vec![0u16; rec.landmarks()];
     for r in rec.rows().iter().flatten() {
         if let Some(x) = qmax.get_mut(r.landmark.index()) {
-            *x = (*x).max(u128::from(r.quality.0));
+            *x = (*x).max(r.quality.0);
         }
     }
-    let limit = u128::from(u64::MAX >> shift);
+    let limit = u64::MAX >> shift;
     let fits = rec.rows().par_iter().all(|row| {
-        let bound: u128 = row
-            .iter()
-            .map(|r| {
-                let k = r.landmark.index();
-                u128::from(d.get(k).copied().unwrap_or(0))
-                    * u128::from(r.quality.0)
-                    * qmax.get(k).copied().unwrap_or(0)
-            })
-            .sum();
+        let bound = row.iter().fold(0u64, |sum, r| {
+            let k = r.landmark.index();
+            let term = u64::from(d.get(k).copied().unwrap_or(0))
+                * u64::from(r.quality.0)
+                * u64::from(qmax.get(k).copied().unwrap_or(0));
+            sum.saturating_add(term)
+        });
         bound <= limit
     });
     fits.then_some(shift)
