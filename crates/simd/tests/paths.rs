@@ -92,8 +92,8 @@ fn the_shorter_input_bounds_the_sum() {
     }
 }
 
-/// This machine has AVX2 and FMA (docs/benchmarks/scoring.md): the fast path must be the one
-/// that runs here, or the benchmark's figures are of the wrong path. Elsewhere, the baseline.
+/// `Path::best` is the widest path the CPU runs: AVX2 + FMA where they were detected (so the
+/// benchmark's figures are of that path on a machine that has them), the baseline elsewhere.
 #[test]
 fn best_is_the_widest_available() {
     let best = Path::best();
