@@ -64,6 +64,26 @@ fn literal(q: &Recognitions, d: &[u16], i: usize, j: usize) -> (u128, u32) {
     (sum, count)
 }
 
+/// Every pair's packed sum and count equal the literal loop's; returns how many pairs share a
+/// landmark.
+fn assert_literal(q: &Recognitions, d: &[u16], sums: &PairSums) -> usize {
+    let n = q.robots();
+    let mut nonzero = 0;
+    for i in 0..n {
+        for j in 0..n {
+            let (s, c) = if i == j { (0, 0) } else { literal(q, d, i, j) };
+            assert_eq!(
+                u128::from(sums.sum(i, j)),
+                s,
+                "S_int[{i}][{j}] of {n} robots"
+            );
+            assert_eq!(sums.count(i, j), c, "count[{i}][{j}] of {n} robots");
+            nonzero += usize::from(c > 0);
+        }
+    }
+    nonzero
+}
+
 /// Navigability and consensus as bit patterns, and the counts.
 type Bits = (Vec<u64>, Vec<Vec<u64>>, Option<Vec<Vec<u32>>>);
 
@@ -99,19 +119,7 @@ fn pair_sums_equal_literal_integer_loop() {
         PairSums::new_dense(&input).unwrap() == sums,
         "dense == sparse"
     );
-    let mut nonzero = 0;
-    for i in 0..400 {
-        for j in 0..400 {
-            let (s, c) = if i == j {
-                (0, 0)
-            } else {
-                literal(&w.q, &d, i, j)
-            };
-            assert_eq!(u128::from(sums.sum(i, j)), s, "S_int[{i}][{j}]");
-            assert_eq!(sums.count(i, j), c, "count[{i}][{j}]");
-            nonzero += usize::from(c > 0);
-        }
-    }
+    let nonzero = assert_literal(&w.q, &d, &sums);
     assert!(nonzero > 10_000, "the world has pairs ({nonzero})");
 }
 
@@ -144,17 +152,7 @@ fn dense_paths_agree_over_several_k_blocks() {
             let dense = PairSums::new_dense_on(&input, path).unwrap();
             assert!(dense == sums, "{path:?} dense == sparse, {n} x {m}");
         }
-        for i in 0..n {
-            for j in 0..n {
-                let (s, c) = if i == j {
-                    (0, 0)
-                } else {
-                    literal(&w.q, &d, i, j)
-                };
-                assert_eq!(u128::from(sums.sum(i, j)), s, "S_int[{i}][{j}], {n} x {m}");
-                assert_eq!(sums.count(i, j), c, "count[{i}][{j}], {n} x {m}");
-            }
-        }
+        assert_literal(&w.q, &d, &sums);
         // Robots 0 and 1 share no landmark (m > 10).
         assert_eq!(sums.count(0, 1), 0);
     }
