@@ -123,14 +123,22 @@ fn pair_sums_equal_literal_integer_loop() {
     assert!(nonzero > 10_000, "the world has pairs ({nonzero})");
 }
 
-// The dense kernel on each SIMD path over several k-blocks (1300 and 1025 landmarks against
-// dense::K_BLOCK = 512) and row blocks, with robot counts that are no multiple of a tile's
-// rows: the same sums as the sparse kernel and the literal loop, bit for bit. Rows that hold
+// The dense kernel on each SIMD path over several k-blocks (513 to 1300 landmarks against
+// dense::K_BLOCK = 512) and row blocks, with robot counts below a tile's 8 rows, at a multiple
+// of 8 and 32, and at each remainder mod 4 and 8: the same sums as the sparse kernel and the
+// literal loop, bit for bit. Rows that hold
 // only the first or only the last landmarks walk the packing's per-row cursors to their ends.
 #[test]
 fn dense_paths_agree_over_several_k_blocks() {
     use navchain_simd::Path;
-    for (seed, n, m, p) in [(21, 77, 1300, 0.3), (22, 41, 1025, 0.9), (23, 9, 513, 0.5)] {
+    for (seed, n, m, p) in [
+        (21, 77, 1300, 0.3),
+        (22, 41, 1025, 0.9),
+        (23, 9, 513, 0.5),
+        (24, 6, 600, 0.5),
+        (25, 64, 520, 0.4),
+        (26, 34, 1030, 0.2),
+    ] {
         let mut w = world(seed, n, m, p, false);
         let mut rows: Vec<Vec<Recognition>> = w.q.rows().to_vec();
         rows[0] = (0..5)
@@ -179,6 +187,19 @@ fn the_dense_choice_follows_the_cpu_only_for_exact_sums() {
     let chosen = bits(&fast::score(&input, Outputs::ALL));
     assert!(chosen == bits(&fast::score_with(&input, Outputs::ALL, Strategy::Sparse)));
     assert!(chosen == bits(&fast::score_with(&input, Outputs::ALL, Strategy::Dense)));
+    // N alone with a dense alpha: the sparse path sums N in floating point, the dense one from
+    // the exact sums, so the choice must be the input's alone.
+    let n = w.stakes.len();
+    let dense_alpha = Alpha::Dense(
+        (0..n)
+            .map(|i| (0..n).map(|j| if i == j { 0.0 } else { 0.5 }).collect())
+            .collect(),
+    );
+    let input_n = ScoreInput::new(&w.stakes, &w.d, &w.q, &dense_alpha).unwrap();
+    assert_eq!(
+        fast::choose(&input_n, Outputs::NAVIGABILITY),
+        Strategy::Sparse
+    );
     for d in &mut w.d {
         *d *= 1.0 / 3.0;
     }

@@ -25,9 +25,10 @@
 //! listed partners.
 //!
 //! [`score`] chooses by alpha, the outputs and the density of `Q` ([`DENSE_DENSITY_MIN`],
-//! [`DENSE_EXACT_DENSITY_MIN`]). Where the float paths would run, the choice depends only on
-//! the input; where the pair sums are exact integers, both paths give the same bits and the
-//! choice may also follow the CPU. Every path sums in a fixed order per row, so the result is
+//! [`DENSE_EXACT_DENSITY_MIN`]). Where the two paths could differ in the last bits (a float
+//! path on either side), the choice depends only on the input; where both compute from the
+//! exact pair sums (pair outputs asked for, values on the 1/10000 grid), they give the same
+//! bits and the choice may also follow the CPU. Every path sums in a fixed order per row, so the result is
 //! bit-identical for any thread count (see the module docs of `scoring`).
 
 use rayon::prelude::*;
@@ -38,16 +39,16 @@ use crate::recognition::Recognition;
 
 /// Density of `Q` from which the dense path beats the sparse one for the pair matrices
 /// (measured by `cargo bench -p navchain-core --bench scoring -- crossover`, see
-/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels on SSE2, dense/sparse CPU
-/// was 2.01 at density 0.42, 1.07 at 0.62 and 0.52 at 1.0; the float paths cross at the same
-/// place, 1.82 / 1.03 / 0.50). Used whenever the sums are not exact integers (so the two paths
-/// differ in the last bits, and the choice must not depend on the machine) or the CPU lacks
-/// navchain-simd's AVX2 + FMA path.
+/// docs/benchmarks/scoring.md: at 300 x 3000 with both exact kernels on SSE2, 2026-12-21,
+/// dense/sparse CPU was 1.67 at density 0.424, 0.94 at 0.619 and 0.42 at 1.0; the float paths
+/// cross at about the same place). Used whenever one of the two paths would not compute from
+/// the exact sums (so they could differ in the last bits, and the choice must not depend on
+/// the machine), and when the CPU lacks navchain-simd's AVX2 + FMA path.
 pub const DENSE_DENSITY_MIN: f64 = 0.6;
 
 /// The same crossover for the exact kernels on navchain-simd's AVX2 + FMA path (the same
-/// bench, 2026-12-22: dense/sparse CPU 2.38 at density 0.157, 0.92 at 0.285, 0.53 at 0.424).
-/// Exact sums are the same bits on either path, so only the speed follows this choice.
+/// bench, 2026-12-22: dense/sparse CPU 2.39 at density 0.157, 0.89 at 0.285, 0.39 at 0.424;
+/// even near 0.28). Both paths then give the same bits, so only the speed follows this choice.
 pub const DENSE_EXACT_DENSITY_MIN: f64 = 0.3;
 
 /// The dense path keeps a full n x n matrix; above this many robots it is never chosen.
@@ -86,21 +87,23 @@ pub fn choose(input: &ScoreInput<'_>, outputs: Outputs) -> Strategy {
         // N alone with the ledger's sparse alpha: the sparse path gathers over the listed
         // partners only, while the dense one would form all n^2 / 2 pairs.
         Strategy::Sparse
-    } else if input.robots() <= DENSE_ROBOTS_MAX && dense_wins(input) {
+    } else if input.robots() <= DENSE_ROBOTS_MAX && dense_wins(input, pairs) {
         Strategy::Dense
     } else {
         Strategy::Sparse
     }
 }
 
-/// Whether the dense path is the faster for the pair matrices: from [`DENSE_DENSITY_MIN`] on
-/// any input, and from [`DENSE_EXACT_DENSITY_MIN`] when the sums are exact integers and the CPU
-/// runs the AVX2 + FMA kernel (the exactness check is one pass over `Q`, made only in that
-/// band of densities).
-fn dense_wins(input: &ScoreInput<'_>) -> bool {
+/// Whether the dense path is the faster: from [`DENSE_DENSITY_MIN`] on any input, and from
+/// [`DENSE_EXACT_DENSITY_MIN`] when pair outputs are asked for, the sums are exact integers and
+/// the CPU runs the AVX2 + FMA kernel. Only then do both paths compute everything from the
+/// exact sums (the sparse path's N alone is a float sum), so only then may the CPU choose. The
+/// exactness check is one pass over `Q`, made only in that band of densities.
+fn dense_wins(input: &ScoreInput<'_>, pairs: bool) -> bool {
     let density = input.recognitions().density();
     density >= DENSE_DENSITY_MIN
-        || (density >= DENSE_EXACT_DENSITY_MIN
+        || (pairs
+            && density >= DENSE_EXACT_DENSITY_MIN
             && navchain_simd::Path::best() == navchain_simd::Path::Avx2Fma
             && super::exact::is_exact(input))
 }
