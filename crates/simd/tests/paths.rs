@@ -92,15 +92,19 @@ fn the_shorter_input_bounds_the_sum() {
     }
 }
 
-/// `Path::best` is the widest path the CPU runs: AVX2 + FMA where they were detected (so the
-/// benchmark's figures are of that path on a machine that has them), the baseline elsewhere.
+/// `Path::best` is the widest path the CPU runs: AVX2 + FMA where the standard library finds
+/// all three of its features (asked here directly, not through the crate), the baseline
+/// elsewhere. So on a machine that has them, the benchmark's figures are of that path.
 #[test]
 fn best_is_the_widest_available() {
-    let best = Path::best();
-    assert_eq!(Path::available(best), Some(best));
-    if Path::available(Path::Avx2Fma).is_some() {
-        assert_eq!(best, Path::Avx2Fma);
-    } else {
-        assert_eq!(best, Path::Baseline);
-    }
+    #[cfg(target_arch = "x86_64")]
+    let wide = std::is_x86_feature_detected!("avx2")
+        && std::is_x86_feature_detected!("fma")
+        && std::is_x86_feature_detected!("popcnt");
+    #[cfg(not(target_arch = "x86_64"))]
+    let wide = false;
+    let want = if wide { Path::Avx2Fma } else { Path::Baseline };
+    assert_eq!(Path::best(), want);
+    assert_eq!(Path::available(Path::Avx2Fma).is_some(), wide);
+    assert_eq!(Path::available(Path::Baseline), Some(Path::Baseline));
 }
