@@ -565,8 +565,9 @@ pub mod dense {
     struct Panels<const W: usize> {
         panels: Vec<[f64; W]>,
         /// Per row, where its entries of the next k-block begin. Rows are sorted by landmark
-        /// and the k-blocks come in order, so each row is read once, front to back (binary
-        /// searches per block and row were cache misses: 7 % of the kernel's time).
+        /// and the k-blocks come in order, so each row is read once, front to back, over all
+        /// the k-blocks (a binary search per block and row, tried first, cost 7 % in cache
+        /// misses).
         next: Vec<usize>,
     }
 
