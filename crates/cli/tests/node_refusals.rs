@@ -1,7 +1,7 @@
 //! A node tells the sender of every transaction it refuses why (docs/NETWORK.md section 5a):
-//! a client on the team network publishes transactions to a team whose mempools hold 16, one
-//! far ahead of its nonce and one badly signed, and hears each refusal on its `refused` key,
-//! with the transaction's id, author, nonce and reason.
+//! a client on the team network publishes transactions to a team whose mempools hold 16 (40 of
+//! them in batches of 16, kind 7), one far ahead of its nonce and one badly signed, and hears
+//! each refusal on its `refused` key, with the transaction's id, author, nonce and reason.
 
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
@@ -10,8 +10,9 @@ mod node_support;
 use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
-use navchain_consensus::{Message, NetMessage};
+use navchain_consensus::{Message, NetMessage, TxBatch};
 use navchain_core::RobotId;
+use navchain_ledger::codec::Encode;
 use navchain_ledger::tx::{Observe, SignedTx, Transaction, TxBody};
 use navchain_net::{NetConfig, Refusals, Transport};
 use navchain_node::{NodeConfig, TeamGenesis, files};
@@ -76,7 +77,15 @@ fn a_node_tells_the_sender_why_it_refused_each_transaction() {
         .unwrap();
         let mut refused_in = client.subscribe_refusals().await.unwrap();
         tokio::time::sleep(Duration::from_millis(1_500)).await;
-        for tx in sent.iter().chain([&ahead, &forged]) {
+        // The 40 in batches (kind 7), the last two alone (kind 6): a node refuses each
+        // transaction of a batch on its own.
+        let bytes: Vec<Vec<u8>> = sent.iter().map(SignedTx::to_bytes).collect();
+        let slices: Vec<&[u8]> = bytes.iter().map(Vec::as_slice).collect();
+        for batch in TxBatch::envelopes(&team_hash, &slices, 16) {
+            assert_eq!(batch[33], 7);
+            client.publish_tx(batch).await.unwrap();
+        }
+        for tx in [&ahead, &forged] {
             let bytes = NetMessage {
                 team: team_hash,
                 message: Message::Tx(tx.clone()),

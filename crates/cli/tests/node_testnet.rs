@@ -22,6 +22,8 @@ fn four_node_testnet_finalizes_and_agrees() {
     assert!(stdout.contains("chains agree: true"), "{stdout}");
     assert_eq!(report["nodes"], 4);
     assert_eq!(report["chains_agree"], true);
+    // The feeder sent each slot's transactions as batches (kind 7) of up to 256.
+    assert_eq!(report["tx_batch_max"], 256);
     let heights: Vec<u64> = report["finalized_height"]
         .as_array()
         .unwrap()
@@ -264,6 +266,14 @@ fn arguments_are_checked_before_anything_is_written() {
         (
             &["--nodes", "4", "--rate", "100000", "--duration", "86400"],
             "--rate 100000 x --duration",
+        ),
+        (
+            &["--nodes", "4", "--tx-batch", "0"],
+            "--tx-batch 0: must be within 1..=256",
+        ),
+        (
+            &["--nodes", "4", "--tx-batch", "257"],
+            "--tx-batch 257: must be within 1..=256",
         ),
     ];
     for (args, expected) in cases {

@@ -23,6 +23,10 @@ pub enum ConsensusError {
         block_height: u64,
         expected_height: u64,
     },
+    #[error(
+        "a transaction batch is split by its host; the engine takes its transactions one by one"
+    )]
+    Batch,
 }
 
 /// Shorthand used across the crate.

@@ -34,4 +34,4 @@ pub use error::{ConsensusError, Result};
 pub use ledger_app::{
     EffectRewrite, EngineView, LedgerApp, NONCE_AHEAD_MAX, OwnVerdicts, Verdicts, admission,
 };
-pub use messages::{Message, NetMessage, VerifiedMessage, VerifiedProposal};
+pub use messages::{Message, NetMessage, TxBatch, VerifiedMessage, VerifiedProposal};

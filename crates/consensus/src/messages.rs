@@ -18,8 +18,8 @@ use navchain_core::{Hash, RobotId};
 use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::block::{BLOCK_TX_BYTES_MAX, Block};
 use navchain_ledger::codec::{
-    Decode, Encode, Reader, from_bytes, put_bytes, put_list, put_option, put_u8, put_u32, put_u64,
-    put_version,
+    Decode, Encode, Reader, from_bytes, put_bytes, put_len, put_list, put_option, put_u8, put_u32,
+    put_u64, put_version,
 };
 use navchain_ledger::crypto::{Keypair, Namespace, Signature, sign, signed_message};
 use navchain_ledger::error::{DecodeError, LedgerError};
@@ -259,6 +259,111 @@ impl Decode for SyncResponse {
     }
 }
 
+/// Most transactions one batch carries.
+pub const TX_BATCH_TXS_MAX: u32 = 256;
+/// Upper bound of an encoded transaction batch, in bytes; the transaction channel's bound.
+pub const TX_BATCH_BYTES_MAX: usize = 1 << 20;
+
+/// Signed transactions sent in one message of the transaction channel (kind 7): a client that
+/// has many to send at once (a load feeder, a base station relaying its robots) pays the
+/// network's per-message cost once for all of them. Each element is the transaction's canonical
+/// bytes behind a length, so a receiver that cannot take the message can still name every
+/// transaction in it by its id without decoding ([`NetMessage::tx_ids`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TxBatch {
+    pub txs: Vec<SignedTx>,
+}
+
+impl TxBatch {
+    /// Envelopes for `txs`, each the canonical bytes of one signed transaction, in order: runs of
+    /// at most `per_message` transactions (clamped to 1..=[`TX_BATCH_TXS_MAX`]) and at most
+    /// [`TX_BATCH_BYTES_MAX`] bytes of payload each. A run of one goes as a plain transaction
+    /// message (kind 6). The bytes are not checked: they are the sender's own encodings.
+    pub fn envelopes(team: &Hash, txs: &[&[u8]], per_message: usize) -> Vec<Vec<u8>> {
+        let per_message = per_message.clamp(1, TX_BATCH_TXS_MAX as usize);
+        let mut out = Vec::new();
+        let mut start = 0;
+        while start < txs.len() {
+            // Version byte and count, then a length per transaction.
+            let mut bytes = 1 + 4 + 4 + txs[start].len();
+            let mut end = start + 1;
+            while end < txs.len()
+                && end - start < per_message
+                && bytes + 4 + txs[end].len() <= TX_BATCH_BYTES_MAX
+            {
+                bytes += 4 + txs[end].len();
+                end += 1;
+            }
+            out.push(envelope_of(team, &txs[start..end]));
+            start = end;
+        }
+        out
+    }
+}
+
+/// One envelope around `txs` (at least one): kind 6 for one, kind 7 for more.
+fn envelope_of(team: &Hash, txs: &[&[u8]]) -> Vec<u8> {
+    let mut payload = Vec::new();
+    let kind = match txs {
+        [one] => {
+            payload.extend_from_slice(one);
+            MessageKind::Tx
+        }
+        _ => {
+            put_version(&mut payload);
+            put_len(&mut payload, txs.len());
+            for tx in txs {
+                put_bytes(&mut payload, tx);
+            }
+            MessageKind::TxBatch
+        }
+    };
+    let mut out = Vec::with_capacity(ENVELOPE_BYTES + payload.len());
+    put_version(&mut out);
+    team.encode(&mut out);
+    put_u8(&mut out, kind as u8);
+    put_bytes(&mut out, &payload);
+    out
+}
+
+impl Encode for TxBatch {
+    fn encode(&self, out: &mut Vec<u8>) {
+        put_version(out);
+        put_len(out, self.txs.len());
+        for tx in &self.txs {
+            put_bytes(out, &tx.to_bytes());
+        }
+    }
+}
+
+impl Decode for TxBatch {
+    fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        r.version("tx batch")?;
+        let count = r.len(TX_BATCH_TXS_MAX, "tx batch count")?;
+        let mut txs = Vec::with_capacity(count);
+        for _ in 0..count {
+            let len = r.len(TX_BYTES_MAX as u32, "tx batch element length")?;
+            txs.push(from_bytes(r.take(len, "tx batch element")?)?);
+        }
+        Ok(TxBatch { txs })
+    }
+}
+
+/// The canonical bytes of every transaction of a batch payload, read from its framing alone;
+/// `None` unless the framing is whole and exact.
+fn batch_elements(payload: &[u8]) -> Option<Vec<&[u8]>> {
+    let mut r = Reader::new(payload);
+    r.version("tx batch").ok()?;
+    let count = r.len(TX_BATCH_TXS_MAX, "tx batch count").ok()?;
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count {
+        let len = r.len(TX_BYTES_MAX as u32, "tx batch element length").ok()?;
+        out.push(r.take(len, "tx batch element").ok()?);
+    }
+    r.finish("tx batch").ok()?;
+    Some(out)
+}
+
 /// Everything one node sends another.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Message {
@@ -268,6 +373,9 @@ pub enum Message {
     SyncRequest(SyncRequest),
     SyncResponse(SyncResponse),
     Tx(SignedTx),
+    /// Several transactions in one message; a host takes them one by one (the engine never
+    /// sees a batch).
+    TxBatch(TxBatch),
 }
 
 /// The bound on every consensus-channel payload (proposals, votes, gossip, sync): the largest
@@ -284,8 +392,7 @@ pub const SYNC_REQUEST_BYTES_MAX: usize = 128;
 /// Upper bound of an encoded sync response, in bytes: the consensus channel's bound, which
 /// [`SyncResponse::fill`] keeps.
 pub const SYNC_RESPONSE_BYTES_MAX: usize = CONSENSUS_PAYLOAD_BYTES_MAX;
-/// Upper bound of an encoded transaction message (one transaction), in bytes; the transaction
-/// channel's bound.
+/// Upper bound of an encoded transaction message (one transaction), in bytes.
 pub const TX_BYTES_MAX: usize = 1 << 16;
 
 /// Largest encoded block header (version, height, parent, round, proposer, two roots, time).
@@ -304,6 +411,8 @@ const _: () = assert!(CERTIFIED_BLOCK_BYTES_MAX + 1 + 4 <= SYNC_RESPONSE_BYTES_M
 const _: () = assert!(1 + 8 + 4 + 5 + 4 + CERTIFIED_BLOCK_BYTES_MAX + 64 <= PROPOSAL_BYTES_MAX);
 const _: () = assert!(PROPOSAL_BYTES_MAX <= CONSENSUS_PAYLOAD_BYTES_MAX);
 const _: () = assert!(GOSSIP_BYTES_MAX <= CONSENSUS_PAYLOAD_BYTES_MAX);
+// The largest transaction fits a batch by itself, so a batch's bound is the channel's.
+const _: () = assert!(1 + 4 + 4 + TX_BYTES_MAX <= TX_BATCH_BYTES_MAX);
 
 /// Message kinds on the wire, with their tag byte and size bound.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -314,17 +423,19 @@ pub enum MessageKind {
     SyncRequest = 4,
     SyncResponse = 5,
     Tx = 6,
+    TxBatch = 7,
 }
 
 impl MessageKind {
     /// Every kind, for tests and documentation.
-    pub const ALL: [MessageKind; 6] = [
+    pub const ALL: [MessageKind; 7] = [
         MessageKind::Proposal,
         MessageKind::Vote,
         MessageKind::Gossip,
         MessageKind::SyncRequest,
         MessageKind::SyncResponse,
         MessageKind::Tx,
+        MessageKind::TxBatch,
     ];
 
     pub fn from_tag(tag: u8) -> Option<MessageKind> {
@@ -335,6 +446,7 @@ impl MessageKind {
             4 => MessageKind::SyncRequest,
             5 => MessageKind::SyncResponse,
             6 => MessageKind::Tx,
+            7 => MessageKind::TxBatch,
             _ => return None,
         })
     }
@@ -347,6 +459,7 @@ impl MessageKind {
             MessageKind::SyncRequest => "sync request",
             MessageKind::SyncResponse => "sync response",
             MessageKind::Tx => "tx",
+            MessageKind::TxBatch => "tx batch",
         }
     }
 
@@ -359,13 +472,14 @@ impl MessageKind {
             MessageKind::SyncRequest => SYNC_REQUEST_BYTES_MAX,
             MessageKind::SyncResponse => SYNC_RESPONSE_BYTES_MAX,
             MessageKind::Tx => TX_BYTES_MAX,
+            MessageKind::TxBatch => TX_BATCH_BYTES_MAX,
         }
     }
 
     /// The channel this kind travels on.
     pub fn channel(self) -> Channel {
         match self {
-            MessageKind::Tx => Channel::Tx,
+            MessageKind::Tx | MessageKind::TxBatch => Channel::Tx,
             _ => Channel::Consensus,
         }
     }
@@ -384,7 +498,7 @@ impl Channel {
         ENVELOPE_BYTES
             + match self {
                 Channel::Consensus => CONSENSUS_PAYLOAD_BYTES_MAX,
-                Channel::Tx => TX_BYTES_MAX,
+                Channel::Tx => TX_BATCH_BYTES_MAX,
             }
     }
 }
@@ -398,6 +512,7 @@ impl Message {
             Message::SyncRequest(_) => MessageKind::SyncRequest,
             Message::SyncResponse(_) => MessageKind::SyncResponse,
             Message::Tx(_) => MessageKind::Tx,
+            Message::TxBatch(_) => MessageKind::TxBatch,
         }
     }
 
@@ -409,6 +524,7 @@ impl Message {
             Message::SyncRequest(m) => m.to_bytes(),
             Message::SyncResponse(m) => m.to_bytes(),
             Message::Tx(m) => m.to_bytes(),
+            Message::TxBatch(m) => m.to_bytes(),
         }
     }
 
@@ -490,6 +606,8 @@ impl VerifiedMessage {
                 VerifiedMessage::SyncResponse(all_or_nothing(verifier.verify_all(response.blocks))?)
             }
             Message::Tx(tx) => VerifiedMessage::Tx(Pooled::new(verifier.verify(tx)?)),
+            // A host splits a batch into its transactions before its engine sees any.
+            Message::TxBatch(_) => return Err(ConsensusError::Batch),
         })
     }
 
@@ -589,25 +707,43 @@ impl NetMessage {
             MessageKind::SyncRequest => Message::SyncRequest(from_bytes(payload)?),
             MessageKind::SyncResponse => Message::SyncResponse(from_bytes(payload)?),
             MessageKind::Tx => Message::Tx(from_bytes(payload)?),
+            MessageKind::TxBatch => Message::TxBatch(from_bytes(payload)?),
         };
         Ok(NetMessage { team, message })
     }
 
-    /// The id a transaction envelope's payload would have (blake3 of the payload, which is the
-    /// transaction's canonical bytes), read from the header alone: no decode, no signature
-    /// check. `None` unless `bytes` is a whole envelope of kind 6 for `team`. What a node uses
-    /// to tell the sender of a message it dropped unread which transaction it was.
-    pub fn tx_id(bytes: &[u8], team: &Hash) -> Option<Hash> {
-        let header = bytes.get(..ENVELOPE_BYTES)?;
-        let payload = bytes.get(ENVELOPE_BYTES..)?;
-        let (version, rest) = header.split_first()?;
-        let (hash, rest) = rest.split_at_checked(32)?;
-        let (kind, length) = rest.split_first()?;
-        let length = u32::from_le_bytes(length.try_into().ok()?) as usize;
-        (*version == navchain_ledger::codec::VERSION
-            && hash == team.0.as_slice()
-            && *kind == MessageKind::Tx as u8
-            && length == payload.len())
-        .then(|| Hash::of(payload))
+    /// The ids of the transactions a transaction envelope carries (blake3 of each one's
+    /// canonical bytes), read from the framing alone: no decode, no signature check. Empty unless
+    /// `bytes` is a whole envelope for `team` of kind 6 (one id) or kind 7 (one per element, the
+    /// batch's framing whole and exact). What a node uses to tell the sender of a message it
+    /// dropped unread which transactions it held.
+    pub fn tx_ids(bytes: &[u8], team: &Hash) -> Vec<Hash> {
+        let Some((kind, payload)) = tx_payload(bytes, team) else {
+            return Vec::new();
+        };
+        match kind {
+            MessageKind::Tx => vec![Hash::of(payload)],
+            _ => batch_elements(payload)
+                .unwrap_or_default()
+                .into_iter()
+                .map(Hash::of)
+                .collect(),
+        }
     }
+}
+
+/// The kind and payload of a whole transaction-channel envelope for `team`, from its header.
+fn tx_payload<'a>(bytes: &'a [u8], team: &Hash) -> Option<(MessageKind, &'a [u8])> {
+    let header = bytes.get(..ENVELOPE_BYTES)?;
+    let payload = bytes.get(ENVELOPE_BYTES..)?;
+    let (version, rest) = header.split_first()?;
+    let (hash, rest) = rest.split_at_checked(32)?;
+    let (kind, length) = rest.split_first()?;
+    let kind = MessageKind::from_tag(*kind).filter(|k| k.channel() == Channel::Tx)?;
+    let length = u32::from_le_bytes(length.try_into().ok()?) as usize;
+    (*version == navchain_ledger::codec::VERSION
+        && hash == team.0.as_slice()
+        && length == payload.len()
+        && length <= kind.bytes_max())
+    .then_some((kind, payload))
 }

@@ -3,15 +3,16 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use navchain_consensus::messages::{Gossip, Proposal, SignedProposal, SyncRequest, SyncResponse};
-use navchain_consensus::{ConsensusError, Message, NetMessage};
-use navchain_core::{Hash, RobotId, Stake};
+use navchain_consensus::messages::{MessageKind, TX_BATCH_BYTES_MAX, TX_BATCH_TXS_MAX};
+use navchain_consensus::{ConsensusError, Message, NetMessage, TxBatch};
+use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId, Stake};
 use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::codec::{Decode, Encode, from_bytes};
 use navchain_ledger::config::LedgerConfig;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::genesis::{Genesis, GenesisRobot};
 use navchain_ledger::state::State;
-use navchain_ledger::tx::{Observe, Transaction, TxBody};
+use navchain_ledger::tx::{Observe, SignedTx, Transaction, TxBody};
 use navchain_ledger::votes::{
     Certificate, Equivocation, ProposalId, SignedProposalId, SignedVote, Vote, VoteKind,
 };
@@ -99,8 +100,27 @@ fn samples() -> (Hash, Vec<Message>) {
         Message::SyncResponse(SyncResponse {
             blocks: vec![CertifiedBlock { block, certificate }],
         }),
+        Message::Tx(observe(3, 0)),
+        Message::TxBatch(TxBatch {
+            txs: vec![observe(4, 2), observe(5, 0), observe(6, 1)],
+        }),
     ];
     (state.genesis_hash(), messages)
+}
+
+/// A signed Observe by robot 1 with `nonce` and `recognitions` sightings.
+fn observe(nonce: u64, recognitions: u32) -> SignedTx {
+    Transaction {
+        nonce,
+        body: TxBody::Observe(Observe {
+            robot: RobotId(1),
+            tick: nonce,
+            recognitions: (0..recognitions)
+                .map(|landmark| Recognition::new(LandmarkId(landmark), Quality::ONE))
+                .collect(),
+        }),
+    }
+    .sign(&team_key(1), None)
 }
 
 // Every kind of message survives its wire encoding unchanged.
@@ -152,44 +172,126 @@ fn envelope_refusals() {
     assert!(NetMessage::decode(&version, &team).is_err());
 }
 
-// A transaction envelope's id is read from its header alone and is the transaction's id; any
-// other kind, team, length or version gives none (what a node tells the sender of a message
-// its full queue dropped unread).
+// A transaction envelope's ids are read from its framing alone and are the transactions' ids,
+// one for kind 6 and one per element for kind 7; any other kind, team, length, version or broken
+// batch framing gives none (what a node tells the sender of a message its full queue dropped
+// unread).
 #[test]
-fn a_transaction_id_from_the_envelope_alone() {
+fn transaction_ids_from_the_envelope_alone() {
     let (team, messages) = samples();
-    let tx = Transaction {
-        nonce: 3,
-        body: TxBody::Observe(Observe {
-            robot: RobotId(1),
-            tick: 3,
-            recognitions: Vec::new(),
-        }),
-    }
-    .sign(&team_key(1), None);
+    let tx = observe(3, 0);
     let bytes = NetMessage {
         team,
         message: Message::Tx(tx.clone()),
     }
     .encode()
     .unwrap();
-    assert_eq!(NetMessage::tx_id(&bytes, &team), Some(tx.id()));
-    assert_eq!(NetMessage::tx_id(&bytes, &Hash([9; 32])), None);
-    assert_eq!(NetMessage::tx_id(&bytes[..bytes.len() - 1], &team), None);
+    assert_eq!(NetMessage::tx_ids(&bytes, &team), vec![tx.id()]);
+    assert!(NetMessage::tx_ids(&bytes, &Hash([9; 32])).is_empty());
+    assert!(NetMessage::tx_ids(&bytes[..bytes.len() - 1], &team).is_empty());
     let mut longer = bytes.clone();
     longer.push(0);
-    assert_eq!(NetMessage::tx_id(&longer, &team), None);
+    assert!(NetMessage::tx_ids(&longer, &team).is_empty());
     let mut version = bytes.clone();
     version[0] = 2;
-    assert_eq!(NetMessage::tx_id(&version, &team), None);
-    assert_eq!(NetMessage::tx_id(&bytes[..20], &team), None);
+    assert!(NetMessage::tx_ids(&version, &team).is_empty());
+    assert!(NetMessage::tx_ids(&bytes[..20], &team).is_empty());
     let vote = NetMessage {
         team,
         message: messages[1].clone(),
     }
     .encode()
     .unwrap();
-    assert_eq!(NetMessage::tx_id(&vote, &team), None);
+    assert!(NetMessage::tx_ids(&vote, &team).is_empty());
+
+    let txs = vec![observe(4, 2), observe(5, 0), observe(6, 1)];
+    let batch = NetMessage {
+        team,
+        message: Message::TxBatch(TxBatch { txs: txs.clone() }),
+    }
+    .encode()
+    .unwrap();
+    let ids: Vec<Hash> = txs.iter().map(SignedTx::id).collect();
+    assert_eq!(NetMessage::tx_ids(&batch, &team), ids);
+    // A batch whose count or an element's length does not match its bytes names nothing.
+    let mut short_count = batch.clone();
+    short_count[39] = 2;
+    assert!(NetMessage::tx_ids(&short_count, &team).is_empty());
+    let mut long_element = batch.clone();
+    long_element[43] += 1;
+    assert!(NetMessage::tx_ids(&long_element, &team).is_empty());
+    assert!(NetMessage::decode(&long_element, &team).is_err());
+}
+
+// The sender's packing: runs of at most the asked count, one transaction alone as kind 6, and
+// every envelope decodes to the transactions in order.
+#[test]
+fn batch_envelopes_pack_in_order_within_their_bounds() {
+    let team = Hash([3; 32]);
+    let txs: Vec<SignedTx> = (0..10).map(|nonce| observe(nonce, 1)).collect();
+    let bytes: Vec<Vec<u8>> = txs.iter().map(|tx| tx.to_bytes()).collect();
+    let slices: Vec<&[u8]> = bytes.iter().map(Vec::as_slice).collect();
+    for (per_message, kinds) in [
+        (1, vec![6; 10]),
+        (4, vec![7, 7, 7]),
+        (9, vec![7, 6]),
+        (10, vec![7]),
+        (1000, vec![7]),
+        (0, vec![6; 10]),
+    ] {
+        let envelopes = TxBatch::envelopes(&team, &slices, per_message);
+        assert_eq!(
+            envelopes.iter().map(|e| e[33]).collect::<Vec<u8>>(),
+            kinds,
+            "{per_message} a message"
+        );
+        let mut back = Vec::new();
+        for envelope in &envelopes {
+            match NetMessage::decode(envelope, &team).unwrap().message {
+                Message::Tx(tx) => back.push(tx),
+                Message::TxBatch(batch) => back.extend(batch.txs),
+                other => panic!("{:?} on the transaction channel", other.kind()),
+            }
+        }
+        assert_eq!(back, txs);
+    }
+    assert!(TxBatch::envelopes(&team, &[], 8).is_empty());
+}
+
+// A batch stops at its count bound and at its byte bound, and the decoder refuses past either.
+#[test]
+fn batches_keep_their_bounds() {
+    let team = Hash([3; 32]);
+    let small = observe(0, 0).to_bytes();
+    let many: Vec<&[u8]> = vec![small.as_slice(); TX_BATCH_TXS_MAX as usize + 1];
+    let envelopes = TxBatch::envelopes(&team, &many, usize::MAX);
+    assert_eq!(envelopes.len(), 2);
+    assert_eq!(
+        NetMessage::tx_ids(&envelopes[0], &team).len(),
+        TX_BATCH_TXS_MAX as usize
+    );
+    // The largest Observe (4096 sightings) is about 24 KiB: 50 of them pass 1 MiB.
+    let big = observe(0, 4096).to_bytes();
+    let bigs: Vec<&[u8]> = vec![big.as_slice(); 50];
+    let envelopes = TxBatch::envelopes(&team, &bigs, usize::MAX);
+    assert!(envelopes.len() >= 2);
+    for envelope in &envelopes {
+        assert!(envelope.len() <= MessageKind::TxBatch.bytes_max() + 38);
+        NetMessage::decode(envelope, &team).unwrap();
+    }
+    let full = TxBatch::envelopes(&team, &bigs[..1], 1)[0].len() - 38;
+    let per = (TX_BATCH_BYTES_MAX - 5) / (full + 4);
+    assert_eq!(NetMessage::tx_ids(&envelopes[0], &team).len(), per);
+    // One element over the count: refused.
+    let mut over = envelopes[0].clone();
+    over[34..38].copy_from_slice(&(TX_BATCH_BYTES_MAX as u32 + 1).to_le_bytes());
+    assert!(matches!(
+        NetMessage::decode(&over, &team),
+        Err(ConsensusError::MessageTooLarge { .. })
+    ));
+    let mut count = TxBatch::envelopes(&team, &many[..2], 2)[0].clone();
+    count[39..43].copy_from_slice(&(TX_BATCH_TXS_MAX + 1).to_le_bytes());
+    assert!(NetMessage::decode(&count, &team).is_err());
 }
 
 proptest! {
@@ -210,11 +312,12 @@ proptest! {
         decode_canonical::<Gossip>(&bytes);
         decode_canonical::<SyncRequest>(&bytes);
         decode_canonical::<SyncResponse>(&bytes);
+        decode_canonical::<TxBatch>(&bytes);
     }
 
     // Valid messages with one byte changed, cut short or extended never make decoding panic.
     #[test]
-    fn mutated_messages_never_panic(kind in 0usize..5, position in any::<prop::sample::Index>(), value in any::<u8>(), cut in any::<bool>()) {
+    fn mutated_messages_never_panic(kind in 0usize..7, position in any::<prop::sample::Index>(), value in any::<u8>(), cut in any::<bool>()) {
         let (team, messages) = samples();
         let mut bytes = NetMessage { team, message: messages[kind].clone() }.encode().unwrap();
         let i = position.index(bytes.len());

@@ -281,7 +281,9 @@ impl TeamView {
                 self.counters.sync_responses += 1;
                 self.on_sync_response(response, now_ms);
             }
-            Message::SyncRequest(_) | Message::Tx(_) => self.counters.other_messages += 1,
+            Message::SyncRequest(_) | Message::Tx(_) | Message::TxBatch(_) => {
+                self.counters.other_messages += 1
+            }
         }
     }
 

@@ -17,8 +17,9 @@ pub const ENVELOPE_SLACK_BYTES: usize = 1024;
 /// leader's block, and a sync response, must always fit, or the chain would stall on them.
 pub const CONSENSUS_BYTES_MAX: usize = (32 << 20) + ENVELOPE_SLACK_BYTES;
 /// Largest transaction-channel message accepted, in bytes: one transaction (the consensus
-/// layer bounds it at `messages::TX_BYTES_MAX` = 64 KiB) plus the envelope.
-pub const TX_BYTES_MAX: usize = (64 << 10) + ENVELOPE_SLACK_BYTES;
+/// layer bounds it at `messages::TX_BYTES_MAX` = 64 KiB) or a batch of them
+/// (`messages::TX_BATCH_BYTES_MAX` = 1 MiB), plus the envelope.
+pub const TX_BYTES_MAX: usize = (1 << 20) + ENVELOPE_SLACK_BYTES;
 /// Largest telemetry JSON document accepted, in bytes.
 pub const TELEMETRY_BYTES_MAX: usize = 64 * 1024;
 /// Largest Assist ask or answer taken, in bytes (the largest ask is 4,213 bytes and the largest

@@ -485,31 +485,36 @@ impl Transport {
     }
 
     /// [`Transport::subscribe_tx`], and every transaction message the full queue drops is
-    /// refused to its sender as `queue_full`, with the id `tx_id` finds in its bytes (a
+    /// refused to its sender as `queue_full`, once for each id `tx_ids` finds in its bytes (a
     /// message it finds none in is not a transaction, and is only counted).
     pub async fn subscribe_tx_refusing<M, D, I>(
         &self,
         decode: D,
-        tx_id: I,
+        tx_ids: I,
     ) -> Result<Inbound<M>, NetError>
     where
         M: Send + 'static,
         D: Fn(&[u8]) -> Result<M, Reject> + Send + Sync + 'static,
-        I: Fn(&[u8]) -> Option<[u8; 32]> + Send + Sync + 'static,
+        I: Fn(&[u8]) -> Vec<[u8; 32]> + Send + Sync + 'static,
     {
         let book = Arc::clone(&self.refusals);
         let on_full = move |from: &str, bytes: &[u8]| {
-            let Some(id) = tx_id(bytes) else {
+            let ids = tx_ids(bytes);
+            if ids.is_empty() {
                 return;
-            };
-            let refused = Refused::new(
-                id,
-                None,
-                QUEUE_FULL,
-                "the node's inbound transaction queue is full (it is overloaded); send it again later",
-            );
+            }
             if let Ok(mut book) = book.lock() {
-                book.add(from, refused);
+                for id in ids {
+                    book.add(
+                        from,
+                        Refused::new(
+                            id,
+                            None,
+                            QUEUE_FULL,
+                            "the node's inbound transaction queue is full (it is overloaded); send it again later",
+                        ),
+                    );
+                }
             }
         };
         let key_exprs = vec![keys::tx_any(&self.team)];

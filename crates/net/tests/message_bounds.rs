@@ -6,10 +6,11 @@
 mod common;
 
 use common::*;
+use navchain_consensus::messages::TX_BATCH_BYTES_MAX;
 use navchain_consensus::messages::{
     Channel as MessageChannel, ENVELOPE_BYTES, MessageKind, SYNC_RESPONSE_BYTES_MAX, SyncResponse,
 };
-use navchain_consensus::{Message, NetMessage};
+use navchain_consensus::{Message, NetMessage, TxBatch};
 use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId};
 use navchain_ledger::block::CertifiedBlock;
 use navchain_ledger::block::{BLOCK_TX_BYTES_MAX, Block, Header};
@@ -173,4 +174,141 @@ async fn the_largest_sync_answer_crosses_a_real_link() {
     assert_eq!(received.size_bytes, size);
     assert_eq!(received.message, Message::SyncResponse(response));
     assert_eq!(b.stats().dropped_oversize, 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_largest_transaction_batch_crosses_a_real_link() {
+    // Proves that a batch at the transaction channel's bound (kind 7, 1 MiB of the largest
+    // transactions) is sent, delivered whole and decodes to the transactions in order.
+    let (a, b): (Transport, Transport) = pair().await;
+    let team = Hash::of(b"bounds");
+    let mut inbound = b
+        .subscribe_tx(move |bytes: &[u8]| {
+            NetMessage::decode(bytes, &team)
+                .map(|m| m.message)
+                .map_err(|_| Reject::Malformed)
+        })
+        .await
+        .unwrap();
+    let txs: Vec<Vec<u8>> = (0..64).map(|n| largest_observe(n).to_bytes()).collect();
+    let slices: Vec<&[u8]> = txs.iter().map(Vec::as_slice).collect();
+    let envelopes = TxBatch::envelopes(&team, &slices, 256);
+    let bytes = envelopes[0].clone();
+    assert!(
+        bytes.len() > TX_BATCH_BYTES_MAX - txs[0].len() - 8,
+        "{}",
+        bytes.len()
+    );
+    assert!(bytes.len() <= TX_BYTES_MAX);
+    let received = send_until_received(&mut inbound, || {
+        let bytes = bytes.clone();
+        let a = &a;
+        async move { a.publish_tx(bytes).await.unwrap() }
+    })
+    .await;
+    assert_eq!(received.size_bytes, bytes.len());
+    let Message::TxBatch(batch) = received.message else {
+        panic!("not a batch: {:?}", received.message.kind());
+    };
+    let count = batch.txs.len();
+    assert_eq!(
+        batch.txs,
+        (0..count as u64).map(largest_observe).collect::<Vec<_>>()
+    );
+    assert_eq!(b.stats().dropped_oversize, 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_full_queue_refuses_every_transaction_of_a_batch_it_drops() {
+    // Proves that a batch the receiver's full queue drops unread is refused to its sender as
+    // `queue_full` once for each transaction in it, by id, with no author or nonce.
+    let team_hash = Hash::of(b"refusals");
+    let port_a = free_port();
+    let port_b = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let mut config = loopback_config("rb", port_b, &[port_a]);
+    config.limits.consensus_bytes_max = 2_000;
+    config.limits.tx_bytes_max = 2_000;
+    config.limits.telemetry_bytes_max = 2_000;
+    config.limits.inbound_queue_bytes_max = 2_000;
+    let b = Transport::open(config).await.unwrap();
+    let mut refused_in = a.subscribe_refusals().await.unwrap();
+    let inbound = b
+        .subscribe_tx_refusing(
+            move |bytes: &[u8]| {
+                NetMessage::decode(bytes, &team_hash)
+                    .map(|m| m.message)
+                    .map_err(|_| Reject::Malformed)
+            },
+            move |bytes: &[u8]| {
+                NetMessage::tx_ids(bytes, &team_hash)
+                    .into_iter()
+                    .map(|id| id.0)
+                    .collect()
+            },
+        )
+        .await
+        .unwrap();
+    let small = |nonce: u64| SignedTx {
+        tx: Transaction {
+            nonce,
+            body: TxBody::Observe(Observe {
+                robot: RobotId(0),
+                tick: nonce,
+                recognitions: Vec::new(),
+            }),
+        },
+        signatures: vec![Signature([7; 64])],
+    };
+    let batch = |nonces: std::ops::Range<u64>| {
+        let txs: Vec<Vec<u8>> = nonces.map(|n| small(n).to_bytes()).collect();
+        let slices: Vec<&[u8]> = txs.iter().map(Vec::as_slice).collect();
+        let mut envelopes = TxBatch::envelopes(&team_hash, &slices, 256);
+        assert_eq!(envelopes.len(), 1);
+        envelopes.remove(0)
+    };
+    // The first batch (about 1,000 bytes) fills the unread queue's budget.
+    let first = batch(0..10);
+    let start = std::time::Instant::now();
+    while inbound.queued_bytes() == 0 {
+        assert!(
+            start.elapsed() < SETTLE_TIMEOUT,
+            "the first batch never arrived"
+        );
+        a.publish_tx(first.clone()).await.unwrap();
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    let second_ids: Vec<String> = (10..25).map(|n| hex(small(n).id())).collect();
+    let second = batch(10..25);
+    assert!(first.len() + second.len() > 2_000 && second.len() <= 2_000);
+    a.publish_tx(second).await.unwrap();
+    tokio::time::sleep(GRACE).await;
+    b.flush_refusals().await;
+    let mut refused: Vec<navchain_net::Refused> = Vec::new();
+    while let Some(received) = refused_in.recv_timeout(GRACE).await {
+        assert_eq!(received.message.node, "rb");
+        refused.extend(received.message.refused);
+    }
+    let first_ids: Vec<String> = (0..10).map(|n| hex(small(n).id())).collect();
+    for r in &refused {
+        assert_eq!(r.reason, "queue_full", "{r:?}");
+        assert_eq!((r.author, r.nonce), (None, None), "{r:?}");
+        assert!(
+            second_ids.contains(&r.tx) || first_ids.contains(&r.tx),
+            "{r:?}"
+        );
+    }
+    for id in &second_ids {
+        assert!(refused.iter().any(|r| &r.tx == id), "{id} not refused");
+    }
+    assert!(b.stats().dropped_queue_full >= 1);
+}
+
+/// How long in-flight messages are given to land.
+const GRACE: std::time::Duration = std::time::Duration::from_millis(300);
+
+fn hex(id: Hash) -> String {
+    id.0.iter().map(|b| format!("{b:02x}")).collect()
 }

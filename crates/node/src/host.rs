@@ -185,12 +185,20 @@ fn decode_consensus(
     VerifiedMessage::verify(&mut verifier, message).map_err(reject_of)
 }
 
-/// Decodes a transaction message (an envelope holding `Message::Tx`). Its signatures are
-/// checked in bursts by the main loop (one ed25519 batch for many).
+/// Decodes a transaction message (an envelope holding `Message::Tx` or `Message::TxBatch`).
+/// Its signatures are checked in bursts by the main loop (one ed25519 batch for many).
 fn decode_tx(bytes: &[u8], team: &Hash) -> Result<Message, Reject> {
     match NetMessage::decode(bytes, team).map_err(reject_of)?.message {
-        message @ Message::Tx(_) => Ok(message),
+        message @ (Message::Tx(_) | Message::TxBatch(_)) => Ok(message),
         _ => Err(Reject::Malformed),
+    }
+}
+
+/// How many transactions a transaction-channel message carries.
+fn txs_carried(message: &Message) -> usize {
+    match message {
+        Message::TxBatch(batch) => batch.txs.len(),
+        _ => 1,
     }
 }
 
@@ -359,7 +367,12 @@ async fn serve(
     let mut tx_in = transport
         .subscribe_tx_refusing(
             move |bytes: &[u8]| decode_tx(bytes, &team_hash),
-            move |bytes: &[u8]| NetMessage::tx_id(bytes, &team_hash).map(|id| id.0),
+            move |bytes: &[u8]| {
+                NetMessage::tx_ids(bytes, &team_hash)
+                    .into_iter()
+                    .map(|id| id.0)
+                    .collect()
+            },
         )
         .await?;
     let ask_verifier = Arc::clone(&verifier);
@@ -490,10 +503,15 @@ async fn serve(
                 host.input(Input::Message { from, message: received.message }).await
             }
             Some(received) = tx_in.recv() => {
+                // Bounded in transactions, not messages: a message may carry a batch.
+                let mut carried = txs_carried(&received.message);
                 let mut batch = vec![received];
-                while batch.len() < TX_DRAIN_MAX {
+                while carried < TX_DRAIN_MAX {
                     match tx_in.try_recv() {
-                        Some(more) => batch.push(more),
+                        Some(more) => {
+                            carried += txs_carried(&more.message);
+                            batch.push(more);
+                        }
                         None => break,
                     }
                 }
@@ -778,10 +796,15 @@ impl Host {
         let mut txs = Vec::with_capacity(batch.len());
         let mut claims = false;
         for received in batch {
-            if let Message::Tx(tx) = received.message {
-                let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX));
+            let from = TeamGenesis::robot_id(&received.from).unwrap_or(RobotId(u32::MAX));
+            let carried = match received.message {
+                Message::Tx(tx) => vec![tx],
+                Message::TxBatch(batch) => batch.txs,
+                _ => Vec::new(),
+            };
+            for tx in carried {
                 let author = tx.tx.author();
-                senders.push((from, received.from, tx.id(), author, tx.tx.nonce));
+                senders.push((from, received.from.clone(), tx.id(), author, tx.tx.nonce));
                 txs.push(tx);
             }
         }

@@ -50,7 +50,7 @@ pub const BLOCK_INTERVAL_TICKS_MAX: u64 = 1_000_000;
 pub struct TestnetArgs {
     /// Run a scenario over real nodes: a built-in (paper, walls, byzantine) or a scenario TOML
     /// file. Without it, a load test of --nodes nodes.
-    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "kill_all_every", "faults", "robots", "landmarks", "block_txs_max", "block_interval_ticks", "mempool_capacity"])]
+    #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["nodes", "rate", "duration", "kill_every", "kill_node", "kill_all_every", "faults", "robots", "landmarks", "block_txs_max", "block_interval_ticks", "mempool_capacity", "tx_batch"])]
     pub scenario: Option<String>,
     /// Load test: the number of node processes (robots with stake).
     #[arg(long, required_unless_present = "scenario")]
@@ -111,6 +111,10 @@ pub struct TestnetArgs {
     /// (`[timing] propose_eagerly`, docs/NODE.md).
     #[arg(long)]
     pub propose_eagerly: bool,
+    /// Load test: most transactions the feeder puts in one message on the transaction
+    /// channel (1..=256); 1 sends each alone [default: 256].
+    #[arg(long, value_name = "N")]
+    pub tx_batch: Option<usize>,
     /// Scenario: no progress bar and no closing table; errors only.
     #[arg(long)]
     pub quiet: bool,
@@ -276,6 +280,16 @@ fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
             }
         };
     let kill_every = seconds("--kill-every", args.kill_every, 0.1)?;
+    let batch_max = navchain_consensus::messages::TX_BATCH_TXS_MAX as usize;
+    let tx_batch_max = match args.tx_batch {
+        None => testnet::TX_BATCH_DEFAULT,
+        Some(n) if (1..=batch_max).contains(&n) => n,
+        Some(n) => {
+            return Err(CliError::input(format!(
+                "--tx-batch {n}: must be within 1..={batch_max} transactions a message"
+            )));
+        }
+    };
     let kill_all_every = seconds("--kill-all-every", args.kill_all_every, 1.0)?;
     if let Some(node) = args.kill_node {
         if node >= nodes {
@@ -352,6 +366,7 @@ fn load_plan(args: &TestnetArgs, tick_ms: u64) -> Result<LoadPlan, CliError> {
         kill_all_every,
         faults,
         seed: args.seed.unwrap_or(1),
+        tx_batch_max,
     };
     Ok(LoadPlan {
         setup,

@@ -20,6 +20,8 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use navchain_consensus::TxBatch;
+use navchain_consensus::messages::ENVELOPE_BYTES;
 use navchain_core::Hash;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::tx::TxBody;
@@ -80,7 +82,14 @@ pub struct RunOptions {
     /// Network faults between the nodes (needs a layout set up with `Links::Proxied`).
     pub faults: Vec<FaultKind>,
     pub seed: u64,
+    /// Most transactions the feeder puts in one message (1..=`TX_BATCH_TXS_MAX`; 1 sends each
+    /// alone, as kind 6).
+    pub tx_batch_max: usize,
 }
+
+/// The feeder's default `tx_batch_max`: a whole slot's transactions in one message up to a
+/// batch's bound.
+pub const TX_BATCH_DEFAULT: usize = navchain_consensus::messages::TX_BATCH_TXS_MAX as usize;
 
 /// One heal and how long the team took to finalize after it.
 #[derive(Debug, Clone, Serialize)]
@@ -127,6 +136,8 @@ pub struct Report {
     pub finality_breakdown: Option<FinalityBreakdown>,
     pub duration_s: f64,
     pub rate_tx_per_s: u64,
+    /// Most transactions per message the feeder sent (`--tx-batch`).
+    pub tx_batch_max: usize,
     /// Every transaction published (the same as `txs_accepted`; kept for older readers).
     pub txs_submitted: u64,
     /// Transactions in the longest chain.
@@ -194,6 +205,8 @@ struct Running<'a> {
     /// Unix ms and `Instant` of the start of feeding.
     start_ms: u64,
     start: Instant,
+    /// The team's genesis hash, for the envelopes of batches.
+    team_hash: Hash,
 }
 
 /// Runs the testnet laid out in `layout` and measures it.
@@ -277,6 +290,7 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
         node_exits: 0,
         start_ms: unix_ms(),
         start: Instant::now(),
+        team_hash: team.hash(),
     };
     let schedule = faultnet::schedule(
         &options.faults,
@@ -408,8 +422,9 @@ impl Running<'_> {
         Ok(signed_late)
     }
 
-    /// Publishes transactions to the team. A failed publish is like a lost message: the book
-    /// sends it again.
+    /// Publishes transactions (each a transaction envelope, kind 6) to the team, in batches of
+    /// up to `tx_batch_max` a message. A failed publish is like a lost message: the book sends
+    /// it again.
     fn publish(&self, txs: Vec<Vec<u8>>) {
         let Some(transport) = self.transport.as_ref() else {
             return;
@@ -417,8 +432,17 @@ impl Running<'_> {
         if txs.is_empty() {
             return;
         }
+        let messages = if self.options.tx_batch_max > 1 {
+            let payloads: Vec<&[u8]> = txs
+                .iter()
+                .filter_map(|envelope| envelope.get(ENVELOPE_BYTES..))
+                .collect();
+            TxBatch::envelopes(&self.team_hash, &payloads, self.options.tx_batch_max)
+        } else {
+            txs
+        };
         self.runtime.block_on(async {
-            for bytes in txs {
+            for bytes in messages {
                 let _ = transport.publish_tx(bytes).await;
             }
         });
@@ -983,6 +1007,7 @@ fn measure(
         }),
         duration_s,
         rate_tx_per_s: options.rate_tx_per_s,
+        tx_batch_max: options.tx_batch_max,
         txs_submitted: txs_accepted,
         txs_committed: longest.map_or(0, |c| c.txs),
         blocks: longest_hashes.len() as u64,

@@ -40,7 +40,7 @@ use crate::error::NodeError;
 use crate::files::{self, TeamGenesis};
 
 pub use faultnet::{FaultKind, ProxyLink};
-pub use load::{Report, RunOptions, read_chain, run};
+pub use load::{Report, RunOptions, TX_BATCH_DEFAULT, read_chain, run};
 pub use process::{
     NodeProcess, Reports, STOP_WAIT_MS, install_stop_handler, park_if_stopping, spawn_node,
     spawn_node_with, stop_requested,
