@@ -141,8 +141,9 @@ pub struct Mempool {
     next_seq: u64,
     by_seq: BTreeMap<u64, (Hash, Arc<Verified<SignedTx>>)>,
     by_id: IdMap<Hash, u64>,
-    /// Sequence numbers of each author's waiting transactions (`Evidence` excepted).
-    by_author: IdMap<RobotId, BTreeSet<u64>>,
+    /// Each author's waiting transactions (`Evidence` excepted) as (nonce, sequence number),
+    /// so those a block made stale are a prefix: the nonces below the author's next.
+    by_author: IdMap<RobotId, BTreeSet<(u64, u64)>>,
     /// Sequence numbers of the waiting `Evidence` transactions.
     evidence: BTreeSet<u64>,
 }
@@ -194,7 +195,7 @@ impl Mempool {
                 self.by_author
                     .entry(tx.tx.author())
                     .or_default()
-                    .insert(seq);
+                    .insert((tx.tx.nonce, seq));
             }
         }
         self.by_seq.insert(seq, (id, tx));
@@ -237,7 +238,7 @@ impl Mempool {
             _ => {
                 let author = tx.tx.author();
                 if let Some(seqs) = self.by_author.get_mut(&author) {
-                    seqs.remove(&seq);
+                    seqs.remove(&(tx.tx.nonce, seq));
                     if seqs.is_empty() {
                         self.by_author.remove(&author);
                     }
@@ -271,17 +272,18 @@ impl Mempool {
     /// [`Mempool::remove_stale`] after `block` was applied to give `state`, for a pool that held
     /// no stale transaction before the block (every insert was admitted against the state of
     /// its time): only the block's authors and the waiting `Evidence` can have turned stale, so
-    /// only those are looked at. Work: the waiting transactions of the block's authors, not the
-    /// whole pool.
+    /// only those are looked at. Work: the stale transactions of the block's authors (a prefix
+    /// of each one's by nonce: `State::is_spent` is "nonce below the author's next") and the
+    /// waiting `Evidence`, not the whole pool nor every waiting transaction of those authors.
     pub fn remove_stale_after(&mut self, block: &Block, state: &State) {
-        let authors = nonce_authors(block);
         let mut stale: Vec<u64> = Vec::new();
-        let candidates = authors
-            .iter()
-            .filter_map(|author| self.by_author.get(author))
-            .flatten()
-            .chain(&self.evidence);
-        for seq in candidates {
+        for author in nonce_authors(block) {
+            let next = state.next_nonce(author);
+            if let Some(waiting) = self.by_author.get(&author) {
+                stale.extend(waiting.range(..(next, 0)).map(|&(_, seq)| seq));
+            }
+        }
+        for seq in &self.evidence {
             if let Some((_, tx)) = self.by_seq.get(seq)
                 && state.is_spent(tx)
             {

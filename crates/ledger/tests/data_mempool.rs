@@ -76,3 +76,24 @@ fn indexed_cleanup_matches_the_full_walk() {
     }
     assert!(walked.is_empty() && indexed.is_empty());
 }
+
+// A block that spends only an author's first nonce leaves its later nonces waiting and drops
+// the other version of the spent one: the cleanup removes exactly the nonces below the next.
+#[test]
+fn a_block_leaves_its_authors_later_nonces_waiting() {
+    let mut s = state(2, 12);
+    let mut pool = Mempool::new(100);
+    let first = observe(0, 0, 1, &[(0, 5000)]);
+    let rival = observe(0, 0, 101, &[(1, 7000)]);
+    let later: Vec<SignedTx> = (1..4).map(|n| observe(0, n, 1 + n, &[(0, 5000)])).collect();
+    for tx in std::iter::once(&first).chain(&later).chain([&rival]) {
+        pool.insert(Pooled::new(checked(&s, tx.clone()))).unwrap();
+    }
+    let block = s.propose_block(0, r(0), 1, pool.take(1));
+    assert_eq!(block.txs.len(), 1);
+    s.apply_block(&block).unwrap();
+    pool.remove_included(&block);
+    pool.remove_stale_after(&block, &s);
+    let left: Vec<navchain_core::Hash> = later.iter().map(SignedTx::id).collect();
+    assert_eq!(ids(&pool), left);
+}
