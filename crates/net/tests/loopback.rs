@@ -267,17 +267,7 @@ async fn an_inbound_queue_is_bounded_in_bytes_and_gives_them_back() {
     // Proves that a queue nobody reads holds at most `inbound_queue_bytes_max` payload bytes
     // (a count of messages alone let one member queue 16,384 messages of 32 MiB), that what
     // does not fit is dropped as a full queue's, and that taking messages frees the budget.
-    let port_a = free_port();
-    let port_b = free_port();
-    let a = Transport::open(loopback_config("ra", port_a, &[]))
-        .await
-        .unwrap();
-    let mut config = loopback_config("rb", port_b, &[port_a]);
-    config.limits.consensus_bytes_max = 1_100;
-    config.limits.tx_bytes_max = 1_100;
-    config.limits.telemetry_bytes_max = 1_100;
-    config.limits.inbound_queue_bytes_max = 4_400;
-    let b = Transport::open(config).await.unwrap();
+    let (a, b) = pair_with_small_receiver(1_100, 4_400).await;
     let mut inbound = b.subscribe_consensus(toy_decode).await.unwrap();
     send_until_received(&mut inbound, || async {
         a.publish_consensus(toy_encode(b"settle")).await.unwrap();

@@ -147,14 +147,7 @@ async fn the_largest_sync_answer_crosses_a_real_link() {
     // the consensus channel and decodes to what was sent.
     let (a, b): (Transport, Transport) = pair().await;
     let team = Hash::of(b"bounds");
-    let mut inbound = b
-        .subscribe_consensus(move |bytes: &[u8]| {
-            NetMessage::decode(bytes, &team)
-                .map(|m| m.message)
-                .map_err(|_| Reject::Malformed)
-        })
-        .await
-        .unwrap();
+    let mut inbound = b.subscribe_consensus(ledger_decode(team)).await.unwrap();
     let response = SyncResponse::fill((1..=3).map(largest_certified));
     assert!(!response.blocks.is_empty());
     let bytes = NetMessage {
@@ -182,14 +175,7 @@ async fn the_largest_transaction_batch_crosses_a_real_link() {
     // transactions) is sent, delivered whole and decodes to the transactions in order.
     let (a, b): (Transport, Transport) = pair().await;
     let team = Hash::of(b"bounds");
-    let mut inbound = b
-        .subscribe_tx(move |bytes: &[u8]| {
-            NetMessage::decode(bytes, &team)
-                .map(|m| m.message)
-                .map_err(|_| Reject::Malformed)
-        })
-        .await
-        .unwrap();
+    let mut inbound = b.subscribe_tx(ledger_decode(team)).await.unwrap();
     let txs: Vec<Vec<u8>> = (0..64).map(|n| largest_observe(n).to_bytes()).collect();
     let slices: Vec<&[u8]> = txs.iter().map(Vec::as_slice).collect();
     let envelopes = TxBatch::envelopes(&team, &slices, 256);
@@ -223,32 +209,15 @@ async fn a_full_queue_refuses_every_transaction_of_a_batch_it_drops() {
     // Proves that a batch the receiver's full queue drops unread is refused to its sender as
     // `queue_full` once for each transaction in it, by id, with no author or nonce.
     let team_hash = Hash::of(b"refusals");
-    let port_a = free_port();
-    let port_b = free_port();
-    let a = Transport::open(loopback_config("ra", port_a, &[]))
-        .await
-        .unwrap();
-    let mut config = loopback_config("rb", port_b, &[port_a]);
-    config.limits.consensus_bytes_max = 2_000;
-    config.limits.tx_bytes_max = 2_000;
-    config.limits.telemetry_bytes_max = 2_000;
-    config.limits.inbound_queue_bytes_max = 2_000;
-    let b = Transport::open(config).await.unwrap();
+    let (a, b) = pair_with_small_receiver(2_000, 2_000).await;
     let mut refused_in = a.subscribe_refusals().await.unwrap();
     let inbound = b
-        .subscribe_tx_refusing(
-            move |bytes: &[u8]| {
-                NetMessage::decode(bytes, &team_hash)
-                    .map(|m| m.message)
-                    .map_err(|_| Reject::Malformed)
-            },
-            move |bytes: &[u8]| {
-                NetMessage::tx_ids(bytes, &team_hash)
-                    .into_iter()
-                    .map(|id| id.0)
-                    .collect()
-            },
-        )
+        .subscribe_tx_refusing(ledger_decode(team_hash), move |bytes: &[u8]| {
+            NetMessage::tx_ids(bytes, &team_hash)
+                .into_iter()
+                .map(|id| id.0)
+                .collect()
+        })
         .await
         .unwrap();
     let small = |nonce: u64| SignedTx {
@@ -304,6 +273,16 @@ async fn a_full_queue_refuses_every_transaction_of_a_batch_it_drops() {
         assert!(refused.iter().any(|r| &r.tx == id), "{id} not refused");
     }
     assert!(b.stats().dropped_queue_full >= 1);
+}
+
+/// The ledger's envelope decoder for `team`, as a node's receive thread runs it (signatures
+/// aside).
+fn ledger_decode(team: Hash) -> impl Fn(&[u8]) -> Result<Message, Reject> + Send + Sync + 'static {
+    move |bytes: &[u8]| {
+        NetMessage::decode(bytes, &team)
+            .map(|m| m.message)
+            .map_err(|_| Reject::Malformed)
+    }
 }
 
 /// How long in-flight messages are given to land.

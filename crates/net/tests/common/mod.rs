@@ -44,6 +44,23 @@ pub async fn pair() -> (Transport, Transport) {
     (a, b)
 }
 
+/// Two transports, `b` connected to `a`, with every one of `b`'s message bounds at `bound`
+/// bytes and each of its inbound queues holding at most `queue_bytes` payload bytes.
+pub async fn pair_with_small_receiver(bound: usize, queue_bytes: usize) -> (Transport, Transport) {
+    let port_a = free_port();
+    let port_b = free_port();
+    let a = Transport::open(loopback_config("ra", port_a, &[]))
+        .await
+        .unwrap();
+    let mut config = loopback_config("rb", port_b, &[port_a]);
+    config.limits.consensus_bytes_max = bound;
+    config.limits.tx_bytes_max = bound;
+    config.limits.telemetry_bytes_max = bound;
+    config.limits.inbound_queue_bytes_max = queue_bytes;
+    let b = Transport::open(config).await.unwrap();
+    (a, b)
+}
+
 /// The toy envelope the tests use in place of the ledger's: `NV` + version 1 + team byte.
 pub const TOY_TEAM_BYTE: u8 = b'T';
 
