@@ -8,7 +8,7 @@
 use std::sync::OnceLock;
 
 use navchain_consensus::messages::{Gossip, SignedProposal, SyncRequest, SyncResponse};
-use navchain_consensus::{NetMessage, SignedRecord, VerifiedMessage};
+use navchain_consensus::{Message, NetMessage, SignedRecord, VerifiedMessage};
 use navchain_core::Hash;
 use navchain_ledger::assist::{AssistAsk, AssistOffer, AssistRefusal};
 use navchain_ledger::block::{Block, CertifiedBlock, Header};
@@ -166,7 +166,11 @@ fn envelope(bytes: &[u8], verify: bool) {
     }
     if verify {
         let mut verifier = Verifier::new(keybook(), 64);
-        let _ = VerifiedMessage::verify(&mut verifier, message.message);
+        match message.message {
+            // A host checks a batch's transactions as one burst (the engine never sees a batch).
+            Message::TxBatch(batch) => drop(verifier.verify_all(batch.txs)),
+            other => drop(VerifiedMessage::verify(&mut verifier, other)),
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //! writes them to `corpus/<target>/`.
 
 use navchain_consensus::messages::{Gossip, Proposal, SyncRequest, SyncResponse};
-use navchain_consensus::{Message, NetMessage, SignedRecord};
+use navchain_consensus::{Message, NetMessage, SignedRecord, TxBatch};
 use navchain_core::{Hash, LandmarkId, Quality, Recognition, RobotId};
 use navchain_ledger::assist::{AssistAsk, AssistOffer, AssistRefusal};
 use navchain_ledger::block::{Block, CertifiedBlock};
@@ -247,6 +247,9 @@ pub fn decode_seeds() -> Vec<Seed> {
             Message::SyncRequest(request),
             Message::SyncResponse(response),
             Message::Tx(txs[0].clone()),
+            Message::TxBatch(TxBatch {
+                txs: txs.iter().take(3).cloned().collect(),
+            }),
         ];
         for message in messages {
             let envelope = NetMessage {
