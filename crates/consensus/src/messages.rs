@@ -318,11 +318,16 @@ fn envelope_of(team: &Hash, txs: &[&[u8]]) -> Vec<u8> {
             MessageKind::TxBatch
         }
     };
+    wrap(team, kind, &payload)
+}
+
+/// The envelope's bytes around `payload` (its bound is the caller's to check).
+fn wrap(team: &Hash, kind: MessageKind, payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(ENVELOPE_BYTES + payload.len());
     put_version(&mut out);
     team.encode(&mut out);
     put_u8(&mut out, kind as u8);
-    put_bytes(&mut out, &payload);
+    put_bytes(&mut out, payload);
     out
 }
 
@@ -338,30 +343,25 @@ impl Encode for TxBatch {
 
 impl Decode for TxBatch {
     fn decode(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
-        r.version("tx batch")?;
-        let count = r.len(TX_BATCH_TXS_MAX, "tx batch count")?;
-        let mut txs = Vec::with_capacity(count);
-        for _ in 0..count {
-            let len = r.len(TX_BYTES_MAX as u32, "tx batch element length")?;
-            txs.push(from_bytes(r.take(len, "tx batch element")?)?);
-        }
+        let txs = batch_elements(r)?
+            .into_iter()
+            .map(from_bytes)
+            .collect::<Result<_, _>>()?;
         Ok(TxBatch { txs })
     }
 }
 
-/// The canonical bytes of every transaction of a batch payload, read from its framing alone;
-/// `None` unless the framing is whole and exact.
-fn batch_elements(payload: &[u8]) -> Option<Vec<&[u8]>> {
-    let mut r = Reader::new(payload);
-    r.version("tx batch").ok()?;
-    let count = r.len(TX_BATCH_TXS_MAX, "tx batch count").ok()?;
+/// The canonical bytes of every transaction of a batch, read from its framing alone (version,
+/// count, each element's length within its bound).
+fn batch_elements<'a>(r: &mut Reader<'a>) -> Result<Vec<&'a [u8]>, DecodeError> {
+    r.version("tx batch")?;
+    let count = r.len(TX_BATCH_TXS_MAX, "tx batch count")?;
     let mut out = Vec::with_capacity(count);
     for _ in 0..count {
-        let len = r.len(TX_BYTES_MAX as u32, "tx batch element length").ok()?;
-        out.push(r.take(len, "tx batch element").ok()?);
+        let len = r.len(TX_BYTES_MAX as u32, "tx batch element length")?;
+        out.push(r.take(len, "tx batch element")?);
     }
-    r.finish("tx batch").ok()?;
-    Some(out)
+    Ok(out)
 }
 
 /// Everything one node sends another.
@@ -664,12 +664,7 @@ impl NetMessage {
                 max: kind.bytes_max(),
             });
         }
-        let mut out = Vec::with_capacity(ENVELOPE_BYTES + payload.len());
-        put_version(&mut out);
-        self.team.encode(&mut out);
-        put_u8(&mut out, kind as u8);
-        put_bytes(&mut out, &payload);
-        Ok(out)
+        Ok(wrap(&self.team, kind, &payload))
     }
 
     /// Decodes and checks the envelope: version, team, kind, size bound, then the payload
@@ -723,11 +718,15 @@ impl NetMessage {
         };
         match kind {
             MessageKind::Tx => vec![Hash::of(payload)],
-            _ => batch_elements(payload)
-                .unwrap_or_default()
-                .into_iter()
-                .map(Hash::of)
-                .collect(),
+            _ => {
+                let mut r = Reader::new(payload);
+                match batch_elements(&mut r) {
+                    Ok(elements) if r.finish("tx batch").is_ok() => {
+                        elements.into_iter().map(Hash::of).collect()
+                    }
+                    _ => Vec::new(),
+                }
+            }
         }
     }
 }

@@ -21,7 +21,6 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use navchain_consensus::TxBatch;
-use navchain_consensus::messages::ENVELOPE_BYTES;
 use navchain_core::Hash;
 use navchain_ledger::crypto::Keypair;
 use navchain_ledger::tx::TxBody;
@@ -229,7 +228,7 @@ pub fn run(layout: &Layout, options: &RunOptions) -> Result<Report, NodeError> {
             .unwrap_or(u64::MAX)
             .min(super::FEED_TXS_MAX);
     let world = World::new(options.seed, keys, team.genesis.landmark_count);
-    let signer = Signer::start(world, team.hash(), total, options.rate_tx_per_s);
+    let signer = Signer::start(world, total, options.rate_tx_per_s);
     signer.wait_presigned();
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
@@ -422,9 +421,9 @@ impl Running<'_> {
         Ok(signed_late)
     }
 
-    /// Publishes transactions (each a transaction envelope, kind 6) to the team, in batches of
-    /// up to `tx_batch_max` a message. A failed publish is like a lost message: the book sends
-    /// it again.
+    /// Publishes transactions (each its canonical bytes) to the team, in batches of up to
+    /// `tx_batch_max` a message. A failed publish is like a lost message: the book sends it
+    /// again.
     fn publish(&self, txs: Vec<Vec<u8>>) {
         let Some(transport) = self.transport.as_ref() else {
             return;
@@ -432,15 +431,8 @@ impl Running<'_> {
         if txs.is_empty() {
             return;
         }
-        let messages = if self.options.tx_batch_max > 1 {
-            let payloads: Vec<&[u8]> = txs
-                .iter()
-                .filter_map(|envelope| envelope.get(ENVELOPE_BYTES..))
-                .collect();
-            TxBatch::envelopes(&self.team_hash, &payloads, self.options.tx_batch_max)
-        } else {
-            txs
-        };
+        let payloads: Vec<&[u8]> = txs.iter().map(Vec::as_slice).collect();
+        let messages = TxBatch::envelopes(&self.team_hash, &payloads, self.options.tx_batch_max);
         self.runtime.block_on(async {
             for bytes in messages {
                 let _ = transport.publish_tx(bytes).await;

@@ -1,5 +1,6 @@
 //! The load test's signer: a thread that draws the world's transactions in order, signs and
-//! encodes them, and hands them to the feeder through a bounded queue.
+//! encodes them (canonical bytes; the feeder wraps them in envelopes), and hands them to the
+//! feeder through a bounded queue.
 //!
 //! Before the clock starts the feeder waits until the queue holds the whole run, or
 //! [`PRESIGN_TXS_MAX`] of it, so that in a run that fits, signing (each robot's own cost, not the
@@ -12,8 +13,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::Duration;
 
-use navchain_consensus::{Message, NetMessage};
-use navchain_core::Hash;
+use navchain_consensus::messages::TX_BYTES_MAX;
+use navchain_ledger::codec::Encode;
 
 use super::world::World;
 
@@ -24,6 +25,7 @@ pub const PRESIGN_TXS_MAX: u64 = 2_000_000;
 pub struct Signed {
     pub author: u32,
     pub nonce: u64,
+    /// The signed transaction's canonical bytes.
     pub bytes: Vec<u8>,
 }
 
@@ -36,16 +38,14 @@ pub struct Signer {
 }
 
 impl Signer {
-    /// Starts signing `total` transactions of `world` for team `team_hash`, the world moving one
+    /// Starts signing `total` transactions of `world`, the world moving one
     /// step every `per_step` transactions (one second of feeding).
-    pub fn start(mut world: World, team_hash: Hash, total: u64, per_step: u64) -> Signer {
+    pub fn start(mut world: World, total: u64, per_step: u64) -> Signer {
         let capacity = total.clamp(1, PRESIGN_TXS_MAX);
         let (sender, queue) = std::sync::mpsc::sync_channel(capacity as usize);
         let produced = Arc::new(AtomicU64::new(0));
         let counter = Arc::clone(&produced);
-        std::thread::spawn(move || {
-            sign_all(&mut world, team_hash, total, per_step, &sender, &counter)
-        });
+        std::thread::spawn(move || sign_all(&mut world, total, per_step, &sender, &counter));
         Signer {
             queue,
             produced,
@@ -69,7 +69,6 @@ impl Signer {
 
 fn sign_all(
     world: &mut World,
-    team_hash: Hash,
     total: u64,
     per_step: u64,
     sender: &SyncSender<Signed>,
@@ -80,17 +79,14 @@ fn sign_all(
             world.step();
         }
         let (author, nonce, tx) = world.next_tx();
-        let envelope = NetMessage {
-            team: team_hash,
-            message: Message::Tx(tx),
-        };
+        let bytes = tx.to_bytes();
         // A world transaction is far below the transaction bound; one that were not would be
         // skipped, and its author's later nonces would wait for it forever: count it as signed
         // so the feeder does not wait for it, and let the tally show the gap.
-        let Ok(bytes) = envelope.encode() else {
+        if bytes.len() > TX_BYTES_MAX {
             produced.fetch_add(1, Ordering::Relaxed);
             continue;
-        };
+        }
         let item = Signed {
             author,
             nonce,
